@@ -1,0 +1,551 @@
+"""The COLD-semCTG data set (SPEC §5): loading and downloading.
+
+18 robot sequences of the COLD database (Freiburg paths 1-2, Saarbrücken paths
+1-4), each frame reduced to a position, 18 object certainties and a local place
+category, plus the ground truth of every SEMMAP node. The files were published by
+the authors of SEMMAP/OLARFDSSOM in their repository ygorsousa/SEMMAP-OLARFDSSOM
+(folder ``dataset/``); :func:`download_cold` fetches them at a pinned commit and
+checks each file against the SHA-256 shipped in ``semmap/registry/cold-semctg.txt``.
+
+Where the data is looked for, first match wins:
+
+1. the ``data_dir`` (or ``dest``) argument;
+2. the ``SEMMAP_DATA`` environment variable;
+3. the user cache, ``pooch.os_cache("semmap") / "cold-semctg"``.
+
+The folder holds ``paths/`` (one ARFF file per sequence) and ``vertices/`` (one
+ARFF and one ``.true`` file per sequence).
+
+Examples
+--------
+>>> sequence_names("Freiburg")[:3]
+('freiburg_1_cloudy_1', 'freiburg_1_night_1', 'freiburg_1_night_3')
+>>> len(sequence_names()), len(sequence_names("Saarbrucken"))
+(18, 12)
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+import logging
+import os
+import re
+import unicodedata
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from scipy.io import arff
+
+from .exceptions import InputError
+
+__all__ = [
+    "DEFAULT_URL",
+    "DATA_ENV",
+    "URL_ENV",
+    "OBJECT_NAMES",
+    "N_CATEGORIES",
+    "SUBSETS",
+    "DataError",
+    "DownloadError",
+    "ChecksumError",
+    "TrueCluster",
+    "Sequence",
+    "default_cache_dir",
+    "cold_data_dir",
+    "sequence_names",
+    "load_sequence",
+    "load_cold",
+    "load_subset",
+    "download_cold",
+]
+
+#: Commit of ygorsousa/SEMMAP-OLARFDSSOM whose ``dataset/`` folder the registry pins.
+SOURCE_COMMIT = "644615cd9f7dc7e33710364856ceffefb91424d9"
+#: URL of the ``dataset/`` folder the files are downloaded from by default.
+DEFAULT_URL = f"https://raw.githubusercontent.com/ygorsousa/SEMMAP-OLARFDSSOM/{SOURCE_COMMIT}/dataset/"
+#: Environment variable naming the local data folder.
+DATA_ENV = "SEMMAP_DATA"
+#: Environment variable overriding the download URL (of the ``dataset/`` folder).
+URL_ENV = "SEMMAP_DATA_URL"
+
+#: The 18 objects of the recognizer output, in column order (spelling as in the files).
+OBJECT_NAMES = (
+    "window_shade", "bookcase", "eletric_fan", "studio_couch", "washbasin",
+    "soap_dispenser", "toilet_seat", "photocopier", "monitor", "desktop_computer",
+    "desk", "dining_table", "barber_chair", "bannister", "microwave", "stove",
+    "dishwasher", "toaster",
+)
+#: Number of global place categories (ids 0..10) of the vertex files.
+N_CATEGORIES = 11
+
+_REGISTRY_RESOURCE = "registry/cold-semctg.txt"
+#: Local sub-folder -> folder of the authors' ``dataset/``.
+_REMOTE_FOLDERS = {"paths": "ARFF", "vertices": "Vertices"}
+_NAME_PATTERN = re.compile(r"(freiburg|saarbrucken)_(\d+)_([a-z]+)_(\d+)")
+_DOWNLOAD_HINT = (
+    "Download it with `semmap data download cold` (or semmap.datasets.download_cold()), "
+    f"or point data_dir / the {DATA_ENV} environment variable at a folder holding paths/ and vertices/."
+)
+
+
+class DataError(InputError):
+    """COLD-semCTG data is missing, incomplete or malformed."""
+
+
+class DownloadError(DataError, OSError):
+    """A data file could not be downloaded (network failure, HTTP error, unwritable folder)."""
+
+
+class ChecksumError(DownloadError):
+    """A downloaded file does not match its registered SHA-256; it was not kept."""
+
+
+# ------------------------------------------------------------------------- records
+
+
+@dataclass(frozen=True, eq=False)
+class TrueCluster:
+    """One ground-truth subspace cluster of a ``.true`` file.
+
+    Attributes
+    ----------
+    relevant_dims : ndarray of shape (18,), bool
+        Relevant dimensions (all of them for COLD).
+    members : ndarray of shape (k,), int64
+        Indices of the member nodes (rows of ``Sequence.node_objects``).
+    """
+
+    relevant_dims: np.ndarray
+    members: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Sequence:
+    """One COLD-semCTG sequence: its frames and the ground truth of its map nodes.
+
+    Arrays are read-only.
+
+    Attributes
+    ----------
+    name : str
+        Short name, e.g. ``"freiburg_1_cloudy_1"``.
+    site : {"freiburg", "saarbrucken"}
+    path : int
+        Robot path number within the site.
+    weather : str
+        ``"cloudy"`` or ``"night"``.
+    run : int
+        Run number of that path under that weather.
+    positions : ndarray of shape (T, 2), float64
+        Robot position (x, y) per frame.
+    objects : ndarray of shape (T, 18), float64
+        Object certainties in [0, 1] per frame, columns as in ``object_names``.
+    object_names : tuple of 18 str
+    frame_categories : ndarray of shape (T,), int64
+        Place category per frame as a *local* id of this file, not comparable
+        across sequences.
+    node_objects : ndarray of shape (K, 18), float64
+        Object vector of each reference SEMMAP node, in creation order.
+    node_categories : ndarray of shape (K,), int64
+        Ground-truth category of each node, a global id in 0..10.
+    true_clusters : tuple of TrueCluster
+        The same ground truth as subspace clusters (from the ``.true`` file).
+    """
+
+    name: str
+    site: str
+    path: int
+    weather: str
+    run: int
+    positions: np.ndarray
+    objects: np.ndarray
+    object_names: tuple
+    frame_categories: np.ndarray
+    node_objects: np.ndarray
+    node_categories: np.ndarray
+    true_clusters: tuple
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames T."""
+        return int(self.positions.shape[0])
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of reference map nodes K."""
+        return int(self.node_objects.shape[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"Sequence(name={self.name!r}, frames={self.n_frames}, nodes={self.n_nodes}, "
+            f"categories={sorted(set(self.node_categories.tolist()))})"
+        )
+
+
+# ------------------------------------------------------------------ names, subsets
+
+
+@functools.lru_cache(maxsize=1)
+def _registry() -> dict[str, str]:
+    """Local file path (``paths/...``, ``vertices/...``) -> SHA-256, in file order."""
+    text = resources.files("semmap").joinpath(_REGISTRY_RESOURCE).read_text(encoding="utf-8")
+    registry = {}
+    for line in text.splitlines():
+        line = line.strip()
+        if line and not line.startswith("#"):
+            fname, sha256 = line.split()
+            registry[fname] = sha256
+    return dict(sorted(registry.items()))
+
+
+def _all_names() -> tuple[str, ...]:
+    names = []
+    for fname in _registry():
+        match = re.fullmatch(r"paths/path_cold_(.+)_20_semCTG\.arff", fname)
+        if match:
+            names.append(match.group(1))
+    return tuple(sorted(names))
+
+
+#: Sub-datasets of SPEC §7, by name.
+SUBSETS = {
+    "Freiburg": tuple(n for n in _all_names() if n.startswith("freiburg_")),
+    "Saarbrucken": tuple(n for n in _all_names() if n.startswith("saarbrucken_")),
+    "Both": _all_names(),
+}
+
+
+def _subset_key(subset: str) -> str:
+    folded = unicodedata.normalize("NFKD", str(subset)).encode("ascii", "ignore").decode().lower()
+    for key in SUBSETS:
+        if key.lower() == folded:
+            return key
+    raise InputError(f"unknown sub-dataset {subset!r}; expected one of {list(SUBSETS)}")
+
+
+def sequence_names(subset: str = "Both") -> tuple[str, ...]:
+    """Names of the sequences of a sub-dataset, in canonical (sorted file) order.
+
+    Parameters
+    ----------
+    subset : {"Both", "Freiburg", "Saarbrucken"}, default "Both"
+        Case-insensitive; "Saarbrücken" is accepted too.
+
+    Examples
+    --------
+    >>> sequence_names("saarbrücken")[:2]
+    ('saarbrucken_1_cloudy_1', 'saarbrucken_1_cloudy_2')
+    """
+    return SUBSETS[_subset_key(subset)]
+
+
+def _check_name(name: str) -> str:
+    if name not in SUBSETS["Both"]:
+        raise InputError(f"unknown COLD-semCTG sequence {name!r}; expected one of {list(SUBSETS['Both'])}")
+    return name
+
+
+def _files_of(name: str) -> tuple[str, str, str]:
+    stem = f"cold_{name}_20_semCTG"
+    return f"paths/path_{stem}.arff", f"vertices/vertices_{stem}.arff", f"vertices/vertices_{stem}.true"
+
+
+# ------------------------------------------------------------------- data location
+
+
+def default_cache_dir() -> Path:
+    """The user cache folder for the data, ``pooch.os_cache("semmap") / "cold-semctg"``."""
+    import pooch
+
+    return Path(pooch.os_cache("semmap")) / "cold-semctg"
+
+
+def _resolve(data_dir) -> tuple[Path, str]:
+    if data_dir is not None:
+        return Path(data_dir).expanduser(), "the data_dir argument"
+    from_env = os.environ.get(DATA_ENV)
+    if from_env:
+        return Path(from_env).expanduser(), f"the {DATA_ENV} environment variable"
+    return default_cache_dir(), "the user cache (default location)"
+
+
+def cold_data_dir(data_dir=None) -> Path:
+    """The folder the data is read from: ``data_dir``, else ``$SEMMAP_DATA``, else the user cache.
+
+    The folder is not required to exist.
+
+    Examples
+    --------
+    >>> cold_data_dir("/data/cold").as_posix()
+    '/data/cold'
+    """
+    return _resolve(data_dir)[0]
+
+
+# ------------------------------------------------------------------------- reading
+
+
+def _read_arff(file: Path, leading: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Numeric columns ``leading + OBJECT_NAMES`` and the integer ``category`` column."""
+    try:
+        data, meta = arff.loadarff(file)
+    except (arff.ArffError, ValueError, UnicodeDecodeError) as exc:
+        raise DataError(f"{file}: not a valid ARFF file ({exc})") from None
+    expected = leading + OBJECT_NAMES + ("category",)
+    columns = tuple(meta.names())
+    if columns != expected:
+        raise DataError(f"{file}: unexpected columns {list(columns)}; expected {list(expected)}")
+    numeric = leading + OBJECT_NAMES
+    not_numeric = [c for c in numeric if meta[c][0] != "numeric"]
+    if not_numeric:
+        raise DataError(f"{file}: columns {not_numeric} must be numeric")
+    if data.shape[0] == 0:
+        raise DataError(f"{file}: no data rows")
+    values = np.column_stack([data[c] for c in numeric]).astype(np.float64)
+    if not np.all(np.isfinite(values)):
+        row, col = np.argwhere(~np.isfinite(values))[0]
+        raise DataError(f"{file}: missing or non-finite value in row {row + 1}, column {numeric[col]!r}")
+    objects = values[:, len(leading):]
+    if objects.min() < 0.0 or objects.max() > 1.0:
+        row, col = np.argwhere((objects < 0.0) | (objects > 1.0))[0]
+        raise DataError(
+            f"{file}: certainty {objects[row, col]!r} in row {row + 1}, column {OBJECT_NAMES[col]!r} is outside [0, 1]"
+        )
+    return values, _categories(data["category"], meta["category"][0], file)
+
+
+def _categories(column: np.ndarray, kind: str, file: Path) -> np.ndarray:
+    if kind == "nominal":
+        texts = [v.decode() if isinstance(v, bytes) else str(v) for v in column]
+        bad = [t for t in texts if not t.strip().lstrip("-").isdigit()]
+        if bad:
+            raise DataError(f"{file}: category values must be integers, found {bad[0]!r}")
+        return np.array([int(t) for t in texts], dtype=np.int64)
+    if kind == "numeric":
+        values = column.astype(np.float64)
+        if not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
+            raise DataError(f"{file}: category values must be integers")
+        return values.astype(np.int64)
+    raise DataError(f"{file}: category column must be nominal or numeric, got {kind}")
+
+
+def _read_true_clusters(file: Path, n_nodes: int) -> tuple[TrueCluster, ...]:
+    """Parse a ``.true`` file: ``DIM=<m>;...`` then per cluster m flags, a count, the members."""
+    lines = file.read_text(encoding="utf-8", errors="replace").splitlines()
+    header = re.match(r"\s*DIM\s*=\s*(\d+)", lines[0]) if lines else None
+    if header is None:
+        raise DataError(f"{file}: first line must start with 'DIM=<number of dimensions>'")
+    n_dims = int(header.group(1))
+    if n_dims != len(OBJECT_NAMES):
+        raise DataError(f"{file}: DIM={n_dims}, expected {len(OBJECT_NAMES)}")
+    clusters = []
+    for line_number, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        try:
+            fields = [int(token) for token in line.split()]
+        except ValueError:
+            raise DataError(f"{file}, line {line_number}: expected integers, got {line.strip()[:60]!r}") from None
+        flags, counted, members = fields[:n_dims], fields[n_dims:n_dims + 1], fields[n_dims + 1:]
+        if len(flags) < n_dims or not counted:
+            raise DataError(f"{file}, line {line_number}: expected {n_dims} relevance flags and a member count")
+        if any(f not in (0, 1) for f in flags):
+            raise DataError(f"{file}, line {line_number}: relevance flags must be 0 or 1")
+        if counted[0] != len(members):
+            raise DataError(f"{file}, line {line_number}: member count {counted[0]} but {len(members)} members listed")
+        if any(m < 0 or m >= n_nodes for m in members):
+            raise DataError(f"{file}, line {line_number}: member index out of range for {n_nodes} nodes")
+        clusters.append(TrueCluster(_frozen(np.array(flags, dtype=bool)), _frozen(np.array(members, dtype=np.int64))))
+    return tuple(clusters)
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array = np.ascontiguousarray(array)
+    array.setflags(write=False)
+    return array
+
+
+def _existing_file(root: Path, source: str, fname: str) -> Path:
+    if not root.is_dir():
+        raise DataError(f"COLD-semCTG data not found: folder {root} (from {source}) does not exist. {_DOWNLOAD_HINT}")
+    file = root / fname
+    if not file.is_file():
+        raise DataError(f"COLD-semCTG file missing: {file} (data folder {root}, from {source}). {_DOWNLOAD_HINT}")
+    return file
+
+
+def load_sequence(name: str, data_dir=None) -> Sequence:
+    """Load one sequence: its path file, vertex file and ``.true`` file.
+
+    Parameters
+    ----------
+    name : str
+        A name of :func:`sequence_names`, e.g. ``"saarbrucken_2_cloudy_1"``.
+    data_dir : path-like, optional
+        Data folder; by default ``$SEMMAP_DATA``, else the user cache.
+
+    Returns
+    -------
+    Sequence
+
+    Raises
+    ------
+    InputError
+        For an unknown name.
+    DataError
+        When the folder or a file is missing, or a file is malformed.
+
+    Examples
+    --------
+    >>> load_sequence("freiburg_1_cloudy_1", data_dir="/nonexistent")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    semmap.datasets.DataError: COLD-semCTG data not found: folder /nonexistent (from the data_dir argument) does not exist. ...
+    """
+    _check_name(name)
+    root, source = _resolve(data_dir)
+    path_name, vertex_name, true_name = _files_of(name)
+    path_file, vertex_file, true_file = (_existing_file(root, source, f) for f in (path_name, vertex_name, true_name))
+
+    frames, frame_categories = _read_arff(path_file, ("x", "y"))
+    node_objects, node_categories = _read_arff(vertex_file, ())
+    if node_categories.min() < 0 or node_categories.max() >= N_CATEGORIES:
+        raise DataError(f"{vertex_file}: categories must be global ids 0..{N_CATEGORIES - 1}")
+    true_clusters = _read_true_clusters(true_file, node_objects.shape[0])
+
+    site, path, weather, run = _NAME_PATTERN.fullmatch(name).groups()
+    return Sequence(
+        name=name,
+        site=site,
+        path=int(path),
+        weather=weather,
+        run=int(run),
+        positions=_frozen(frames[:, :2]),
+        objects=_frozen(frames[:, 2:]),
+        object_names=OBJECT_NAMES,
+        frame_categories=_frozen(frame_categories),
+        node_objects=_frozen(node_objects),
+        node_categories=_frozen(node_categories),
+        true_clusters=true_clusters,
+    )
+
+
+def load_cold(data_dir=None, names=None) -> list[Sequence]:
+    """Load several sequences (by default all 18, in canonical order).
+
+    Parameters
+    ----------
+    data_dir : path-like, optional
+        Data folder; by default ``$SEMMAP_DATA``, else the user cache.
+    names : str or iterable of str, optional
+        Sequence names, returned in the order given, or the name of a sub-dataset
+        (``"Both"``, ``"Freiburg"``, ``"Saarbrucken"``). Default: all sequences.
+
+    Returns
+    -------
+    list of Sequence
+
+    Examples
+    --------
+    >>> load_cold("/nonexistent", names="Freiburg")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    semmap.datasets.DataError: COLD-semCTG data not found: ...
+    """
+    if names is None:
+        names = SUBSETS["Both"]
+    elif isinstance(names, str):
+        names = sequence_names(names)
+    else:
+        names = [_check_name(n) for n in names]
+    return [load_sequence(n, data_dir) for n in names]
+
+
+def load_subset(subset: str, data_dir=None) -> list[Sequence]:
+    """Load the sequences of a sub-dataset (``"Both"``, ``"Freiburg"`` or ``"Saarbrucken"``).
+
+    Equivalent to ``load_cold(data_dir, sequence_names(subset))``.
+    """
+    return load_cold(data_dir, sequence_names(subset))
+
+
+# ------------------------------------------------------------------------ download
+
+
+@contextlib.contextmanager
+def _quiet_pooch():
+    """Silence pooch's per-file "Downloading ..." messages for the duration."""
+    import pooch
+
+    logger = pooch.get_logger()
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def download_cold(dest=None, base_url: str | None = None, progress: bool = False) -> Path:
+    """Download the COLD-semCTG files, checking each against its registered SHA-256.
+
+    Files already present with the right checksum are not downloaded again, so a
+    second call does no network access. A file is written only after its checksum
+    matched (pooch downloads to a temporary file first); a corrupted download
+    leaves nothing behind.
+
+    Parameters
+    ----------
+    dest : path-like, optional
+        Target folder; by default ``$SEMMAP_DATA``, else the user cache, i.e.
+        where :func:`load_cold` looks. ``paths/`` and ``vertices/`` are created in it.
+    base_url : str, optional
+        URL of the folder laid out like the authors' ``dataset/`` (``ARFF/``,
+        ``Vertices/``). By default ``$SEMMAP_DATA_URL``, else :data:`DEFAULT_URL`
+        (raw GitHub files at the pinned commit).
+    progress : bool, default False
+        Show a progress bar over the files.
+
+    Returns
+    -------
+    Path
+        The data folder.
+
+    Raises
+    ------
+    DownloadError
+        A file could not be fetched (the message names its URL) or written.
+    ChecksumError
+        A downloaded file does not match the registry; it was discarded.
+    """
+    import pooch
+    import requests
+    from tqdm.auto import tqdm
+
+    root, _ = _resolve(dest)
+    base = (base_url or os.environ.get(URL_ENV) or DEFAULT_URL).rstrip("/") + "/"
+    registry = _registry()
+    urls = {}
+    for fname in registry:
+        folder, file_name = fname.split("/", 1)
+        urls[fname] = f"{base}{_REMOTE_FOLDERS[folder]}/{file_name}"
+    fetcher = pooch.create(path=root, base_url=base, registry=registry, urls=urls, retry_if_failed=0)
+    downloader = pooch.HTTPDownloader(progressbar=False, timeout=60)
+
+    with _quiet_pooch():
+        for fname in tqdm(registry, desc="COLD-semCTG", unit="file", disable=not progress):
+            url = urls[fname]
+            try:
+                fetcher.fetch(fname, downloader=downloader)
+            except requests.exceptions.RequestException as exc:
+                raise DownloadError(f"could not download {url}: {exc}") from exc
+            except ValueError as exc:  # pooch's hash mismatch
+                raise ChecksumError(
+                    f"{url}: the downloaded file does not match its SHA-256 in semmap/{_REGISTRY_RESOURCE} "
+                    f"and was discarded ({exc})"
+                ) from exc
+            except OSError as exc:
+                raise DownloadError(f"could not save {url} into {root}: {exc}") from exc
+    return root
