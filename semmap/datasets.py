@@ -291,7 +291,7 @@ def _read_arff(file: Path, leading: tuple[str, ...]) -> tuple[np.ndarray, np.nda
     """Numeric columns ``leading + OBJECT_NAMES`` and the integer ``category`` column."""
     try:
         data, meta = arff.loadarff(file)
-    except (arff.ArffError, ValueError, UnicodeDecodeError) as exc:
+    except (arff.ArffError, ValueError, UnicodeDecodeError, NotImplementedError) as exc:
         raise DataError(f"{file}: not a valid ARFF file ({exc})") from None
     expected = leading + OBJECT_NAMES + ("category",)
     columns = tuple(meta.names())
