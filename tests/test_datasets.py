@@ -10,6 +10,7 @@ from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import numpy as np
+import pooch
 import pytest
 
 from semmap import datasets
@@ -71,7 +72,8 @@ def isolated_env(monkeypatch, tmp_path):
     for var in ("SEMMAP_DATA", "SEMMAP_DATA_URL", "http_proxy", "https_proxy", "HTTP_PROXY", "HTTPS_PROXY", "ALL_PROXY", "all_proxy"):
         monkeypatch.delenv(var, raising=False)
     monkeypatch.setenv("NO_PROXY", "127.0.0.1,localhost")
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg-cache"))
+    # the user cache, on every platform, is a private temporary folder
+    monkeypatch.setattr(pooch, "os_cache", lambda project: tmp_path / "user-cache" / project)
 
 
 def _copy_sequence(src: Path, dst: Path, name: str) -> None:
@@ -163,7 +165,7 @@ def test_load_sequence_names_and_subsets(cold_dir):
 
 
 def test_location_resolution_order(monkeypatch, tmp_path):
-    assert default_cache_dir() == tmp_path / "xdg-cache" / "semmap" / "cold-semctg"
+    assert default_cache_dir() == tmp_path / "user-cache" / "semmap" / "cold-semctg"
     assert cold_data_dir() == default_cache_dir()
     monkeypatch.setenv("SEMMAP_DATA", str(tmp_path / "from-env"))
     assert cold_data_dir() == tmp_path / "from-env"
