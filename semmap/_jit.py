@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["njit", "JIT_ENABLED"]
+__all__ = ["njit", "njit_inline", "JIT_ENABLED"]
 
 
 def _jit_wanted() -> bool:
@@ -29,9 +29,29 @@ try:  # pragma: no cover - exercised by the two CI paths
 
     JIT_ENABLED = True
 
+    # The kernels never allocate (buffers come from Python), so they run without
+    # numba's reference-counting runtime: with it, every array passed to a
+    # helper costs two atomic operations, which dominated the per-sample step
+    # (about 400 ns of 550 ns on the COLD data).
+    _OPTIONS = {"cache": True, "nogil": True, "fastmath": False}
+    try:
+        _numba.njit(_nrt=False)(lambda: 0)()
+        _OPTIONS["_nrt"] = False
+    except Exception:  # an option of numba's own; without it only speed differs
+        pass
+
     def njit(fn):
         """Compile ``fn`` with numba (nopython, cached, no fastmath)."""
-        return _numba.njit(cache=True, nogil=True, fastmath=False)(fn)
+        return _numba.njit(**_OPTIONS)(fn)
+
+    def njit_inline(fn):
+        """Like :func:`njit`, and inlined into compiled callers at numba-IR level.
+
+        Used for the small helpers of the per-sample step: a real call passes
+        every array argument with an atomic reference-count increment and
+        decrement, which would cost more than the arithmetic itself.
+        """
+        return _numba.njit(inline="always", **_OPTIONS)(fn)
 
 except ImportError:  # pragma: no cover
     JIT_ENABLED = False
@@ -39,3 +59,5 @@ except ImportError:  # pragma: no cover
     def njit(fn):
         """numba is absent or disabled: run ``fn`` as plain Python."""
         return fn
+
+    njit_inline = njit

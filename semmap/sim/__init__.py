@@ -1,0 +1,1 @@
+"""Office-building simulator (provisional)."""

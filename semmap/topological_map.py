@@ -1,0 +1,652 @@
+"""SEMMAP: the incremental topological map with object memory (SPEC §2).
+
+Each node ``j`` of the graph holds a center ``c_j`` (a position), an accumulator
+``phi_j`` of the object certainties seen near it, clipped at the summation
+limit ``s_t``, and an object vector ``o_j = log_{1+s_t}(1 + phi_j)`` in [0, 1].
+For every sample ``(p, r)``:
+
+1. activation ``a_j = 1 / (1 + d_j)``, ``d_j = ||p - c_j||^2`` (``distance="euclidean"``
+   uses the plain distance printed in the paper);
+2. winner ``s = argmax_j a_j`` (the lowest index among equal activations);
+3. if ``a_s < a_t`` and the map has fewer than ``n_max`` nodes: a new node ``eta``
+   with ``c = p, phi = r``, an edge ``eta-u``, emit ``o_u``, ``u := eta``;
+4. else: ``phi_s := min(phi_s + r, s_t)``, ``o_s`` from ``phi_s``,
+   ``c_s := c_s + e (p - c_s)``; if ``s != u``: edge ``s-u``, emit ``o_u``, ``u := s``.
+
+Here ``u`` is the node of the previous sample; "emit" hands a copy of the object
+vector of the place just left to the place clustering (:mod:`semmap.place_clustering`).
+
+Implementation notes (why it looks like this):
+
+* all state lives in preallocated numpy arrays that grow by doubling, and one
+  step is the plain function :func:`semmap_step` that numba compiles; without
+  numba the same function runs as Python with identical results;
+* edges are stored once (``i < j``) with per-node linked lists, so the
+  "never duplicated" check costs the degree of a node, not the edge count;
+* the winner search uses a uniform hash grid over node centers once a map is
+  large. It returns exactly the argmax of step 2: it only stops widening its
+  search when every node not yet looked at is provably farther than any node
+  whose activation could tie with the best one (see :func:`_winner`).
+"""
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+
+from ._jit import njit, njit_inline
+from .config import validate_semmap_params
+from .exceptions import InputError
+from .validation import as_certainties, as_certainty_matrix, as_position, as_positions
+
+__all__ = ["TopologicalMap", "semmap_step", "semmap_run"]
+
+# Layout of the int64 state vector.
+S_NODES, S_EDGES, S_CURRENT, S_GRID_OK, S_SLOTS, S_MINX, S_MAXX, S_MINY, S_MAXY = range(9)
+_STATE_LEN = 9
+# Layout of the float64 parameter vector.
+P_AT, P_E, P_ST, P_LOG_ST, P_EUCLID, P_NMAX, P_CELL, P_LINEAR_MAX = range(8)
+_PARAM_LEN = 8
+
+NO_NODE = -1
+_EMPTY_SLOT = -2
+#: Below this node count the winner is found by a plain scan (faster than the grid).
+LINEAR_SEARCH_MAX_NODES = 48
+#: Cells farther than this (in cell units) from the origin disable the grid for good.
+_GRID_LIMIT = 2.0 ** 50
+
+
+# --------------------------------------------------------------------------- grid
+@njit_inline
+def _slot_of(ix, iy, slot_key, slot_head, state, create):
+    """Hash-table slot of grid cell (ix, iy); -1 if absent and not ``create``.
+
+    The hash keeps only low bits, which wrap-around int64 (numba) and Python's
+    unbounded ints agree on, so both paths build the same table.
+    """
+    mask = slot_head.shape[0] - 1
+    i = ((ix * 73856093) ^ (iy * 19349663)) & mask
+    while True:
+        if slot_head[i] == _EMPTY_SLOT:
+            if not create:
+                return -1
+            slot_key[i, 0] = ix
+            slot_key[i, 1] = iy
+            slot_head[i] = NO_NODE
+            state[S_SLOTS] += 1
+            return i
+        if slot_key[i, 0] == ix and slot_key[i, 1] == iy:
+            return i
+        i = (i + 1) & mask
+
+
+@njit_inline
+def _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, h):
+    """Put node j in the cell of its center (or disable the grid if it is too far out)."""
+    fx = centers[j, 0] / h
+    fy = centers[j, 1] / h
+    if not (abs(fx) < _GRID_LIMIT and abs(fy) < _GRID_LIMIT):
+        state[S_GRID_OK] = 0
+        node_slot[j] = -1
+        return
+    ix = math.floor(fx)
+    iy = math.floor(fy)
+    slot = _slot_of(ix, iy, slot_key, slot_head, state, True)
+    cell_next[j] = slot_head[slot]
+    slot_head[slot] = j
+    node_slot[j] = slot
+    # the bounding box of occupied cells only grows: a superset is all the search needs
+    state[S_MINX] = min(state[S_MINX], ix)
+    state[S_MAXX] = max(state[S_MAXX], ix)
+    state[S_MINY] = min(state[S_MINY], iy)
+    state[S_MAXY] = max(state[S_MAXY], iy)
+
+
+@njit_inline
+def _grid_move(j, centers, cell_next, node_slot, slot_key, slot_head, state, h):
+    """Re-file node j after its center moved, if it left its cell."""
+    if state[S_GRID_OK] == 0:
+        return
+    fx = centers[j, 0] / h
+    fy = centers[j, 1] / h
+    if abs(fx) < _GRID_LIMIT and abs(fy) < _GRID_LIMIT:
+        slot = node_slot[j]
+        if slot_key[slot, 0] == math.floor(fx) and slot_key[slot, 1] == math.floor(fy):
+            return
+    # unlink j from its old cell's list
+    slot = node_slot[j]
+    k = slot_head[slot]
+    if k == j:
+        slot_head[slot] = cell_next[j]
+    else:
+        while cell_next[k] != j:
+            k = cell_next[k]
+        cell_next[k] = cell_next[j]
+    _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, h)
+
+
+# --------------------------------------------------------------------- equations
+@njit_inline
+def _activation(px, py, centers, j, euclidean):
+    """SPEC §2 step 1: a_j = 1 / (1 + d_j)."""
+    dx = px - centers[j, 0]
+    dy = py - centers[j, 1]
+    d = dx * dx + dy * dy
+    if euclidean:
+        d = math.sqrt(d)
+    return 1.0 / (1.0 + d), d
+
+
+@njit_inline
+def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, state):
+    """SPEC §2 step 2: s = argmax_j a_j (lowest index on ties); returns (s, a_s).
+
+    With the grid, cells are visited ring by ring around p. After ring k every
+    unvisited node is at least ``bound`` away. Activation is a monotone function
+    of d, so a node can tie with the best only if its d is within a few ulps of
+    d_best; the search stops once ``bound`` exceeds d_best plus a generous margin
+    for those ties and for rounding, so the answer is the exact argmax.
+    """
+    euclidean = prm[P_EUCLID] != 0.0
+    best = -1.0
+    s = -1
+    use_grid = state[S_GRID_OK] != 0 and n_nodes > prm[P_LINEAR_MAX]
+    h = prm[P_CELL]
+    fx = 0.0
+    fy = 0.0
+    if use_grid:
+        fx = px / h
+        fy = py / h
+        use_grid = abs(fx) < _GRID_LIMIT and abs(fy) < _GRID_LIMIT
+    if use_grid:
+        cx = math.floor(fx)
+        cy = math.floor(fy)
+        max_k = max(max(abs(cx - state[S_MINX]), abs(cx - state[S_MAXX])),
+                    max(abs(cy - state[S_MINY]), abs(cy - state[S_MAXY])))
+        slack = 1e-9 * (1.0 + abs(px) + abs(py))
+        d_best = 0.0
+        k = 0
+        while True:
+            for ring_i in range(8 * k if k > 0 else 1):
+                if k == 0:
+                    ix = cx
+                    iy = cy
+                elif ring_i < 2 * k + 1:          # bottom row
+                    ix = cx - k + ring_i
+                    iy = cy - k
+                elif ring_i < 4 * k + 2:          # top row
+                    ix = cx - k + (ring_i - (2 * k + 1))
+                    iy = cy + k
+                elif ring_i < 6 * k + 1:          # left column, without corners
+                    ix = cx - k
+                    iy = cy - k + 1 + (ring_i - (4 * k + 2))
+                else:                              # right column, without corners
+                    ix = cx + k
+                    iy = cy - k + 1 + (ring_i - (6 * k + 1))
+                if ix < state[S_MINX] or ix > state[S_MAXX] or iy < state[S_MINY] or iy > state[S_MAXY]:
+                    continue
+                slot = _slot_of(ix, iy, slot_key, slot_head, state, False)
+                if slot < 0:
+                    continue
+                j = slot_head[slot]
+                while j != NO_NODE:
+                    a, d = _activation(px, py, centers, j, euclidean)
+                    if a > best or (a == best and j < s):
+                        best = a
+                        s = j
+                        d_best = d
+                    j = cell_next[j]
+            if k >= max_k:
+                return s, best
+            if s >= 0:
+                bound = min(min(px - (cx - k) * h, (cx + k + 1) * h - px),
+                            min(py - (cy - k) * h, (cy + k + 1) * h - py)) - slack
+                if bound > 0.0:
+                    if not euclidean:
+                        bound = bound * bound
+                    if bound > d_best + 1e-9 * (1.0 + d_best):
+                        return s, best
+            k += 1
+            if (2 * k + 1) * (2 * k + 1) > n_nodes:
+                break  # the grid would cost more than a scan from here on
+        best = -1.0
+        s = -1
+    for j in range(n_nodes):
+        a, d = _activation(px, py, centers, j, euclidean)
+        if a > best:
+            best = a
+            s = j
+    return s, best
+
+
+@njit_inline
+def _has_edge(a, b, edges, links, head):
+    k = head[a]
+    while k != NO_NODE:
+        if edges[k, 0] == a:
+            if edges[k, 1] == b:
+                return True
+            k = links[k, 0]
+        else:
+            if edges[k, 0] == b:
+                return True
+            k = links[k, 1]
+    return False
+
+
+@njit_inline
+def _connect(a, b, edges, links, head, state):
+    """Add the undirected edge a-b unless it exists (never a self-loop)."""
+    if a == b or _has_edge(a, b, edges, links, head):
+        return
+    i = min(a, b)
+    j = max(a, b)
+    k = state[S_EDGES]
+    edges[k, 0] = i
+    edges[k, 1] = j
+    links[k, 0] = head[i]
+    links[k, 1] = head[j]
+    head[i] = k
+    head[j] = k
+    state[S_EDGES] = k + 1
+
+
+@njit_inline
+def _object_value(phi, log_st):
+    """o = log_{1+s_t}(1 + phi), ``log_st`` = log(1 + s_t)."""
+    return math.log(1.0 + phi) / log_st
+
+
+@njit_inline
+def _set_objects(j, acc, obj, log_st):
+    for i in range(acc.shape[1]):
+        obj[j, i] = _object_value(acc[j, i], log_st)
+
+
+@njit_inline
+def _new_node(p, r, arrays, prm):
+    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = arrays
+    j = state[S_NODES]
+    centers[j, 0] = p[0]
+    centers[j, 1] = p[1]
+    for i in range(r.shape[0]):
+        acc[j, i] = r[i]
+    _set_objects(j, acc, obj, prm[P_LOG_ST])
+    head[j] = NO_NODE
+    if state[S_GRID_OK] != 0:
+        _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, prm[P_CELL])
+    state[S_NODES] = j + 1
+    return j
+
+
+@njit_inline
+def semmap_step(p, r, arrays, prm, emit):
+    """Process one sample (SPEC §2). Returns 1 and fills ``emit`` with o_u on a
+    transition, else 0. The caller guarantees room for one node and one edge."""
+    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = arrays
+    n_nodes = state[S_NODES]
+    if n_nodes == 0:
+        state[S_CURRENT] = _new_node(p, r, arrays, prm)
+        return 0
+    u = state[S_CURRENT]
+    s, a_s = _winner(p[0], p[1], centers, n_nodes, prm, cell_next, slot_key, slot_head, state)
+    if a_s < prm[P_AT] and n_nodes < prm[P_NMAX]:
+        eta = _new_node(p, r, arrays, prm)
+        _connect(eta, u, edges, links, head, state)
+        for i in range(obj.shape[1]):
+            emit[i] = obj[u, i]
+        state[S_CURRENT] = eta
+        return 1
+    s_t = prm[P_ST]
+    log_st = prm[P_LOG_ST]
+    for i in range(acc.shape[1]):
+        v = acc[s, i] + r[i]
+        if v > s_t:
+            v = s_t
+        # o_si is a function of phi_si alone: recompute it only where phi_si changed
+        # (most certainties are 0), which spares most of the logarithms.
+        if v != acc[s, i]:
+            acc[s, i] = v
+            obj[s, i] = _object_value(v, log_st)
+    e = prm[P_E]
+    centers[s, 0] = centers[s, 0] + e * (p[0] - centers[s, 0])
+    centers[s, 1] = centers[s, 1] + e * (p[1] - centers[s, 1])
+    _grid_move(s, centers, cell_next, node_slot, slot_key, slot_head, state, prm[P_CELL])
+    if s != u:
+        _connect(s, u, edges, links, head, state)
+        for i in range(obj.shape[1]):
+            emit[i] = obj[u, i]
+        state[S_CURRENT] = s
+        return 1
+    return 0
+
+
+@njit_inline
+def has_room(arrays):
+    """True if the arrays can take one more node, one more edge and two grid cells."""
+    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = arrays
+    return (state[S_NODES] < centers.shape[0] and state[S_EDGES] < edges.shape[0]
+            and 2 * (state[S_SLOTS] + 2) <= slot_head.shape[0])
+
+
+@njit
+def semmap_run(P, R, start, arrays, prm, emits, n_emitted, emit):
+    """Feed samples ``start..`` of (P, R) until done or out of room; returns the
+    index of the first sample not processed. Emitted vectors are appended to
+    ``emits`` (one row per transition; ``n_emitted[0]`` counts them); ``emit``
+    is a scratch vector of length n."""
+    for t in range(start, P.shape[0]):
+        if not has_room(arrays):
+            return t
+        if semmap_step(P[t], R[t], arrays, prm, emit) == 1:
+            k = n_emitted[0]
+            for i in range(emit.shape[0]):
+                emits[k, i] = emit[i]
+            n_emitted[0] = k + 1
+    return P.shape[0]
+
+
+# ------------------------------------------------------------------ estimator
+def _reset_bbox(state: np.ndarray) -> None:
+    state[S_MINX] = state[S_MINY] = 2 ** 62
+    state[S_MAXX] = state[S_MAXY] = -(2 ** 62)
+
+
+def _grow_rows(a: np.ndarray, rows: int, fill=0) -> np.ndarray:
+    out = np.full((rows,) + a.shape[1:], fill, dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+class TopologicalMap:
+    """SEMMAP topological map with object memory (SPEC §2).
+
+    Parameters
+    ----------
+    a_t : float
+        Activation threshold in (0, 1]: a sample farther than ``sqrt(1/a_t - 1)``
+        from every node creates a new node.
+    e : float
+        Learning rate of the winner's center.
+    s_t : float
+        Summation limit of the object accumulators (an integer in the paper).
+    n_max : int, optional
+        Maximum node count (unbounded by default). At the limit the winner adapts.
+    distance : {"squared", "euclidean"}
+        ``d_j`` in the activation; squared reproduces the published maps.
+
+    Attributes
+    ----------
+    n_nodes : int
+    centers_ : ndarray (K, 2)
+    accumulators_ : ndarray (K, n)
+    objects_ : ndarray (K, n)
+    edges_ : ndarray (E, 2) of int, ``i < j``, in creation order
+    current_node_ : int, the node of the last sample (-1 before any)
+
+    Node ids are creation order and never change. Attribute reads return copies,
+    so they stay consistent while another thread keeps learning.
+
+    Examples
+    --------
+    >>> m = TopologicalMap(a_t=0.5, e=0.1, s_t=2)
+    >>> m.learn_one([0.0, 0.0], [1.0, 0.0]) is None      # first node
+    True
+    >>> m.learn_one([3.0, 0.0], [0.0, 1.0])              # far: new node, emits node 0
+    array([0.63092975, 0.        ])
+    >>> m.n_nodes, m.edges_.tolist()
+    (2, [[0, 1]])
+    """
+
+    def __init__(self, a_t, e, s_t, n_max=None, distance="squared"):
+        self.a_t = a_t
+        self.e = e
+        self.s_t = s_t
+        self.n_max = n_max
+        self.distance = distance
+
+    # -- state ---------------------------------------------------------------
+    def _params(self) -> np.ndarray:
+        p = validate_semmap_params(
+            {"a_t": self.a_t, "e": self.e, "s_t": self.s_t, "n_max": self.n_max, "distance": self.distance}
+        )
+        prm = np.zeros(_PARAM_LEN)
+        prm[P_AT] = p["a_t"]
+        prm[P_E] = p["e"]
+        prm[P_ST] = p["s_t"]
+        prm[P_LOG_ST] = math.log(1.0 + p["s_t"])
+        prm[P_EUCLID] = 1.0 if p["distance"] == "euclidean" else 0.0
+        prm[P_NMAX] = float(p["n_max"]) if p.get("n_max") is not None else 2.0 ** 62
+        # Node spacing is about the radius where a = a_t; cells of that size hold a few nodes.
+        radius = 1.0 / p["a_t"] - 1.0
+        if prm[P_EUCLID] == 0.0:
+            radius = math.sqrt(radius)
+        prm[P_CELL] = radius if radius > 1e-6 else 1e-6
+        prm[P_LINEAR_MAX] = LINEAR_SEARCH_MAX_NODES
+        return prm
+
+    def _allocate(self, n_objects: int, capacity: int = 64) -> None:
+        self._prm = self._params()
+        cap = max(int(capacity), 4)
+        if self._prm[P_NMAX] < cap:
+            cap = int(self._prm[P_NMAX])
+        cap = max(cap, 1)
+        self._arrays = (
+            np.zeros((cap, 2)),                      # centers
+            np.zeros((cap, n_objects)),              # accumulators phi
+            np.zeros((cap, n_objects)),              # objects o
+            np.zeros((2 * cap, 2), dtype=np.int64),  # edges
+            np.zeros((2 * cap, 2), dtype=np.int64),  # edge links (next edge of each endpoint)
+            np.full(cap, NO_NODE, dtype=np.int64),   # first edge of each node
+            np.full(cap, NO_NODE, dtype=np.int64),   # grid: next node in the same cell
+            np.full(cap, -1, dtype=np.int64),        # grid: slot of each node
+            np.zeros((4 * cap, 2), dtype=np.int64),  # grid: cell key of each slot
+            np.full(4 * cap, _EMPTY_SLOT, dtype=np.int64),  # grid: first node of each slot
+            np.zeros(_STATE_LEN, dtype=np.int64),
+        )
+        self._arrays[-1][S_CURRENT] = NO_NODE
+        self._arrays[-1][S_GRID_OK] = 1
+        _reset_bbox(self._arrays[-1])
+        self._n_objects = n_objects
+
+    def _ensure_room(self) -> None:
+        """Grow the arrays (doubling) so that one more step fits."""
+        centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = self._arrays
+        if state[S_NODES] >= centers.shape[0]:
+            cap = 2 * centers.shape[0]
+            centers, acc, obj = (_grow_rows(a, cap) for a in (centers, acc, obj))
+            head, cell_next = (_grow_rows(a, cap, NO_NODE) for a in (head, cell_next))
+            node_slot = _grow_rows(node_slot, cap, -1)
+        if state[S_EDGES] >= edges.shape[0]:
+            cap_e = 2 * edges.shape[0]
+            edges, links = (_grow_rows(a, cap_e) for a in (edges, links))
+        self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state)
+        if 2 * (state[S_SLOTS] + 2) > slot_head.shape[0]:
+            self._rebuild_grid(2 * slot_head.shape[0])
+
+    def _rebuild_grid(self, n_slots: int) -> None:
+        """A fresh hash grid of ``n_slots`` (a power of two) from the node centers."""
+        centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = self._arrays
+        n_slots = 1 << max(int(n_slots) - 1, 1).bit_length()
+        slot_key = np.zeros((n_slots, 2), dtype=np.int64)
+        slot_head = np.full(n_slots, _EMPTY_SLOT, dtype=np.int64)
+        cell_next = np.full(centers.shape[0], NO_NODE, dtype=np.int64)
+        node_slot = np.full(centers.shape[0], -1, dtype=np.int64)
+        state[S_SLOTS] = 0
+        state[S_GRID_OK] = 1
+        _reset_bbox(state)
+        for j in range(int(state[S_NODES])):
+            _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, self._prm[P_CELL])
+            if state[S_GRID_OK] == 0:
+                break
+        self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state)
+
+    def _lock_obj(self):
+        lock = self.__dict__.get("_lock")
+        if lock is None:
+            lock = self.__dict__.setdefault("_lock", threading.RLock())
+        return lock
+
+    @property
+    def _state(self):
+        return self._arrays[-1] if hasattr(self, "_arrays") else None
+
+    @property
+    def n_nodes(self) -> int:
+        st = self._state
+        return 0 if st is None else int(st[S_NODES])
+
+    @property
+    def n_edges(self) -> int:
+        st = self._state
+        return 0 if st is None else int(st[S_EDGES])
+
+    @property
+    def n_objects(self) -> int | None:
+        """Dimension n of the object vectors (None before the first sample)."""
+        return getattr(self, "_n_objects", None)
+
+    def _view(self, index: int, count_at: int, cols: int | None = None) -> np.ndarray:
+        with self._lock_obj():
+            if not hasattr(self, "_arrays"):
+                return np.zeros((0, cols if cols is not None else 0))
+            k = int(self._arrays[-1][count_at])
+            return self._arrays[index][:k].copy()
+
+    @property
+    def centers_(self) -> np.ndarray:
+        return self._view(0, S_NODES, 2)
+
+    @property
+    def accumulators_(self) -> np.ndarray:
+        return self._view(1, S_NODES)
+
+    @property
+    def objects_(self) -> np.ndarray:
+        return self._view(2, S_NODES)
+
+    @property
+    def edges_(self) -> np.ndarray:
+        e = self._view(3, S_EDGES, 2)
+        return e.astype(np.int64, copy=False)
+
+    @property
+    def current_node_(self) -> int:
+        st = self._state
+        return NO_NODE if st is None else int(st[S_CURRENT])
+
+    # -- learning -------------------------------------------------------------
+    def _check_objects(self, r, matrix=False):
+        dim = self.n_objects
+        return as_certainty_matrix(r, dim) if matrix else as_certainties(r, dim)
+
+    def learn_one(self, position, objects):
+        """Process one sample; return a copy of the emitted object vector o_u on a
+        transition (the place just left), else None."""
+        p = as_position(position)
+        r = self._check_objects(objects)
+        with self._lock_obj():
+            if not hasattr(self, "_arrays"):
+                self._allocate(r.shape[0])
+            self._ensure_room()
+            emit = np.empty(r.shape[0])
+            if semmap_step(p, r, self._arrays, self._prm, emit) == 1:
+                return emit
+            return None
+
+    def learn_many(self, positions, objects) -> np.ndarray:
+        """Process samples in order (same result as ``learn_one`` on each);
+        return the emitted object vectors, one row per transition."""
+        P = as_positions(positions)
+        R = self._check_objects(objects, matrix=True)
+        if P.shape[0] != R.shape[0]:
+            raise InputError(f"positions and objects: {P.shape[0]} positions but {R.shape[0]} object rows")
+        with self._lock_obj():
+            if not hasattr(self, "_arrays"):
+                self._allocate(R.shape[1], capacity=64)
+            emits = np.empty((P.shape[0], R.shape[1]))
+            n_emitted = np.zeros(1, dtype=np.int64)
+            scratch = np.empty(R.shape[1])
+            t = 0
+            while t < P.shape[0]:
+                self._ensure_room()
+                t = semmap_run(P, R, t, self._arrays, self._prm, emits, n_emitted, scratch)
+            return emits[: n_emitted[0]].copy()
+
+    def nearest_node(self, position) -> int:
+        """The winner node for ``position`` (SPEC §2 step 2), without learning."""
+        p = as_position(position)
+        with self._lock_obj():
+            if self.n_nodes == 0:
+                from .exceptions import NotFittedError
+
+                raise NotFittedError("the map has no nodes yet")
+            centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = self._arrays
+            s, _ = _winner(p[0], p[1], centers, state[S_NODES], self._prm, cell_next, slot_key, slot_head, state)
+            return int(s)
+
+    # -- export / persistence ---------------------------------------------------
+    def to_networkx(self):
+        """The map as a :class:`networkx.Graph`: node attributes ``pos`` (x, y) and
+        ``objects`` (the object vector), in node-id order."""
+        import networkx as nx
+
+        with self._lock_obj():
+            centers, objects, edges = self.centers_, self.objects_, self.edges_
+        g = nx.Graph()
+        for j in range(centers.shape[0]):
+            g.add_node(j, pos=(float(centers[j, 0]), float(centers[j, 1])), objects=objects[j].copy())
+        g.add_edges_from((int(a), int(b)) for a, b in edges)
+        return g
+
+    def get_state(self) -> dict:
+        """Learned state as plain arrays (see :mod:`semmap.persistence`)."""
+        with self._lock_obj():
+            return {
+                "centers": self.centers_,
+                "accumulators": self.accumulators_,
+                "objects": self.objects_,
+                "edges": self.edges_,
+                "current": np.array([self.current_node_], dtype=np.int64),
+                "n_objects": np.array([-1 if self.n_objects is None else self.n_objects], dtype=np.int64),
+            }
+
+    def set_state(self, st: dict) -> "TopologicalMap":
+        """Restore state saved by :meth:`get_state` (rebuilding derived indexes)."""
+        n_obj = int(np.asarray(st["n_objects"])[0])
+        with self._lock_obj():
+            if n_obj < 0:
+                self.__dict__.pop("_arrays", None)
+                self.__dict__.pop("_n_objects", None)
+                return self
+            centers = np.asarray(st["centers"], dtype=np.float64)
+            k = centers.shape[0]
+            edges = np.asarray(st["edges"], dtype=np.int64).reshape(-1, 2)
+            self._allocate(n_obj, capacity=max(64, k + 1))
+            arr = self._arrays
+            while arr[3].shape[0] <= edges.shape[0]:
+                arr = arr[:3] + (_grow_rows(arr[3], 2 * arr[3].shape[0]), _grow_rows(arr[4], 2 * arr[4].shape[0])) + arr[5:]
+            self._arrays = arr
+            arr[0][:k] = centers
+            arr[1][:k] = st["accumulators"]
+            arr[2][:k] = st["objects"]
+            state = arr[-1]
+            state[S_NODES] = k
+            for a, b in edges:  # replay edge insertion to rebuild the per-node lists
+                _connect(int(a), int(b), arr[3], arr[4], arr[5], state)
+            state[S_CURRENT] = int(np.asarray(st["current"])[0])
+            self._rebuild_grid(max(4 * arr[0].shape[0], 4 * k))
+            return self
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d.pop("_lock", None)
+        return d
+
+    def __setstate__(self, d):
+        self.__dict__.update(d)
+
+    def __repr__(self) -> str:
+        return (f"TopologicalMap(a_t={self.a_t!r}, e={self.e!r}, s_t={self.s_t!r}, "
+                f"n_max={self.n_max!r}, distance={self.distance!r})")
