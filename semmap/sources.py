@@ -1137,7 +1137,7 @@ class ObjectVectorSource(Source):
                 bad = np.flatnonzero((array < 0.0) | (array > 1.0))
                 if bad.size:
                     raise InputError(
-                        f"{self.path}, {lines[bad[0]]}: column '{name}' value {array[bad[0]]!r} "
+                        f"{self.path}, {lines[bad[0]]}: column '{name}' value {float(array[bad[0]])!r} "
                         f"is outside [0, 1] (object certainties)"
                     )
             return array
