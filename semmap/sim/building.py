@@ -33,7 +33,7 @@ from ..exceptions import InputError
 from .catalogue import CORRIDOR, DEFAULT_CATEGORIES, DEFAULT_OBJECTS, PlaceCategory, check_object_names
 from .geometry import rect_contains, walls_from_rooms
 
-__all__ = ["Room", "Door", "Building", "LAYOUTS", "make_building", "default_buildings"]
+__all__ = ["Room", "Door", "Building", "LAYOUTS", "make_building", "default_buildings", "as_rng"]
 
 #: Layout names understood by :func:`make_building`.
 LAYOUTS = ("linear", "L", "loop")
@@ -452,12 +452,18 @@ def _place_objects(rooms, categories, object_names, rng):
     return np.array(positions, dtype=np.float64).reshape(-1, 2), np.array(classes, dtype=np.int64)
 
 
-def _as_rng(seed) -> np.random.Generator:
+def as_rng(seed) -> np.random.Generator:
+    """A numpy Generator from a non-negative int, a tuple of them, or a Generator.
+
+    >>> float(as_rng((3, 1)).random()) == float(as_rng((3, 1)).random())
+    True
+    """
     if isinstance(seed, np.random.Generator):
         return seed
-    if isinstance(seed, (bool, float)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed: expected a non-negative integer or a numpy Generator, got {seed!r}")
-    return np.random.default_rng(int(seed))
+    parts = seed if isinstance(seed, (tuple, list)) else (seed,)
+    if not parts or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0 for v in parts):
+        raise InputError(f"seed: expected a non-negative integer (or a tuple of them) or a numpy Generator, got {seed!r}")
+    return np.random.default_rng([int(v) for v in parts] if len(parts) > 1 else int(parts[0]))
 
 
 def make_building(
@@ -504,7 +510,7 @@ def make_building(
     >>> bool(np.array_equal(a.walls, b.walls)), len(a.rooms) > 8
     (True, True)
     """
-    rng = _as_rng(seed)
+    rng = as_rng(seed)
     if layout not in _LAYOUT_BUILDERS:
         raise InputError(f"layout: expected one of {list(LAYOUTS)}, got {layout!r}")
     categories = DEFAULT_CATEGORIES if categories is None else categories
@@ -557,7 +563,10 @@ def make_building(
             if shared is not None:
                 doors.append(Door(*shared, rooms=(i, j)))
     positions, classes = _place_objects(rooms, categories, object_names, rng)
-    seed_label = seed if not isinstance(seed, np.random.Generator) else "rng"
+    if isinstance(seed, np.random.Generator):
+        seed_label = "rng"
+    else:
+        seed_label = "-".join(str(int(v)) for v in (seed if isinstance(seed, (tuple, list)) else (seed,)))
     return Building(
         rooms, doors, positions, classes, object_names, tuple(categories),
         spine=np.array(spine), spine_closed=closed,

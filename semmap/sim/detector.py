@@ -15,11 +15,15 @@ its door before it enters: the transition effect of the real data.
 
 >>> from semmap.sim.building import Building, Room, Door
 >>> rooms = [Room("hall", "corridor", 0, 0, 10, 2), Room("k", "kitchen", 0, 2, 10, 6)]
->>> b = Building(rooms, [Door(4.0, 2.0, 6.0, 2.0, (0, 1))], [[5.0, 4.0], [1.0, 4.0]], [0, 1],
+>>> objects = [[4.5, 2.5], [6.3, 4.5]]       # a stove behind the door, a toaster behind the wall
+>>> b = Building(rooms, [Door(4.0, 2.0, 5.0, 2.0, (0, 1))], objects, [0, 1],
 ...              ("stove", "toaster"), ("corridor", "kitchen"))
->>> exact = DetectorModel(detect_probability=1.0, false_positive_rate=0.0, certainty_noise=0.0)
->>> seen = detect(b, [[5.0, 1.0]], [np.pi / 2], np.random.default_rng(0), exact)
->>> bool(seen[0, 0] > 0), float(seen[0, 1])   # the stove through the door; the toaster is behind the wall
+>>> robot_at, looking_north = [[4.5, 0.2]], [np.pi / 2]   # both objects are in the field of view
+>>> visible_objects(b, robot_at, looking_north)[1].tolist()
+[0]
+>>> exact = DetectorModel(near_m=3.0, detect_probability=1.0, false_positive_rate=0.0, certainty_noise=0.0)
+>>> seen = detect(b, robot_at, looking_north, np.random.default_rng(0), exact)
+>>> bool(seen[0, 0] > 0), float(seen[0, 1])
 (True, 0.0)
 """
 from __future__ import annotations
@@ -45,12 +49,16 @@ class DetectorModel:
     ----------
     range_m : float
         Objects farther than this (metres) are never seen.
+    near_m : float
+        Up to this distance (metres) distance does not degrade recognition;
+        beyond it, detection probability and certainty fall linearly to 0 at
+        ``range_m``.
     fov_deg : float
         Full horizontal field of view, degrees.
     detect_probability : float
-        Chance of reporting a visible object seen head-on at zero distance;
-        it falls linearly to 0 at the range and quadratically at the edge of
-        the field of view.
+        Chance of reporting a visible object seen head-on within ``near_m``;
+        it falls linearly with distance beyond ``near_m`` and quadratically
+        with the angle off the optical axis, to 0 at the edge of the field of view.
     threshold : float
         Certainties below it are reported as 0.
     certainty_noise : float
@@ -65,6 +73,7 @@ class DetectorModel:
     """
 
     range_m: float = 5.0
+    near_m: float = 1.5
     fov_deg: float = 60.0
     detect_probability: float = 0.5
     threshold: float = 0.2
@@ -75,7 +84,7 @@ class DetectorModel:
 
     def __post_init__(self):
         checks = {
-            "range_m": (0, None), "fov_deg": (0, 360), "detect_probability": (0, 1),
+            "range_m": (0, None), "near_m": (0, None), "fov_deg": (0, 360), "detect_probability": (0, 1),
             "threshold": (0, 1), "certainty_noise": (0, None), "false_positive_rate": (0, 1),
             "default_salience": (0, 1),
         }
@@ -87,6 +96,8 @@ class DetectorModel:
                 raise InputError(f"detector model: {name} must be in [{lo}, {hi if hi is not None else 'inf'}], got {v!r}")
         if self.range_m == 0 or self.fov_deg == 0:
             raise InputError("detector model: range_m and fov_deg must be > 0")
+        if self.near_m >= self.range_m:
+            raise InputError(f"detector model: near_m ({self.near_m}) must be below range_m ({self.range_m})")
         for k, v in self.salience.items():
             if not (isinstance(v, (int, float)) and 0 <= v <= 1):
                 raise InputError(f"detector model: salience of {k!r} must be in [0, 1], got {v!r}")
@@ -164,8 +175,9 @@ def detect(building: Building, positions, headings, rng: np.random.Generator,
     pos, _ = _pose_arrays(building, positions, headings)
     n_samples, n_classes = pos.shape[0], building.n_objects
     samples, objects, dist, off = visible_objects(building, positions, headings, model)
-    quality = (1.0 - dist / model.range_m) * (1.0 - (off / (np.deg2rad(model.fov_deg) / 2)) ** 2)
-    quality = np.clip(quality, 0.0, 1.0)
+    by_distance = np.clip((model.range_m - dist) / (model.range_m - model.near_m), 0.0, 1.0)
+    by_angle = 1.0 - (off / (np.deg2rad(model.fov_deg) / 2)) ** 2
+    quality = np.clip(by_distance * by_angle, 0.0, 1.0)
     salience = np.array([model.salience.get(name, model.default_salience) for name in building.object_names])
     classes = building.object_classes[objects]
     # Draw all random numbers for every visible pair, used or not, so that the
