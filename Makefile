@@ -1,0 +1,29 @@
+# Two commands for a newcomer:  `make demo`  and  `make test`.
+# Each creates the virtual environment .venv (and installs semmap into it) if missing.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN     = $(VENV)/bin
+STAMP   = $(VENV)/.semmap-installed
+
+.PHONY: demo test bench reproduce clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/semmap demo
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench.py
+
+reproduce: $(STAMP)
+	$(BIN)/semmap reproduce all --out out/reproduce
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

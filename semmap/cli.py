@@ -1,0 +1,195 @@
+"""The ``semmap`` command line.
+
+    semmap demo                      the full pipeline on simulated buildings
+    semmap reproduce [EXPERIMENT]    the published evaluation on COLD-semCTG
+    semmap search                    Latin Hypercube parameter search
+    semmap map                       a semantic map from your robot's recordings
+    semmap data download cold        fetch the COLD-semCTG files into the user cache
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from ._version import __version__
+from .exceptions import InputError
+
+EXPERIMENTS = ("topology", "comparison", "all-data", "over-time")
+
+
+def _add_config(p: argparse.ArgumentParser, default: str | None = "A") -> None:
+    p.add_argument("--config", default=default, metavar="A|B|FILE",
+                   help="parameter configuration: A, B (SPEC §6) or a JSON file" +
+                        (f" (default: {default})" if default else ""))
+
+
+def _print(text: str = "") -> None:
+    print(text, flush=True)
+
+
+# ----------------------------------------------------------------------- reproduce
+def cmd_reproduce(args) -> int:
+    from . import experiments as ex
+    from . import report
+    from .config import get_config
+    from .datasets import cold_data_dir, load_cold
+
+    wanted = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
+    if args.repetitions < 1:
+        raise InputError("--repetitions: must be at least 1")
+    cfg = get_config(args.config or "A")
+    cmp_cfg = get_config(args.config or "B")
+    data_dir = cold_data_dir(args.data)
+    sequences = {s.name: s for s in load_cold(data_dir)}
+    cache = ex.MapCache(sequences)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = {"semmap_version": __version__, "seed": args.seed, "config": cfg.to_dict(),
+               "data": {"checksums": ex.data_checksums(data_dir)}}
+    figures = {}
+    t0 = time.perf_counter()
+    if "topology" in wanted:
+        results["topology"] = ex.topology(cache, cfg)
+        _print("Topology (SEMMAP, %s)" % cfg.name)
+        _print(report.topology_table(results["topology"]))
+        _print()
+    if "comparison" in wanted:
+        results["comparison_config"] = cmp_cfg.to_dict()
+        results["comparison"] = ex.comparison(cache, cmp_cfg)
+        _print(f"Comparison with Constante et al. 2013 (config {cmp_cfg.name})")
+        _print(report.comparison_table(results["comparison"]))
+        _print()
+    if "all-data" in wanted:
+        from tqdm import tqdm
+
+        with tqdm(total=args.repetitions * len(ex.ALL_DATA_CONDITIONS), desc="all-data", unit="run",
+                  disable=None, file=sys.stderr) as bar:
+            results["all_data"] = ex.all_data(cache, cfg, args.repetitions, args.seed, progress=bar)
+        _print(f"All data (config {cfg.name}, {args.repetitions} repetitions)")
+        _print(report.all_data_table(results["all_data"]))
+        if results["all_data"]["tests"]:
+            _print(report.tests_table(results["all_data"]))
+        _print()
+    if "over-time" in wanted:
+        results["over_time"] = ex.over_time(cache, cfg, args.seed)
+        _print(f"Over time (config {cfg.name})")
+        _print(report.over_time_table(results["over_time"]))
+        _print()
+    if not args.no_figures:
+        figures = _reproduce_figures(out, results, cache, cfg, args.seed)
+    (out / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True))
+    report.write(out, report.markdown(results, figures))
+    _print(f"wrote {out / 'results.json'} and {out / 'report.md'} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
+    from . import experiments as ex
+    from . import plot
+
+    figures = {}
+    name = "freiburg_2_cloudy_1"
+    seq = cache.sequences[name]
+    built = cache.get(name, cfg.semmap)
+    if "topology" in results:
+        fig = plot.plot_topological_map(built.centers, built.edges, trajectory=seq.positions,
+                                        title=f"SEMMAP topological map, {name}")
+        fig.savefig(out / "topological_map.png", dpi=120)
+        figures["topological_map"] = "topological_map.png"
+    if "all_data" in results:
+        # the model of the first Both/Freiburg repetition, trained as in all_data_run
+        train, test = ex.ALL_DATA_CONDITIONS[0]
+        som = ex.train_condition(cache, cfg, 0, 0, seed)
+        found = som.predict(built.node_objects)
+        fig = plot.plot_semantic_map(built.centers, built.edges, found, true=seq.node_categories,
+                                     trajectory=seq.positions,
+                                     title=f"Semantic map of {name} (trained on {train}, repetition 1)")
+        fig.savefig(out / "semantic_map.png", dpi=120)
+        figures["semantic_map"] = "semantic_map.png"
+    if "over_time" in results:
+        rows = results["over_time"]["sequences"]
+        fig = plot.plot_over_time([r["name"] for r in rows], [r["ce_after_own"] for r in rows],
+                                  [r["ce_after_all"] for r in rows], [r["accuracy_after_own"] for r in rows],
+                                  [r["accuracy_after_all"] for r in rows])
+        fig.savefig(out / "over_time.png", dpi=120)
+        figures["over_time"] = "over_time.png"
+    return figures
+
+
+# -------------------------------------------------------------------------- search
+def cmd_search(args) -> int:
+    from .search import run_search
+
+    return run_search(args)
+
+
+# ---------------------------------------------------------------------------- data
+def cmd_data(args) -> int:
+    from .datasets import download_cold
+
+    path = download_cold(dest=args.dest, base_url=args.url, progress=not args.quiet)
+    _print(f"COLD-semCTG is in {path}")
+    return 0
+
+
+# ---------------------------------------------------------------------------- main
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="semmap", description="Incremental semantic mapping with unsupervised on-line learning "
+                                   "(SEMMAP + OLARFDSSOM).")
+    parser.add_argument("--version", action="version", version=f"semmap {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (SPEC §7)")
+    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all",))
+    p.add_argument("--data", metavar="DIR", help="COLD-semCTG folder (default: $SEMMAP_DATA, then the user cache)")
+    p.add_argument("--repetitions", type=int, default=30, help="repetitions of the all-data experiment (default 30)")
+    p.add_argument("--seed", type=int, default=0)
+    _add_config(p, default=None)
+    p.epilog = "Without --config: A for topology, all-data and over-time, B for the comparison (as published)."
+    p.add_argument("--out", default="out/reproduce", metavar="DIR", help="output folder (default out/reproduce)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
+    p.add_argument("--samples", type=int, default=100)
+    p.add_argument("--repetitions", type=int, default=5)
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster at ADDRESS")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--data", metavar="DIR")
+    p.add_argument("--out", default="out/search", metavar="DIR")
+    p.set_defaults(func=cmd_search)
+
+    p = sub.add_parser("data", help="manage datasets")
+    dsub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    d = dsub.add_parser("download", help="download a dataset into the user cache, verifying SHA-256")
+    d.add_argument("dataset", choices=["cold"])
+    d.add_argument("--dest", metavar="DIR", help="target folder (default: $SEMMAP_DATA, then the user cache)")
+    d.add_argument("--url", help="base URL of the dataset folder (default: the authors' repository, pinned)")
+    d.add_argument("--quiet", action="store_true")
+    d.set_defaults(func=cmd_data)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"semmap: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("semmap: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,260 @@
+"""The published evaluation on COLD-semCTG (SPEC §7), as reusable functions.
+
+* :func:`topology` -- the 18 maps: nodes, edges, edge-length outliers;
+* :func:`comparison` -- config B, train on sequence 1 then 2, score sequence 2
+  (the protocol of Constante et al. 2013);
+* :func:`all_data` -- config A, 6 train/test conditions x R repetitions, each
+  repetition shuffling the training order; mean (std) of CE, accuracy and
+  cluster count, and a test of Both/X against X/X;
+* :func:`over_time` -- one shuffled order of all 18 sequences; each sequence
+  scored right after its own training and again after all (no forgetting).
+
+No wasted work: a SEMMAP map depends only on (sequence, a_t, e, s_t), so
+:class:`MapCache` builds each map once per process and keeps the object vectors
+it emitted; a repetition only replays those vectors into a fresh OLARFDSSOM,
+which is exactly what streaming the sequence through :class:`SemanticMapper`
+would do (tested in ``tests/test_experiments.py``).
+
+Every repetition draws its order from its own ``numpy.random.SeedSequence``
+spawned from (seed, condition, repetition), so results do not depend on how
+many workers run them or in which order.
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from typing import Iterable, Sequence as Seq
+
+import numpy as np
+
+from .config import Config, get_config
+from .datasets import Sequence, sequence_names
+from .metrics import accuracy, clustering_error, n_clusters, topology_stats
+from .place_clustering import OLARFDSSOM
+from .topological_map import TopologicalMap
+
+__all__ = [
+    "BuiltMap", "MapCache", "score", "train_condition", "all_data_run", "topology", "comparison", "all_data", "over_time",
+    "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE",
+]
+
+#: (train sub-datasets, test sub-dataset) of the all-data experiment, in report order.
+ALL_DATA_CONDITIONS = (
+    ("Both", "Freiburg"), ("Freiburg", "Freiburg"), ("Saarbrucken", "Freiburg"),
+    ("Both", "Saarbrucken"), ("Saarbrucken", "Saarbrucken"), ("Freiburg", "Saarbrucken"),
+)
+#: The comparison pairs (cloudy run 1 of each path).
+COMPARISON_PAIRS = {
+    "Freiburg1/Freiburg2": ("freiburg_1_cloudy_1", "freiburg_2_cloudy_1"),
+    "Freiburg1/Saarbrucken1": ("freiburg_1_cloudy_1", "saarbrucken_1_cloudy_1"),
+    "Freiburg1/Saarbrucken2": ("freiburg_1_cloudy_1", "saarbrucken_2_cloudy_1"),
+}
+#: Accuracies published by Constante et al. (2013): SPMK, SPACT, both.
+PUBLISHED_COMPARISON = {
+    "Freiburg1/Freiburg2": {"SPMK": 0.7810, "SPACT": 0.6204, "SPMK+SPACT": 0.8267},
+    "Freiburg1/Saarbrucken1": {"SPMK": 0.5019, "SPACT": 0.5765, "SPMK+SPACT": 0.6127},
+    "Freiburg1/Saarbrucken2": {"SPMK": 0.5320, "SPACT": 0.5620, "SPMK+SPACT": 0.6089},
+}
+#: "Similar" in the over-time experiment: the end score is at most this much lower.
+SIMILAR_TOLERANCE = 0.05
+
+
+@dataclass(frozen=True)
+class BuiltMap:
+    """A SEMMAP map of one sequence and the object vectors it emitted, in order."""
+
+    name: str
+    emitted: np.ndarray        # (transitions, n)
+    node_objects: np.ndarray   # (K, n) final object vectors: what gets categorized
+    centers: np.ndarray        # (K, 2)
+    edges: np.ndarray          # (E, 2)
+
+
+class MapCache:
+    """Builds each (sequence, a_t, e, s_t) map once and keeps it.
+
+    >>> cache = MapCache({})
+    >>> len(cache)
+    0
+    """
+
+    def __init__(self, sequences: dict[str, Sequence]):
+        self.sequences = sequences
+        self._maps: dict[tuple, BuiltMap] = {}
+
+    def __len__(self) -> int:
+        return len(self._maps)
+
+    def get(self, name: str, semmap_params: dict) -> BuiltMap:
+        key = (name, semmap_params["a_t"], semmap_params["e"], semmap_params["s_t"],
+               semmap_params.get("n_max"), semmap_params.get("distance", "squared"))
+        built = self._maps.get(key)
+        if built is None:
+            seq = self.sequences[name]
+            m = TopologicalMap(**semmap_params)
+            emitted = m.learn_many(seq.positions, seq.objects)
+            built = BuiltMap(name, emitted, m.objects_, m.centers_, m.edges_)
+            self._maps[key] = built
+        return built
+
+
+def _train(cache: MapCache, cfg: Config, order: Iterable[str]) -> OLARFDSSOM:
+    som = OLARFDSSOM.from_config(cfg.olarfdssom)
+    for name in order:
+        emitted = cache.get(name, cfg.semmap).emitted
+        if emitted.shape[0]:
+            som.partial_fit(emitted)
+    return som
+
+
+def score(som: OLARFDSSOM, cache: MapCache, cfg: Config, names: Seq[str], threshold: float = 0.5) -> dict:
+    """Categorize every node of ``names`` with ``som`` and score them together."""
+    X = np.concatenate([cache.get(n, cfg.semmap).node_objects for n in names])
+    true = np.concatenate([cache.sequences[n].node_categories for n in names])
+    pred = som.predict(X)
+    relevances = dict(zip(som.cluster_ids_.tolist(), som.relevances_))
+    return {
+        "accuracy": float(accuracy(true, pred)),
+        "ce": float(clustering_error(true, pred, relevances=relevances, threshold=threshold)),
+        "clusters": int(n_clusters(pred)),
+        "pred": pred,
+        "true": true,
+    }
+
+
+def _public(result: dict) -> dict:
+    return {k: v for k, v in result.items() if k not in ("pred", "true")}
+
+
+# ----------------------------------------------------------------------- topology
+def topology(cache: MapCache, cfg: Config) -> dict:
+    """Nodes and edges of every map, edge-length outliers (SPEC §4)."""
+    per = {}
+    for name in cache.sequences:
+        built = cache.get(name, cfg.semmap)
+        stats = topology_stats(built.centers, built.edges)
+        per[name] = {"nodes": int(stats["n_nodes"]), "edges": int(stats["n_edges"]),
+                     "median_edge_length": float(stats["median_edge_length"]),
+                     "max_edge_length": float(stats["max_edge_length"]),
+                     "outlier_edges": int(stats["n_outlier_edges"])}
+    return {
+        "nodes": sum(v["nodes"] for v in per.values()),
+        "edges": sum(v["edges"] for v in per.values()),
+        "outlier_edges": sum(v["outlier_edges"] for v in per.values()),
+        "per_sequence": per,
+    }
+
+
+# ---------------------------------------------------------------------- comparison
+def comparison(cache: MapCache, cfg: Config) -> dict:
+    """Train on sequence 1 then sequence 2 (unlabelled), categorize sequence 2."""
+    out = {}
+    for key, (first, second) in COMPARISON_PAIRS.items():
+        som = _train(cache, cfg, [first, second])
+        res = _public(score(som, cache, cfg, [second]))
+        res["published"] = PUBLISHED_COMPARISON[key]
+        out[key] = res
+    return out
+
+
+# ------------------------------------------------------------------------ all data
+def _rep_rng(seed: int, *keys: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(seed), *map(int, keys)]))
+
+
+def train_condition(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int) -> OLARFDSSOM:
+    """The place model of one repetition of one all-data condition: the training
+    sequences in the repetition's own shuffled order."""
+    train, _ = ALL_DATA_CONDITIONS[condition]
+    train_names = list(sequence_names(train))
+    order = [train_names[i] for i in _rep_rng(seed, condition, repetition).permutation(len(train_names))]
+    return _train(cache, cfg, order)
+
+
+def all_data_run(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int) -> dict:
+    """One repetition of one all-data condition (pure function of its arguments)."""
+    som = train_condition(cache, cfg, condition, repetition, seed)
+    return _public(score(som, cache, cfg, list(sequence_names(ALL_DATA_CONDITIONS[condition][1]))))
+
+
+def _stat_tests(a: np.ndarray, b: np.ndarray) -> dict:
+    from scipy import stats
+
+    if np.all(a == a[0]) and np.all(b == b[0]):
+        return {"mannwhitney_p": 1.0 if a[0] == b[0] else 0.0, "welch_t_p": 1.0 if a[0] == b[0] else 0.0}
+    mw = stats.mannwhitneyu(a, b, alternative="two-sided")
+    tt = stats.ttest_ind(a, b, equal_var=False)
+    return {"mannwhitney_u": float(mw.statistic), "mannwhitney_p": float(mw.pvalue),
+            "welch_t": float(tt.statistic), "welch_t_p": float(tt.pvalue)}
+
+
+def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None) -> dict:
+    """The all-data experiment: every condition x ``repetitions`` (SPEC §7)."""
+    out = {}
+    raw = {}
+    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
+        runs = []
+        for r in range(repetitions):
+            runs.append(all_data_run(cache, cfg, ci, r, seed))
+            if progress is not None:
+                progress.update(1)
+        ce = np.array([x["ce"] for x in runs])
+        acc = np.array([x["accuracy"] for x in runs])
+        cl = np.array([x["clusters"] for x in runs], dtype=float)
+        train_cats = np.unique(np.concatenate([cache.sequences[n].node_categories for n in sequence_names(train)]))
+        key = f"{train}/{test}"
+        raw[key] = (ce, acc)
+        out[key] = {
+            "ce_mean": float(ce.mean()), "ce_std": float(ce.std(ddof=1)) if repetitions > 1 else 0.0,
+            "accuracy_mean": float(acc.mean()), "accuracy_std": float(acc.std(ddof=1)) if repetitions > 1 else 0.0,
+            "clusters_mean": float(cl.mean()), "clusters_std": float(cl.std(ddof=1)) if repetitions > 1 else 0.0,
+            "categories": int(train_cats.size), "repetitions": int(repetitions),
+        }
+    tests = {}
+    for site in ("Freiburg", "Saarbrucken"):
+        both, own = raw[f"Both/{site}"], raw[f"{site}/{site}"]
+        if repetitions > 1:
+            tests[f"Both/{site} vs {site}/{site}"] = {"ce": _stat_tests(both[0], own[0]),
+                                                       "accuracy": _stat_tests(both[1], own[1])}
+    out["tests"] = tests
+    return out
+
+
+# ----------------------------------------------------------------------- over time
+def over_time(cache: MapCache, cfg: Config, seed: int = 0) -> dict:
+    """Score each sequence right after its training and after all 18 (SPEC §7)."""
+    names = list(sequence_names("Both"))
+    order = [names[i] for i in _rep_rng(seed, 99).permutation(len(names))]
+    som = OLARFDSSOM.from_config(cfg.olarfdssom)
+    own = {}
+    for name in order:
+        emitted = cache.get(name, cfg.semmap).emitted
+        if emitted.shape[0]:
+            som.partial_fit(emitted)
+        own[name] = _public(score(som, cache, cfg, [name]))
+    rows = []
+    for name in order:
+        end = _public(score(som, cache, cfg, [name]))
+        rows.append({"name": name, "ce_after_own": own[name]["ce"], "ce_after_all": end["ce"],
+                     "accuracy_after_own": own[name]["accuracy"], "accuracy_after_all": end["accuracy"]})
+    n = len(rows)
+    share = lambda k: sum(r[f"{k}_after_all"] >= r[f"{k}_after_own"] - SIMILAR_TOLERANCE for r in rows) / n
+    better = lambda k: sum(r[f"{k}_after_all"] >= r[f"{k}_after_own"] for r in rows) / n
+    return {
+        "order": order, "sequences": rows, "similar_tolerance": SIMILAR_TOLERANCE,
+        "ce_similar_or_better": share("ce"), "accuracy_similar_or_better": share("accuracy"),
+        "ce_better_or_equal": better("ce"), "accuracy_better_or_equal": better("accuracy"),
+    }
+
+
+def data_checksums(data_dir) -> dict:
+    """SHA-256 of every data file used (for results.json)."""
+    from pathlib import Path
+
+    root = Path(data_dir)
+    out = {}
+    for sub in ("paths", "vertices"):
+        for f in sorted((root / sub).glob("*")):
+            out[f"{sub}/{f.name}"] = hashlib.sha256(f.read_bytes()).hexdigest()
+    return out
+

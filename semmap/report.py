@@ -1,0 +1,113 @@
+"""Terminal tables and the Markdown report of ``semmap reproduce`` (SPEC §7)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def _ms(mean: float, std: float, digits: int = 3) -> str:
+    return f"{mean:.{digits}f} ({std:.{digits}f})"
+
+
+def table(headers: list[str], rows: list[list]) -> str:
+    """A GitHub-flavoured Markdown table (also readable in a terminal)."""
+    cells = [[str(c) for c in r] for r in rows]
+    widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h) for i, h in enumerate(headers)]
+    line = lambda r: "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |"
+    return "\n".join([line(headers), "|" + "|".join("-" * (w + 2) for w in widths) + "|", *map(line, cells)])
+
+
+def topology_table(res: dict) -> str:
+    rows = [[n, v["nodes"], v["edges"], f"{v['max_edge_length']:.2f}", v["outlier_edges"]]
+            for n, v in res["per_sequence"].items()]
+    rows.append(["**total**", res["nodes"], res["edges"], "", res["outlier_edges"]])
+    return table(["sequence", "nodes", "edges", "longest edge (m)", "outlier edges"], rows)
+
+
+def comparison_table(res: dict) -> str:
+    rows = []
+    for k, v in res.items():
+        p = v["published"]
+        rows.append([k, f"{v['accuracy']:.4f}", f"{v['ce']:.4f}", v["clusters"],
+                     f"{p['SPMK']:.4f}", f"{p['SPACT']:.4f}", f"{p['SPMK+SPACT']:.4f}"])
+    return table(["train/test", "accuracy", "CE", "clusters", "SPMK", "SPACT", "SPMK+SPACT"], rows)
+
+
+def all_data_table(res: dict) -> str:
+    rows = []
+    for k, v in res.items():
+        if k == "tests":
+            continue
+        rows.append([k, _ms(v["ce_mean"], v["ce_std"]), _ms(v["accuracy_mean"], v["accuracy_std"]),
+                     _ms(v["clusters_mean"], v["clusters_std"], 2), v["categories"], v["repetitions"]])
+    return table(["train/test", "CE mean (std)", "accuracy mean (std)", "clusters mean (std)",
+                  "true categories (train)", "repetitions"], rows)
+
+
+def tests_table(res: dict) -> str:
+    rows = []
+    for k, v in res.get("tests", {}).items():
+        for metric in ("ce", "accuracy"):
+            t = v[metric]
+            rows.append([k, metric, f"{t['mannwhitney_p']:.4g}", f"{t['welch_t_p']:.4g}"])
+    return table(["comparison", "metric", "Mann-Whitney U p", "Welch t p"], rows)
+
+
+def over_time_table(res: dict) -> str:
+    rows = [[i + 1, r["name"], f"{r['ce_after_own']:.3f}", f"{r['ce_after_all']:.3f}",
+             f"{r['accuracy_after_own']:.3f}", f"{r['accuracy_after_all']:.3f}"]
+            for i, r in enumerate(res["sequences"])]
+    return table(["#", "sequence", "CE after own", "CE after all", "accuracy after own", "accuracy after all"], rows)
+
+
+def markdown(results: dict, figures: dict[str, str]) -> str:
+    """The report: a results section with tables, figures and tests."""
+    cfg = results["config"]
+    out = ["# semmap: reproduction of the published evaluation on COLD-semCTG", "",
+           f"semmap {results['semmap_version']}, configuration `{cfg['name']}` for the categorization "
+           f"experiments, seed {results['seed']}. Raw numbers: `results.json`.", ""]
+    if "topology" in results:
+        t = results["topology"]
+        out += ["## Topological maps", "",
+                f"SEMMAP (a_t={cfg['semmap']['a_t']}, e={cfg['semmap']['e']}) built {t['nodes']} nodes and "
+                f"{t['edges']} edges over the 18 sequences (published: 695 nodes, 710 edges). "
+                f"Edges longer than 3x the median edge length of their map: {t['outlier_edges']}.", "",
+                topology_table(t), ""]
+        if "topological_map" in figures:
+            out += [f"![Topological map]({figures['topological_map']})", "",
+                    "*Figure 1. Topological map of a Freiburg path-2 sequence over its trajectory.*", ""]
+    if "comparison" in results:
+        out += ["## Comparison with Constante et al. (2013)", "",
+                "Configuration B; trained on the first sequence then the second, without labels; the "
+                "nodes of the second are categorized and scored. Published accuracies of the "
+                "supervised baselines beside ours.", "", comparison_table(results["comparison"]), ""]
+    if "all_data" in results:
+        a = results["all_data"]
+        reps = next(v["repetitions"] for k, v in a.items() if k != "tests")
+        out += ["## All data", "",
+                f"{reps} repetitions per condition, each with its own shuffled training order; every node "
+                "of the test sub-dataset is categorized by the final model. CE is 1 - clustering error "
+                "(higher is better), relevance threshold 0.5.", "", all_data_table(a), "",
+                "Does training on both sites hurt the site's own categorization (Both/X against X/X)?", "",
+                tests_table(a), ""]
+        if "semantic_map" in figures:
+            out += [f"![Semantic map]({figures['semantic_map']})", "",
+                    "*Figure 2. Semantic map of a Freiburg path-2 sequence: node colour = found category, "
+                    "ring colour = true category.*", ""]
+    if "over_time" in results:
+        o = results["over_time"]
+        tol = o["similar_tolerance"]
+        out += ["## Over time", "",
+                "All 18 sequences in one shuffled order; each is scored right after its own training and "
+                "again after all of them.", "", over_time_table(o), "",
+                f"Similar (at most {tol} lower) or better at the end: CE {o['ce_similar_or_better']:.0%}, "
+                f"accuracy {o['accuracy_similar_or_better']:.0%} of the sequences "
+                f"(better or equal: CE {o['ce_better_or_equal']:.0%}, accuracy {o['accuracy_better_or_equal']:.0%}).", ""]
+        if "over_time" in figures:
+            out += [f"![Over time]({figures['over_time']})", "", "*Figure 3. CE and accuracy over time.*", ""]
+    return "\n".join(out)
+
+
+def write(out_dir: Path, text: str) -> Path:
+    path = Path(out_dir) / "report.md"
+    path.write_text(text)
+    return path
