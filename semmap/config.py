@@ -176,6 +176,8 @@ def _from_mapping(data: Mapping[str, Any], name: str) -> Config:
         data = dict(data["config"])
     base = data.pop("base", None)
     data.pop("name", None)
+    data.pop("search", None)  # provenance written by `semmap search`
+    data.pop("description", None)
     sem = dict(data.pop("semmap", {}) or {})
     som = dict(data.pop("olarfdssom", {}) or {})
     for key in list(data):

@@ -1,0 +1,203 @@
+"""Latin Hypercube parameter search scored by the all-data protocol (SPEC §6, §7).
+
+Each sample is a configuration drawn by :func:`lhs_configs` over the ranges of
+SPEC §6 (``e_n`` as a fraction of ``e_b``, ``s_t`` an integer); its score is the
+mean CE (1 - clustering error, higher is better) over the six all-data
+conditions, each repeated ``repetitions`` times. Samples run in local worker
+processes, or on a Dask distributed cluster (``--scheduler ADDRESS``; the
+workers must see the data folder). Every finished sample is appended at once to
+``OUT/samples.jsonl``, so an interrupted search resumes where it stopped; the
+sorted table goes to ``OUT/results.csv`` and the best configuration to
+``OUT/best.json``, a file ``--config`` accepts.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from .config import CONFIGS, LHS_RANGES, Config, get_config
+from .exceptions import InputError
+
+__all__ = ["lhs_configs", "score_config", "run_search", "PARAMETERS"]
+
+#: The sampled dimensions, in LHS column order.
+PARAMETERS = ("a_t", "lp", "beta", "maxcomp", "e_b", "e_n", "s", "c", "s_t")
+
+
+def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Config]:
+    """``n`` configurations from a Latin Hypercube over SPEC §6's ranges.
+
+    >>> cfgs = lhs_configs(3, seed=1)
+    >>> [0.8 <= c.olarfdssom["a_t"] <= 0.999 for c in cfgs]
+    [True, True, True]
+    >>> all(c.olarfdssom["e_n"] <= c.olarfdssom["e_b"] for c in cfgs)
+    True
+    """
+    from scipy.stats import qmc
+
+    if n < 1:
+        raise InputError(f"samples: expected at least 1, got {n}")
+    base = base or CONFIGS["A"]
+    u = qmc.LatinHypercube(d=len(PARAMETERS), seed=np.random.default_rng(seed)).random(n)
+    out = []
+    for i, row in enumerate(u):
+        v = dict(zip(PARAMETERS, row))
+        som = {}
+        for k in ("a_t", "lp", "beta", "maxcomp", "e_b", "s", "c"):
+            lo, hi = LHS_RANGES[k]
+            som[k] = float(lo + v[k] * (hi - lo))
+        lo_en = LHS_RANGES["e_n"][0]
+        som["e_n"] = float(lo_en + v["e_n"] * max(som["e_b"] - lo_en, 0.0))
+        lo, hi = LHS_RANGES["s_t"]
+        s_t = int(min(hi, math.floor(lo + v["s_t"] * (hi - lo + 1))))
+        out.append(base.replace({"s_t": s_t}, som, name=f"lhs-{seed}-{i}"))
+    return out
+
+
+_WORKER_CACHE: dict = {}
+
+
+def _cache_for(data_dir: str):
+    """One MapCache per process and data folder (maps are reused across samples)."""
+    from .datasets import load_cold
+    from .experiments import MapCache
+
+    cache = _WORKER_CACHE.get(data_dir)
+    if cache is None:
+        cache = MapCache({s.name: s for s in load_cold(data_dir)})
+        _WORKER_CACHE[data_dir] = cache
+    return cache
+
+
+def score_config(cfg: Config, repetitions: int, seed: int, data_dir: str) -> dict:
+    """All-data protocol for one configuration: mean CE and accuracy over conditions."""
+    from .experiments import all_data
+
+    res = all_data(_cache_for(str(data_dir)), cfg, repetitions, seed)
+    conds = {k: v for k, v in res.items() if k != "tests"}
+    return {
+        "score": float(np.mean([v["ce_mean"] for v in conds.values()])),
+        "accuracy": float(np.mean([v["accuracy_mean"] for v in conds.values()])),
+        "clusters": float(np.mean([v["clusters_mean"] for v in conds.values()])),
+        "conditions": {k: {"ce": v["ce_mean"], "accuracy": v["accuracy_mean"]} for k, v in conds.items()},
+    }
+
+
+def _score_sample(index: int, cfg_dict: dict, repetitions: int, seed: int, data_dir: str) -> dict:
+    cfg = get_config(cfg_dict)
+    res = score_config(cfg, repetitions, seed, data_dir)
+    return {"index": index, "config": cfg.to_dict(), **res}
+
+
+def _read_done(path: Path) -> dict[int, dict]:
+    done = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                rec = json.loads(line)
+                done[int(rec["index"])] = rec
+            except (ValueError, KeyError, TypeError):
+                continue  # a line cut by an interruption: that sample runs again
+    return done
+
+
+def _append(path: Path, rec: dict) -> None:
+    with open(path, "a") as fh:
+        fh.write(json.dumps(rec, sort_keys=True) + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _write_results(out: Path, records: list[dict]) -> tuple[Path, Path]:
+    records = sorted(records, key=lambda r: (-r["score"], -r["accuracy"], r["index"]))
+    cols = ["rank", "index", "score", "accuracy", "clusters", "s_t", *PARAMETERS[:-1]]
+    csv_path = out / "results.csv"
+    with open(csv_path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for rank, r in enumerate(records, 1):
+            som, sem = r["config"]["olarfdssom"], r["config"]["semmap"]
+            w.writerow([rank, r["index"], f"{r['score']:.6f}", f"{r['accuracy']:.6f}", f"{r['clusters']:.3f}",
+                        sem["s_t"], *(f"{som[k]:.9g}" for k in PARAMETERS[:-1])])
+    best = records[0]
+    best_path = out / "best.json"
+    best_path.write_text(json.dumps({**best["config"], "name": f"search-best-{best['index']}",
+                                     "search": {"sample": best["index"], "score": best["score"],
+                                                "accuracy": best["accuracy"]}}, indent=1))
+    return csv_path, best_path
+
+
+def run_search(args) -> int:
+    """``semmap search``: run (or resume) a search and write its results."""
+    from tqdm import tqdm
+
+    from .datasets import cold_data_dir
+    from .report import table
+
+    if args.repetitions < 1:
+        raise InputError("--repetitions: must be at least 1")
+    data_dir = str(cold_data_dir(args.data))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"samples": args.samples, "repetitions": args.repetitions, "seed": args.seed}
+    meta_path = out / "search.json"
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        if {k: old.get(k) for k in meta} != meta:
+            raise InputError(f"{out} holds a search with other settings {old}; use another --out")
+    meta_path.write_text(json.dumps(meta))
+    samples_path = out / "samples.jsonl"
+    done = _read_done(samples_path)
+    configs = lhs_configs(args.samples, args.seed)
+    todo = [i for i in range(len(configs)) if i not in done]
+    if done:
+        print(f"resuming: {len(done)} of {len(configs)} samples already done", file=sys.stderr)
+    jobs = [(i, configs[i].to_dict(), args.repetitions, args.seed, data_dir) for i in todo]
+    with tqdm(total=len(configs), initial=len(done), desc="search", unit="sample", disable=None,
+              file=sys.stderr) as bar:
+        for rec in _execute(jobs, args.workers, args.scheduler):
+            done[rec["index"]] = rec
+            _append(samples_path, rec)
+            bar.update(1)
+    records = [done[i] for i in sorted(done)]
+    csv_path, best_path = _write_results(out, records)
+    top = sorted(records, key=lambda r: (-r["score"], -r["accuracy"], r["index"]))[:10]
+    print(table(["rank", "sample", "CE (mean)", "accuracy (mean)", "clusters", "s_t", "a_t", "lp", "maxcomp"],
+                [[k + 1, r["index"], f"{r['score']:.4f}", f"{r['accuracy']:.4f}", f"{r['clusters']:.1f}",
+                  r["config"]["semmap"]["s_t"], f"{r['config']['olarfdssom']['a_t']:.4f}",
+                  f"{r['config']['olarfdssom']['lp']:.4f}", f"{r['config']['olarfdssom']['maxcomp']:.1f}"]
+                 for k, r in enumerate(top)]))
+    print(f"wrote {csv_path} and {best_path} (use it with --config {best_path})")
+    return 0
+
+
+def _execute(jobs, workers, scheduler):
+    """Yield finished sample records, in completion order."""
+    if not jobs:
+        return
+    if scheduler:
+        try:
+            from distributed import Client, as_completed as dask_completed
+        except ImportError:
+            raise InputError("--scheduler needs the distributed extra: pip install 'semmap[distributed]'") from None
+        with Client(scheduler) as client:
+            futures = [client.submit(_score_sample, *job, pure=False) for job in jobs]
+            for fut in dask_completed(futures):
+                yield fut.result()
+        return
+    workers = workers or os.cpu_count() or 1
+    if workers <= 1:
+        for job in jobs:
+            yield _score_sample(*job)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(_score_sample, *job) for job in jobs]
+        for fut in as_completed(futures):
+            yield fut.result()
