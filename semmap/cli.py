@@ -119,6 +119,17 @@ def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
     return figures
 
 
+# ---------------------------------------------------------------------------- demo
+def cmd_demo(args) -> int:
+    from .demo import run_demo
+
+    if args.buildings < 1:
+        raise InputError("--buildings: must be at least 1")
+    run_demo(seed=args.seed, buildings=args.buildings, out=args.out, config=args.config,
+             figures=not args.no_figures, echo=_print)
+    return 0
+
+
 # -------------------------------------------------------------------------- search
 def cmd_search(args) -> int:
     from .search import run_search
@@ -142,6 +153,14 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(SEMMAP + OLARFDSSOM).")
     parser.add_argument("--version", action="version", version=f"semmap {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("demo", help="the full pipeline over simulated buildings (no data needed)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--buildings", type=int, default=3)
+    p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
+    _add_config(p)
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (SPEC §7)")
     p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all",))
