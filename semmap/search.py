@@ -155,6 +155,10 @@ def run_search(args) -> int:
     meta_path.write_text(json.dumps(meta))
     samples_path = out / "samples.jsonl"
     done = _read_done(samples_path)
+    if samples_path.exists():  # drop a line cut by an interruption before appending
+        tmp = samples_path.with_suffix(".jsonl.tmp")
+        tmp.write_text("".join(json.dumps(done[i], sort_keys=True) + "\n" for i in sorted(done)))
+        os.replace(tmp, samples_path)
     configs = lhs_configs(args.samples, args.seed)
     todo = [i for i in range(len(configs)) if i not in done]
     if done:

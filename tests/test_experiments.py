@@ -1,0 +1,121 @@
+"""The published experiments (SPEC §7) on the real COLD data, and `semmap reproduce`."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from semmap import SemanticMapper, get_config
+from semmap import experiments as ex
+from semmap.cli import main
+from semmap.datasets import sequence_names
+
+
+@pytest.fixture(scope="module")
+def cache(cold_sequences):
+    return ex.MapCache({s.name: s for s in cold_sequences})
+
+
+def test_topology_matches_the_published_maps(cache):
+    res = ex.topology(cache, get_config("A"))
+    assert (res["nodes"], res["edges"]) == (695, 710)
+    assert len(res["per_sequence"]) == 18
+    for name, v in res["per_sequence"].items():
+        assert v["nodes"] == cache.sequences[name].node_categories.size
+
+
+def test_map_cache_builds_each_map_once(cache):
+    cfg = get_config("A")
+    a = cache.get("freiburg_1_cloudy_1", cfg.semmap)
+    n = len(cache)
+    assert cache.get("freiburg_1_cloudy_1", cfg.semmap) is a
+    assert len(cache) == n
+    b = cache.get("freiburg_1_cloudy_1", get_config("B").semmap)  # s_t differs: another map
+    assert b is not a and b.node_objects.shape == a.node_objects.shape
+
+
+def test_replaying_cached_transitions_equals_streaming_through_the_mapper(cache):
+    """The experiments' shortcut must be exactly the pipeline of SPEC §1."""
+    cfg = get_config("A")
+    condition, repetition, seed = 3, 1, 5  # Both/Saarbrucken
+    som = ex.train_condition(cache, cfg, condition, repetition, seed)
+    train_names = list(sequence_names("Both"))
+    order = [train_names[i] for i in ex._rep_rng(seed, condition, repetition).permutation(len(train_names))]
+    mapper = SemanticMapper(cfg)
+    for name in order:
+        seq = cache.sequences[name]
+        mapper.new_environment(name)
+        mapper.observe_many(seq.positions, seq.objects)
+    for key, value in som.get_state().items():
+        np.testing.assert_array_equal(mapper.model_.get_state()[key], value)
+    for name in order:
+        np.testing.assert_array_equal(mapper.categories(name), som.predict(cache.get(name, cfg.semmap).node_objects))
+
+
+def test_all_data_is_deterministic_and_plausible(cache):
+    cfg = get_config("A")
+    a = ex.all_data(cache, cfg, repetitions=3, seed=7)
+    b = ex.all_data(cache, cfg, repetitions=3, seed=7)
+    assert a == b
+    c = ex.all_data(cache, cfg, repetitions=3, seed=8)
+    assert c != a
+    for key in ("Both/Freiburg", "Freiburg/Freiburg", "Saarbrucken/Freiburg",
+                "Both/Saarbrucken", "Saarbrucken/Saarbrucken", "Freiburg/Saarbrucken"):
+        v = a[key]
+        assert 0.0 < v["ce_mean"] <= 1.0 and 0.0 < v["accuracy_mean"] <= 1.0
+        assert v["repetitions"] == 3 and v["clusters_mean"] >= 1
+    assert a["Both/Freiburg"]["categories"] == 11
+    # unsupervised place categories are far better than one cluster for everything
+    majority = max(np.bincount(np.concatenate([cache.sequences[n].node_categories
+                                               for n in sequence_names("Freiburg")])) / 1.0)
+    total = sum(cache.sequences[n].node_categories.size for n in sequence_names("Freiburg"))
+    assert a["Both/Freiburg"]["accuracy_mean"] > majority / total + 0.1
+
+
+def test_repetitions_do_not_depend_on_order_of_execution(cache):
+    cfg = get_config("A")
+    forward = [ex.all_data_run(cache, cfg, 0, r, 3) for r in range(3)]
+    backward = [ex.all_data_run(cache, cfg, 0, r, 3) for r in reversed(range(3))][::-1]
+    assert forward == backward
+
+
+def test_over_time_scores_every_sequence_twice(cache):
+    res = ex.over_time(cache, get_config("A"), seed=0)
+    assert sorted(res["order"]) == sorted(sequence_names("Both"))
+    assert [r["name"] for r in res["sequences"]] == res["order"]
+    assert 0.0 <= res["ce_similar_or_better"] <= 1.0
+    assert res["sequences"][-1]["ce_after_own"] == res["sequences"][-1]["ce_after_all"]
+
+
+def test_reproduce_command_writes_results_and_report(cold_dir, tmp_path, capsys):
+    out1, out2 = tmp_path / "a", tmp_path / "b"
+    argv = ["reproduce", "all", "--data", str(cold_dir), "--repetitions", "2", "--seed", "1"]
+    assert main(argv + ["--out", str(out1)]) == 0
+    printed = capsys.readouterr().out
+    assert "Both/Freiburg" in printed and "695" in printed
+    assert main(argv + ["--out", str(out2), "--no-figures"]) == 0
+    r1 = json.loads((out1 / "results.json").read_text())
+    r2 = json.loads((out2 / "results.json").read_text())
+    assert r1 == r2  # same seed, same results
+    assert r1["topology"]["nodes"] == 695 and r1["topology"]["edges"] == 710
+    assert set(r1["comparison"]) == {"Freiburg1/Freiburg2", "Freiburg1/Saarbrucken1", "Freiburg1/Saarbrucken2"}
+    assert set(r1["comparison"]["Freiburg1/Freiburg2"]) >= {"accuracy", "ce", "clusters"}
+    assert {"ce_mean", "ce_std", "accuracy_mean", "accuracy_std", "clusters_mean", "clusters_std",
+            "categories", "repetitions"} <= set(r1["all_data"]["Both/Saarbrucken"])
+    assert "tests" in r1["all_data"]
+    assert len(r1["over_time"]["sequences"]) == 18
+    assert r1["config"]["name"] == "A" and r1["comparison_config"]["name"] == "B"
+    assert len(r1["data"]["checksums"]) == 54 and r1["semmap_version"]
+    report = (out1 / "report.md").read_text()
+    for figure in ("topological_map.png", "semantic_map.png", "over_time.png"):
+        assert (out1 / figure).stat().st_size > 10_000
+        assert figure in report
+    assert "## All data" in report and "(0." in report
+
+
+def test_reproduce_rejects_bad_arguments(cold_dir, tmp_path, capsys):
+    assert main(["reproduce", "topology", "--data", str(tmp_path / "nowhere"), "--out", str(tmp_path)]) == 2
+    assert "nowhere" in capsys.readouterr().err
+    assert main(["reproduce", "all-data", "--data", str(cold_dir), "--config", "Z", "--out", str(tmp_path)]) == 2
+    assert "unknown configuration" in capsys.readouterr().err
