@@ -173,12 +173,19 @@ class SourceStats:
     max_examples: int = 5
 
     def record_skip(self, reason: str, detail: str) -> None:
-        """Count one skipped input and log it at WARNING level."""
+        """Count one skipped input.
+
+        The first ``max_examples`` skips of each reason are logged at WARNING level and
+        kept in :attr:`examples`, later ones at DEBUG level; the source logs a summary
+        at the end of a pass that skipped anything.
+        """
         self.skipped[reason] += 1
         kept = self.examples.setdefault(reason, [])
         if len(kept) < self.max_examples:
             kept.append(detail)
-        log.warning("skipped (%s): %s", reason, detail)
+            log.warning("skipped (%s): %s", reason, detail)
+        else:
+            log.debug("skipped (%s): %s", reason, detail)
 
     @property
     def n_skipped(self) -> int:
@@ -366,6 +373,8 @@ class Source(abc.ABC):
         for frame in self._frames():
             self.stats.yielded += 1
             yield frame
+        if self.stats.n_skipped:
+            log.warning("%s: %s", self.description, self.stats)
 
     @abc.abstractmethod
     def _frames(self) -> Iterator[Frame]:

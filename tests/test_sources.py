@@ -661,3 +661,18 @@ def test_pose_track():
         PoseTrack([0.0], [[0, 0]], max_gap=0)
     with pytest.raises(InputError, match="strictly increasing"):
         PoseTrack([1.0, 0.0], [[0, 0], [1, 1]])
+
+
+def test_many_skips_are_logged_once_each_then_summarised(tmp_path, caplog):
+    folder = tmp_path / "images"
+    names = [f"{i}.png" for i in range(8)]
+    write_images(folder, names, corrupt=set(names[1:]))
+    write_csv(folder / "poses.csv", "timestamp,x,y\n" + "".join(f"{i},{i},0\n" for i in range(8)))
+    source = ImageFolderSource(folder)
+    with caplog.at_level(logging.WARNING, logger="semmap.sources"):
+        frames = list(source)
+    assert len(frames) == 1 and source.stats.skipped == {"unreadable image": 7}
+    assert len(source.stats.examples["unreadable image"]) == 5
+    messages = [r.getMessage() for r in caplog.records]
+    assert sum(m.startswith("skipped (unreadable image)") for m in messages) == 5
+    assert messages[-1].endswith("1 frames yielded, 7 skipped (7 unreadable image)")
