@@ -122,6 +122,18 @@ def test_generated_buildings_are_consistent(seed, layout):
     assert crosses_walls(centers, far, b.walls).all()
 
 
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(building_seed=st.integers(0, 10_000), run_seed=st.integers(0, 10_000), layout=st.sampled_from(sim.LAYOUTS))
+def test_runs_visit_every_room_without_crossing_walls(building_seed, run_seed, layout):
+    b = make_building(building_seed, layout)
+    rec = simulate_run(b, seed=run_seed)
+    p = rec.true_positions
+    assert not crosses_walls(p[:-1], p[1:], b.walls).any()
+    assert set(rec.room.tolist()) == set(range(len(b.rooms)))
+    assert np.array_equal(rec.room, b.room_at(p))  # never outside, never ambiguous
+    assert ((rec.objects >= 0) & (rec.objects <= 1)).all()
+
+
 def test_object_list_is_configurable():
     names = ("stove", "desk", "unicorn")
     b = make_building(2, "linear", object_names=names)

@@ -14,8 +14,10 @@ their sides:
 * ``"loop"`` - four corridors around a core of rooms (a cycle in the map).
 
 >>> b = make_building(seed=3, layout="L")
->>> b.layout, b.category_names[0]
-('L', 'corridor')
+>>> b
+Building('L-3', layout='L', rooms=16, doors=15, walls=35, objects=83)
+>>> b.category_names[0]
+'corridor'
 >>> sorted(set(b.room_categories[b.room_categories > 0])) == list(range(1, len(b.category_names)))
 True
 >>> int(b.room_at([[0.5, 1.0]])[0]) == 0   # the first corridor starts at the origin
@@ -125,7 +127,7 @@ class Door:
         return math.hypot(self.x1 - self.x0, self.y1 - self.y0)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Building:
     """A floor plan with objects.
 
@@ -253,6 +255,10 @@ class Building:
             inside = max(ra[0], rb[0]) - _TOL <= lo and hi <= min(ra[2], rb[2]) + _TOL
         if not (on_shared and inside):
             raise InputError(f"door {d.segment}: does not lie on the shared wall of rooms {a} and {b}")
+
+    def __repr__(self) -> str:
+        return (f"Building({self.name!r}, layout={self.layout!r}, rooms={len(self.rooms)}, "
+                f"doors={len(self.doors)}, walls={len(self.walls)}, objects={len(self.object_classes)})")
 
     # ------------------------------------------------------------------ queries
     @property
