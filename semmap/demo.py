@@ -92,11 +92,14 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
                 stem = rec.building.name.replace("/", "_")
                 fig = plot.plot_floor_plan(rec.building, trajectory=rec.positions)
                 fig.savefig(out / f"{stem}_floor_plan.png", dpi=110)
+                fig = plot.plot_topological_map(m.centers_, m.edges_, rec.positions, building=rec.building,
+                                                title=f"Topological map of {rec.building.name}")
+                fig.savefig(out / f"{stem}_topological_map.png", dpi=110)
                 fig = plot.plot_semantic_map(m.centers_, m.edges_, found, true=true, labels=mapper.labels_,
-                                             true_names=cat_names, trajectory=rec.positions,
+                                             category_names=cat_names, trajectory=rec.positions,
                                              building=rec.building,
                                              title=f"Semantic map of {rec.building.name}")
                 fig.savefig(out / f"{stem}_semantic_map.png", dpi=110)
-                written += [out / f"{stem}_floor_plan.png", out / f"{stem}_semantic_map.png"]
+                written += [out / f"{stem}_{kind}.png" for kind in ("floor_plan", "topological_map", "semantic_map")]
         echo("wrote " + ", ".join(str(p) for p in written))
     return {"results": results, "mapper": mapper, "files": written}

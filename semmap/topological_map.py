@@ -126,6 +126,21 @@ def _grid_move(j, centers, cell_next, node_slot, slot_key, slot_head, state, h):
     _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, h)
 
 
+@njit
+def _grid_fill(centers, cell_next, node_slot, slot_key, slot_head, state, h):
+    """File every node in an empty grid."""
+    for j in range(state[S_NODES]):
+        _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, h)
+        if state[S_GRID_OK] == 0:
+            return
+
+
+@njit
+def _connect_all(pairs, edges, links, head, state):
+    for k in range(pairs.shape[0]):
+        _connect(pairs[k, 0], pairs[k, 1], edges, links, head, state)
+
+
 # --------------------------------------------------------------------- equations
 @njit_inline
 def _activation(px, py, centers, j, euclidean):
@@ -476,10 +491,7 @@ class TopologicalMap:
         state[S_SLOTS] = 0
         state[S_GRID_OK] = 1
         _reset_bbox(state)
-        for j in range(int(state[S_NODES])):
-            _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, self._prm[P_CELL])
-            if state[S_GRID_OK] == 0:
-                break
+        _grid_fill(centers, cell_next, node_slot, slot_key, slot_head, state, self._prm[P_CELL])
         self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state)
 
     def _lock_obj(self):
@@ -633,8 +645,7 @@ class TopologicalMap:
             arr[2][:k] = st["objects"]
             state = arr[-1]
             state[S_NODES] = k
-            for a, b in edges:  # replay edge insertion to rebuild the per-node lists
-                _connect(int(a), int(b), arr[3], arr[4], arr[5], state)
+            _connect_all(np.ascontiguousarray(edges), arr[3], arr[4], arr[5], state)  # rebuilds the lists
             state[S_CURRENT] = int(np.asarray(st["current"])[0])
             self._rebuild_grid(max(4 * arr[0].shape[0], 4 * k))
             return self

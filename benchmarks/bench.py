@@ -1,0 +1,195 @@
+"""semmap benchmarks: prints one JSON object of figures (medians over repeated runs,
+in one process, after warm-up; the numba compile/cache-load time separately).
+
+    python benchmarks/bench.py [--data DIR] [--repeats 7] [--quick]
+
+Figures (targets in the README's Performance section):
+
+* ``pipeline_samples_per_s`` -- SEMMAP + OLARFDSSOM over all 18 COLD sequences
+  (config A) through ``SemanticMapper.observe_many``;
+* ``observe_one_us`` -- per call of the one-sample ``observe``;
+* ``semmap_samples_per_s``, ``olarfdssom_learn_per_s``, ``olarfdssom_predict_per_s``;
+* ``all_data_seconds`` -- the all-data experiment, 6 conditions x 30 repetitions,
+  maps built from scratch (data already loaded);
+* ``olarfdssom_step_us`` -- one training step for 10/100/1000 nodes x dimension 18/128/1024;
+* ``semmap_step_ns`` -- one SEMMAP step with 100, 10^4 and 10^5 map nodes;
+* ``stream_peak_mb`` -- memory over a 10^6-sample stream with node limits.
+"""
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import resource
+import statistics
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+import semmap  # noqa: E402
+from semmap import OLARFDSSOM, SemanticMapper, TopologicalMap, get_config  # noqa: E402
+from semmap import experiments as ex  # noqa: E402
+from semmap._jit import JIT_ENABLED  # noqa: E402
+from semmap.datasets import cold_data_dir, load_cold  # noqa: E402
+
+
+def median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        gc.collect()
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def pipeline(seqs, cfg):
+    mapper = SemanticMapper(cfg)
+    for s in seqs:
+        mapper.new_environment(s.name)
+        mapper.observe_many(s.positions, s.objects)
+    return mapper
+
+
+def som_with_nodes(k: int, m: int, rng) -> OLARFDSSOM:
+    """A model holding k nodes in dimension m that only adapts (a_t = 0, no removal)."""
+    som = OLARFDSSOM(a_t=0.0, lp=0.0, beta=0.05, maxcomp=1e18, e_b=0.01, e_n=0.001, s=0.05, c=0.0)
+    state = {"dim": np.array([m]), "centers": rng.random((k, m)), "distances": rng.random((k, m)) * 0.1,
+             "relevances": rng.random((k, m)) * 0.9 + 0.1, "wins": np.zeros(k, dtype=np.int64),
+             "ids": np.arange(k, dtype=np.int64), "neighbors": np.zeros((k, k), dtype=bool),
+             "counters": np.array([k, 1, k], dtype=np.int64)}
+    return som.set_state(state)
+
+
+def map_with_nodes(k: int, cfg) -> TopologicalMap:
+    """A SEMMAP map of k nodes on a square lattice with 1 m spacing (a building-sized map)."""
+    side = int(np.ceil(np.sqrt(k)))
+    xy = np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2)[:k].astype(float)
+    n = 18
+    state = {"centers": xy, "accumulators": np.zeros((k, n)), "objects": np.zeros((k, n)),
+             "edges": np.zeros((0, 2), dtype=np.int64), "current": np.array([0]), "n_objects": np.array([n])}
+    return TopologicalMap(**cfg.semmap).set_state(state)
+
+
+def walk(n: int, rng, extent: float, step: float = 0.1) -> np.ndarray:
+    """A bounded random walk: positions a robot could report, reflected at the borders."""
+    angles = np.cumsum(rng.normal(0, 0.3, n))
+    p = np.cumsum(np.stack([np.cos(angles), np.sin(angles)], 1) * step, 0) + extent / 2
+    p = np.abs(p) % (2 * extent)
+    return np.where(p > extent, 2 * extent - p, p)
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", help="COLD-semCTG folder (default: $SEMMAP_DATA, ../shared/data/cold-semctg, cache)")
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and a shorter stream (smoke run)")
+    args = ap.parse_args(argv)
+    data = args.data or os.environ.get("SEMMAP_DATA")
+    if data is None and (REPO.parent / "shared/data/cold-semctg").is_dir():
+        data = str(REPO.parent / "shared/data/cold-semctg")
+    repeats = 3 if args.quick else args.repeats
+    rng = np.random.default_rng(0)
+    cfg = get_config("A")
+    seqs = load_cold(cold_data_dir(data))
+    n_samples = sum(s.positions.shape[0] for s in seqs)
+    out = {"semmap_version": semmap.__version__, "jit": JIT_ENABLED, "repeats": repeats,
+           "cold_samples": n_samples}
+
+    t0 = time.perf_counter()
+    mapper = pipeline(seqs, cfg)  # first call: numba compiles or loads its cache
+    out["warmup_compile_seconds"] = time.perf_counter() - t0
+    for s in seqs[:1]:  # warm the one-sample path too
+        m2 = SemanticMapper(cfg)
+        m2.observe(s.positions[0], s.objects[0])
+        m2.observe(s.positions[1], s.objects[1])
+
+    t = median_time(lambda: pipeline(seqs, cfg), repeats)
+    out["pipeline_seconds"] = t
+    out["pipeline_samples_per_s"] = n_samples / t
+
+    def one_by_one():
+        m = SemanticMapper(cfg)
+        for s in seqs[:6]:
+            m.new_environment(s.name)
+            for p, r in zip(s.positions, s.objects):
+                m.observe(p, r)
+    n_one = sum(s.positions.shape[0] for s in seqs[:6])
+    out["observe_one_us"] = median_time(one_by_one, max(1, repeats // 2)) / n_one * 1e6
+
+    def semmap_only():
+        for s in seqs:
+            TopologicalMap(**cfg.semmap).learn_many(s.positions, s.objects)
+    out["semmap_samples_per_s"] = n_samples / median_time(semmap_only, repeats)
+
+    emitted = np.concatenate([TopologicalMap(**cfg.semmap).learn_many(s.positions, s.objects) for s in seqs])
+    out["olarfdssom_transitions"] = int(emitted.shape[0])
+    out["olarfdssom_learn_per_s"] = emitted.shape[0] / median_time(
+        lambda: OLARFDSSOM.from_config(cfg.olarfdssom).partial_fit(emitted), repeats)
+    nodes = np.concatenate([mapper.maps_[s.name].objects_ for s in seqs])
+    out["olarfdssom_predict_per_s"] = nodes.shape[0] / median_time(lambda: mapper.model_.predict(nodes), repeats)
+
+    def all_data():
+        ex.all_data(ex.MapCache({s.name: s for s in seqs}), cfg, 30, 0)
+    out["all_data_seconds"] = median_time(all_data, max(1, repeats // 2))
+
+    steps = {}
+    for m in (18, 128, 1024):
+        for k in (10, 100, 1000):
+            som = som_with_nodes(k, m, rng)
+            X = rng.random((max(50, 20000 // (k * m // 100 + 1)), m))
+            som.partial_fit(X[:2])
+            t = median_time(lambda: som.partial_fit(X), repeats)
+            steps[f"{k}x{m}"] = t / X.shape[0] * 1e6
+    out["olarfdssom_step_us"] = steps
+    # cost per node x dimension: flat if the step is linear in nodes x dimension
+    out["olarfdssom_ns_per_node_dim"] = {k: v * 1e3 / (int(k.split("x")[0]) * int(k.split("x")[1]))
+                                         for k, v in steps.items()}
+
+    sem_steps = {}
+    for k in (100, 10_000, 100_000):
+        side = int(np.ceil(np.sqrt(k)))
+        P = walk(20000, rng, extent=side - 1.0)
+        R = np.zeros((P.shape[0], 18))
+        R[rng.random(P.shape[0]) < 0.1, 3] = 0.5
+        tmap = map_with_nodes(k, cfg)
+        tmap.learn_many(P[:10], R[:10])
+        # the same map again and again: the walk stays inside it, so it hardly grows
+        sem_steps[str(k)] = median_time(lambda: tmap.learn_many(P, R), repeats) / P.shape[0] * 1e9
+    out["semmap_step_ns"] = sem_steps
+    out["semmap_step_ratio_1e5_vs_100"] = sem_steps["100000"] / sem_steps["100"]
+
+    # a 10^6-sample stream with node limits: memory must stay flat
+    n_stream = 200_000 if args.quick else 1_000_000
+    lim_cfg = cfg.replace({"n_max": 2000}, {"n_max": 200})
+    P = walk(n_stream, rng, extent=200.0, step=0.2)
+    R = (rng.random((n_stream, 18)) < 0.05) * rng.random((n_stream, 18))
+    m = SemanticMapper(lim_cfg)
+    m.new_environment("soak")
+    tracemalloc.start()
+    chunk = 20_000
+    peaks = []
+    t0 = time.perf_counter()
+    for i in range(0, n_stream, chunk):
+        m.observe_many(P[i:i + chunk], R[i:i + chunk])
+        peaks.append(tracemalloc.get_traced_memory()[0] / 2 ** 20)
+    elapsed = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    out["stream"] = {"samples": n_stream, "samples_per_s": n_stream / elapsed,
+                     "map_nodes": m.maps_["soak"].n_nodes, "clusters": m.model_.n_clusters_,
+                     "traced_mb_after_first_chunk": peaks[0], "traced_mb_at_end": peaks[-1],
+                     "traced_peak_mb": peak / 2 ** 20,
+                     "process_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    return out
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(), indent=1))
