@@ -130,6 +130,72 @@ def cmd_demo(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- map
+def cmd_map(args) -> int:
+    """Build (or continue) a semantic map from a robot's recordings."""
+    import numpy as np
+    from tqdm import tqdm
+
+    from . import plot
+    from .mapper import SemanticMapper
+    from .sources import open_source
+
+    source = open_source(bag=args.bag, image_topic=args.image_topic, pose_topic=args.pose_topic,
+                         images=args.images, poses=args.poses, vectors=args.vectors)
+    frames = source
+    object_names = source.object_names
+    if source.kind == "images":
+        from .recognition import ImageNetRecognizer, recognize_frames
+
+        recognizer = ImageNetRecognizer(model=args.recognizer, weights=args.weights, device=args.device,
+                                        batch_size=args.batch_size)
+        object_names = recognizer.object_names
+        frames = recognize_frames(source, recognizer, batch_size=args.batch_size)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    model_path = Path(args.model) if args.model else out / "model.semmap"
+    if model_path.exists():
+        mapper = SemanticMapper.load(model_path)
+        _print(f"continuing {model_path}: {mapper.model_.n_clusters_} place categories, "
+               f"environments {list(mapper.maps_)}")
+    else:
+        mapper = SemanticMapper(args.config, object_names=list(object_names) if object_names else None)
+    env = args.environment or Path(str(args.bag or args.images or args.vectors)).stem
+    if env in getattr(mapper, "maps_", {}):
+        mapper.switch_environment(env)
+    else:
+        mapper.new_environment(env)
+    rejected = 0
+    trajectory = []
+    with tqdm(total=len(source), desc="frames", unit="frame", disable=None, file=sys.stderr) as bar:
+        for frame in frames:
+            bar.update(1)
+            try:
+                mapper.observe(frame.position, frame.objects)
+            except InputError as exc:  # reported and counted, never dropped silently
+                rejected += 1
+                if rejected <= 5:
+                    print(f"semmap: skipped frame {frame.origin}: {exc}", file=sys.stderr)
+                continue
+            trajectory.append(frame.position)
+    mapper.save(model_path)
+    m = mapper.maps_[env]
+    stats = source.stats
+    _print(f"{env}: {stats.yielded} frames read, {stats.n_skipped} skipped by the reader"
+           + (f" ({dict(stats.skipped)})" if stats.n_skipped else "")
+           + f", {rejected} rejected; {m.n_nodes} nodes, {m.n_edges} edges, "
+             f"{mapper.model_.n_clusters_} place categories")
+    if m.n_nodes and mapper.model_.n_clusters_:
+        fig = plot.plot_semantic_map(m.centers_, m.edges_, mapper.categories(env), labels=mapper.labels_,
+                                     trajectory=np.array(trajectory) if trajectory else None,
+                                     title=f"Semantic map of {env}")
+        fig.savefig(out / "semantic_map.png", dpi=120)
+        _print(f"wrote {model_path} and {out / 'semantic_map.png'}")
+    else:
+        _print(f"wrote {model_path} (no place category yet: the robot never left its first place)")
+    return 0
+
+
 # -------------------------------------------------------------------------- search
 def cmd_search(args) -> int:
     from .search import run_search
@@ -172,6 +238,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/reproduce", metavar="DIR", help="output folder (default out/reproduce)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("map", help="build or continue a semantic map from a bag, images + poses, or vectors")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--bag", metavar="FILE", help="ROS 1 (.bag) or ROS 2 bag")
+    src.add_argument("--images", metavar="DIR", help="folder of images (with --poses)")
+    src.add_argument("--vectors", metavar="FILE", help="ARFF/CSV of x, y and object certainties")
+    p.add_argument("--image-topic", metavar="T")
+    p.add_argument("--pose-topic", metavar="T")
+    p.add_argument("--poses", metavar="FILE", help="pose table CSV: timestamp or file, x, y")
+    p.add_argument("--recognizer", default="inception_v3", help="torchvision classifier (default inception_v3)")
+    p.add_argument("--weights", metavar="FILE", help="local weights file (default: torchvision's pretrained)")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--batch-size", type=int, default=32)
+    _add_config(p)
+    p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap)")
+    p.add_argument("--environment", metavar="NAME", help="environment name (default: the input's name)")
+    p.add_argument("--out", default="out/map", metavar="DIR")
+    p.set_defaults(func=cmd_map)
 
     p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
     p.add_argument("--samples", type=int, default=100)
