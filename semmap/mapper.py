@@ -35,7 +35,7 @@ def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit):
     som_state = som_arrays[6]
     transitions = 0
     for t in range(start, P.shape[0]):
-        if not has_room(sem_arrays) or (
+        if not has_room(sem_arrays, sem_prm) or (
             som_state[I_NODES] >= som_capacity and som_capacity < som_prm[Q_NMAX]
         ):
             return t, transitions

@@ -44,6 +44,10 @@ __all__ = ["TopologicalMap", "semmap_step", "semmap_run"]
 
 # Layout of the int64 state vector.
 S_NODES, S_EDGES, S_CURRENT, S_GRID_OK, S_SLOTS, S_MINX, S_MAXX, S_MINY, S_MAXY = range(9)
+# Values of state[S_GRID_OK]: the grid is off for good (a coordinate beyond its
+# range), active, or not built yet (small maps are scanned; the grid is built
+# when the map outgrows LINEAR_SEARCH_MAX_NODES).
+GRID_OFF, GRID_ACTIVE, GRID_LATER = 0, 1, 2
 _STATE_LEN = 9
 # Layout of the float64 parameter vector.
 P_AT, P_E, P_ST, P_LOG_ST, P_EUCLID, P_NMAX, P_CELL, P_LINEAR_MAX = range(8)
@@ -52,7 +56,7 @@ _PARAM_LEN = 8
 NO_NODE = -1
 _EMPTY_SLOT = -2
 #: Below this node count the winner is found by a plain scan (faster than the grid).
-LINEAR_SEARCH_MAX_NODES = 48
+LINEAR_SEARCH_MAX_NODES = 96
 #: Cells farther than this (in cell units) from the origin disable the grid for good.
 _GRID_LIMIT = 2.0 ** 50
 
@@ -87,7 +91,7 @@ def _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, h
     fx = centers[j, 0] / h
     fy = centers[j, 1] / h
     if not (abs(fx) < _GRID_LIMIT and abs(fy) < _GRID_LIMIT):
-        state[S_GRID_OK] = 0
+        state[S_GRID_OK] = GRID_OFF
         node_slot[j] = -1
         return
     ix = math.floor(fx)
@@ -106,7 +110,7 @@ def _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, h
 @njit_inline
 def _grid_move(j, centers, cell_next, node_slot, slot_key, slot_head, state, h):
     """Re-file node j after its center moved, if it left its cell."""
-    if state[S_GRID_OK] == 0:
+    if state[S_GRID_OK] != GRID_ACTIVE:
         return
     fx = centers[j, 0] / h
     fy = centers[j, 1] / h
@@ -131,7 +135,7 @@ def _grid_fill(centers, cell_next, node_slot, slot_key, slot_head, state, h):
     """File every node in an empty grid."""
     for j in range(state[S_NODES]):
         _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, h)
-        if state[S_GRID_OK] == 0:
+        if state[S_GRID_OK] == GRID_OFF:
             return
 
 
@@ -143,13 +147,17 @@ def _connect_all(pairs, edges, links, head, state):
 
 # --------------------------------------------------------------------- equations
 @njit_inline
-def _activation(px, py, centers, j, euclidean):
-    """SPEC §2 step 1: a_j = 1 / (1 + d_j)."""
+def _squared_distance(px, py, centers, j):
     dx = px - centers[j, 0]
     dy = py - centers[j, 1]
-    d = dx * dx + dy * dy
-    if euclidean:
-        d = math.sqrt(d)
+    return dx * dx + dy * dy
+
+
+@njit_inline
+def _activation(sq, euclidean):
+    """SPEC §2 step 1: a_j = 1 / (1 + d_j), d_j = ||p - c_j||^2 (or its root);
+    returns (a_j, d_j) from the squared distance ``sq``."""
+    d = math.sqrt(sq) if euclidean else sq
     return 1.0 / (1.0 + d), d
 
 
@@ -157,16 +165,22 @@ def _activation(px, py, centers, j, euclidean):
 def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, state):
     """SPEC §2 step 2: s = argmax_j a_j (lowest index on ties); returns (s, a_s).
 
+    a_j is a monotone non-increasing function of the squared distance (also in
+    floating point: every operation on the way is correctly rounded), so a node
+    farther than the best so far can neither beat it nor, scanned in index
+    order, tie with a lower index: the scan evaluates the activation (a
+    division) only for nodes closer than the best so far.
+
     With the grid, cells are visited ring by ring around p. After ring k every
-    unvisited node is at least ``bound`` away. Activation is a monotone function
-    of d, so a node can tie with the best only if its d is within a few ulps of
-    d_best; the search stops once ``bound`` exceeds d_best plus a generous margin
-    for those ties and for rounding, so the answer is the exact argmax.
+    unvisited node is at least ``bound`` away. A node can tie with the best only
+    if its d is within a few ulps of d_best; the search stops once ``bound``
+    exceeds d_best plus a generous margin for those ties and for rounding, so the
+    answer is the exact argmax.
     """
     euclidean = prm[P_EUCLID] != 0.0
     best = -1.0
     s = -1
-    use_grid = state[S_GRID_OK] != 0 and n_nodes > prm[P_LINEAR_MAX]
+    use_grid = state[S_GRID_OK] == GRID_ACTIVE and n_nodes > prm[P_LINEAR_MAX]
     h = prm[P_CELL]
     fx = 0.0
     fy = 0.0
@@ -181,6 +195,7 @@ def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, state
                     max(abs(cy - state[S_MINY]), abs(cy - state[S_MAXY])))
         slack = 1e-9 * (1.0 + abs(px) + abs(py))
         d_best = 0.0
+        sq_best = 0.0
         k = 0
         while True:
             for ring_i in range(8 * k if k > 0 else 1):
@@ -206,11 +221,17 @@ def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, state
                     continue
                 j = slot_head[slot]
                 while j != NO_NODE:
-                    a, d = _activation(px, py, centers, j, euclidean)
-                    if a > best or (a == best and j < s):
-                        best = a
-                        s = j
-                        d_best = d
+                    # visiting order is not index order: a lower index that is a
+                    # hair farther may still tie, so look at those too
+                    sq = _squared_distance(px, py, centers, j)
+                    if s < 0 or sq < sq_best or (j < s and (math.sqrt(sq) if euclidean else sq)
+                                                 <= d_best + 1e-12 * (1.0 + d_best)):
+                        a, d = _activation(sq, euclidean)
+                        if s < 0 or a > best or (a == best and j < s):
+                            best = a
+                            s = j
+                            d_best = d
+                            sq_best = sq
                     j = cell_next[j]
             if k >= max_k:
                 return s, best
@@ -225,13 +246,17 @@ def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, state
             k += 1
             if (2 * k + 1) * (2 * k + 1) > n_nodes:
                 break  # the grid would cost more than a scan from here on
-        best = -1.0
-        s = -1
-    for j in range(n_nodes):
-        a, d = _activation(px, py, centers, j, euclidean)
-        if a > best:
-            best = a
-            s = j
+    s = 0
+    sq_best = _squared_distance(px, py, centers, 0)
+    best, _ = _activation(sq_best, euclidean)
+    for j in range(1, n_nodes):
+        sq = _squared_distance(px, py, centers, j)
+        if sq < sq_best:
+            a, _ = _activation(sq, euclidean)
+            if a > best:  # on a tie the lower index s stays, and so does sq_best
+                best = a
+                s = j
+                sq_best = sq
     return s, best
 
 
@@ -289,7 +314,7 @@ def _new_node(p, r, arrays, prm):
         acc[j, i] = r[i]
     _set_objects(j, acc, obj, prm[P_LOG_ST])
     head[j] = NO_NODE
-    if state[S_GRID_OK] != 0:
+    if state[S_GRID_OK] == GRID_ACTIVE:
         _grid_insert(j, centers, cell_next, node_slot, slot_key, slot_head, state, prm[P_CELL])
     state[S_NODES] = j + 1
     return j
@@ -338,9 +363,12 @@ def semmap_step(p, r, arrays, prm, emit):
 
 
 @njit_inline
-def has_room(arrays):
-    """True if the arrays can take one more node, one more edge and two grid cells."""
+def has_room(arrays, prm):
+    """True if the arrays can take one more node, one more edge and two grid
+    cells, and the grid needs no building."""
     centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = arrays
+    if state[S_GRID_OK] == GRID_LATER and state[S_NODES] >= prm[P_LINEAR_MAX]:
+        return False  # time to build the grid
     return (state[S_NODES] < centers.shape[0] and state[S_EDGES] < edges.shape[0]
             and 2 * (state[S_SLOTS] + 2) <= slot_head.shape[0])
 
@@ -352,7 +380,7 @@ def semmap_run(P, R, start, arrays, prm, emits, n_emitted, emit):
     ``emits`` (one row per transition; ``n_emitted[0]`` counts them); ``emit``
     is a scratch vector of length n."""
     for t in range(start, P.shape[0]):
-        if not has_room(arrays):
+        if not has_room(arrays, prm):
             return t
         if semmap_step(P[t], R[t], arrays, prm, emit) == 1:
             k = n_emitted[0]
@@ -461,7 +489,7 @@ class TopologicalMap:
             np.zeros(_STATE_LEN, dtype=np.int64),
         )
         self._arrays[-1][S_CURRENT] = NO_NODE
-        self._arrays[-1][S_GRID_OK] = 1
+        self._arrays[-1][S_GRID_OK] = GRID_LATER
         _reset_bbox(self._arrays[-1])
         self._n_objects = n_objects
 
@@ -477,7 +505,9 @@ class TopologicalMap:
             cap_e = 2 * edges.shape[0]
             edges, links = (_grow_rows(a, cap_e) for a in (edges, links))
         self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state)
-        if 2 * (state[S_SLOTS] + 2) > slot_head.shape[0]:
+        if state[S_GRID_OK] == GRID_LATER and state[S_NODES] >= self._prm[P_LINEAR_MAX]:
+            self._rebuild_grid(4 * centers.shape[0])
+        elif 2 * (state[S_SLOTS] + 2) > slot_head.shape[0]:
             self._rebuild_grid(2 * slot_head.shape[0])
 
     def _rebuild_grid(self, n_slots: int) -> None:
@@ -489,7 +519,7 @@ class TopologicalMap:
         cell_next = np.full(centers.shape[0], NO_NODE, dtype=np.int64)
         node_slot = np.full(centers.shape[0], -1, dtype=np.int64)
         state[S_SLOTS] = 0
-        state[S_GRID_OK] = 1
+        state[S_GRID_OK] = GRID_ACTIVE
         _reset_bbox(state)
         _grid_fill(centers, cell_next, node_slot, slot_key, slot_head, state, self._prm[P_CELL])
         self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state)
@@ -647,7 +677,8 @@ class TopologicalMap:
             state[S_NODES] = k
             _connect_all(np.ascontiguousarray(edges), arr[3], arr[4], arr[5], state)  # rebuilds the lists
             state[S_CURRENT] = int(np.asarray(st["current"])[0])
-            self._rebuild_grid(max(4 * arr[0].shape[0], 4 * k))
+            if k >= self._prm[P_LINEAR_MAX]:
+                self._rebuild_grid(max(4 * arr[0].shape[0], 4 * k))
             return self
 
     def __getstate__(self):
