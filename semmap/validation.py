@@ -26,17 +26,21 @@ MAX_ABS_VALUE = 1e100
 
 
 def _numeric(a, what: str) -> np.ndarray:
+    """``a`` as a C-contiguous float64 array; no copy when it already is one
+    (the kernels only read their inputs, and what they keep they copy)."""
     try:
         arr = np.asarray(a)
     except Exception as exc:  # ragged lists and the like
         raise InputError(f"{what}: cannot be read as a numeric array ({exc})") from None
     if arr.dtype.kind not in "fiu":
         raise InputError(f"{what}: expected real numbers, got dtype {arr.dtype}")
-    arr = arr.astype(np.float64, copy=True)
-    return arr
+    return np.ascontiguousarray(arr, dtype=np.float64)
 
 
 def _check_finite(arr: np.ndarray, what: str) -> None:
+    # one reduction on the happy path: NaN makes the comparison false, inf exceeds the bound
+    if arr.size == 0 or np.abs(arr).max() <= MAX_ABS_VALUE:
+        return
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise InputError(f"{what}: contains NaN or inf (first at index {tuple(int(i) for i in bad)})")
@@ -44,8 +48,8 @@ def _check_finite(arr: np.ndarray, what: str) -> None:
         raise InputError(f"{what}: magnitude above {MAX_ABS_VALUE:g} is not supported")
 
 
-def as_vector(x, what: str, dim: int | None = None) -> np.ndarray:
-    """A finite 1-D float64 copy of ``x``, of length ``dim`` when given."""
+def as_vector(x, what: str, dim: int | None = None, check_finite: bool = True) -> np.ndarray:
+    """``x`` as a finite 1-D float64 array, of length ``dim`` when given."""
     arr = _numeric(x, what)
     if arr.ndim != 1:
         raise InputError(f"{what}: expected a 1-D vector, got shape {arr.shape}")
@@ -53,12 +57,14 @@ def as_vector(x, what: str, dim: int | None = None) -> np.ndarray:
         raise InputError(f"{what}: empty vector")
     if dim is not None and arr.shape[0] != dim:
         raise InputError(f"{what}: expected dimension {dim}, got {arr.shape[0]}")
-    _check_finite(arr, what)
+    if check_finite:
+        _check_finite(arr, what)
     return arr
 
 
-def as_matrix(X, what: str, dim: int | None = None, allow_empty: bool = False) -> np.ndarray:
-    """A finite 2-D float64 C-contiguous copy of ``X`` with ``dim`` columns when given."""
+def as_matrix(X, what: str, dim: int | None = None, allow_empty: bool = False,
+              check_finite: bool = True) -> np.ndarray:
+    """``X`` as a finite 2-D float64 C-contiguous array with ``dim`` columns when given."""
     arr = _numeric(X, what)
     if arr.ndim != 2:
         raise InputError(f"{what}: expected a 2-D array (samples x dimensions), got shape {arr.shape}")
@@ -68,17 +74,18 @@ def as_matrix(X, what: str, dim: int | None = None, allow_empty: bool = False) -
         raise InputError(f"{what}: zero dimensions")
     if dim is not None and arr.shape[1] != dim:
         raise InputError(f"{what}: expected dimension {dim}, got {arr.shape[1]}")
-    _check_finite(arr, what)
-    return np.ascontiguousarray(arr)
+    if check_finite:
+        _check_finite(arr, what)
+    return arr
 
 
 def _check_certainties(arr: np.ndarray, what: str) -> None:
-    if arr.size and (arr.min() < 0.0 or arr.max() > 1.0):
-        idx = np.argwhere((arr < 0.0) | (arr > 1.0))[0]
-        v = arr[tuple(idx)]
-        raise InputError(
-            f"{what}: certainty {v!r} at index {tuple(int(i) for i in idx)} is outside [0, 1]"
-        )
+    """Certainties in [0, 1]; the range check also rules out NaN and inf."""
+    if arr.size == 0 or (arr.min() >= 0.0 and arr.max() <= 1.0):
+        return
+    _check_finite(arr, what)  # names NaN / inf first
+    idx = np.argwhere((arr < 0.0) | (arr > 1.0))[0]
+    raise InputError(f"{what}: certainty {float(arr[tuple(idx)])!r} at index {tuple(int(i) for i in idx)} is outside [0, 1]")
 
 
 def as_position(p) -> np.ndarray:
@@ -90,12 +97,12 @@ def as_positions(P) -> np.ndarray:
 
 
 def as_certainties(r, dim: int | None = None) -> np.ndarray:
-    arr = as_vector(r, "objects", dim=dim)
+    arr = as_vector(r, "objects", dim=dim, check_finite=False)
     _check_certainties(arr, "objects")
     return arr
 
 
 def as_certainty_matrix(R, dim: int | None = None) -> np.ndarray:
-    arr = as_matrix(R, "objects", dim=dim)
+    arr = as_matrix(R, "objects", dim=dim, check_finite=False)
     _check_certainties(arr, "objects")
     return arr
