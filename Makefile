@@ -4,6 +4,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.semmap-installed
+VISION  = $(VENV)/.semmap-vision-installed
 
 .PHONY: demo test bench reproduce clean
 
@@ -13,10 +14,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# torch/torchvision for the recognizer tests: on these machines pip takes them from
+# local wheels (see the README); elsewhere this is a large download.
+$(VISION): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,vision]'
+	touch $(VISION)
+
 demo: $(STAMP)
 	$(BIN)/semmap demo
 
-test: $(STAMP)
+test: $(VISION)
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)

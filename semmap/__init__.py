@@ -11,8 +11,10 @@ from .exceptions import InputError, ModelFileError, NotFittedError
 from .mapper import SemanticMapper
 from .place_clustering import OLARFDSSOM
 from .topological_map import TopologicalMap
+from .recognition import COLD_OBJECTS, ImageNetRecognizer  # torch is imported only when a recognizer is built
+from .sources import Frame, open_source
 
 __all__ = [
     "__version__", "CONFIGS", "Config", "get_config", "InputError", "ModelFileError", "NotFittedError",
-    "SemanticMapper", "OLARFDSSOM", "TopologicalMap",
+    "SemanticMapper", "OLARFDSSOM", "TopologicalMap", "COLD_OBJECTS", "ImageNetRecognizer", "Frame", "open_source",
 ]

@@ -140,15 +140,19 @@ def cmd_map(args) -> int:
     from .mapper import SemanticMapper
     from .sources import open_source
 
+    extra = {"max_gap": args.max_gap} if args.max_gap is not None else {}
+    if args.images is not None:
+        extra["pair_by"] = args.pair_by
     source = open_source(bag=args.bag, image_topic=args.image_topic, pose_topic=args.pose_topic,
-                         images=args.images, poses=args.poses, vectors=args.vectors)
+                         images=args.images, poses=args.poses, vectors=args.vectors, **extra)
     frames = source
     object_names = source.object_names
     if source.kind == "images":
         from .recognition import ImageNetRecognizer, recognize_frames
 
-        recognizer = ImageNetRecognizer(model=args.recognizer, weights=args.weights, device=args.device,
-                                        batch_size=args.batch_size)
+        objects = [o.strip() for o in args.objects.split(",")] if args.objects else None
+        recognizer = ImageNetRecognizer(model=args.recognizer, objects=objects, weights=args.weights,
+                                        device=args.device, batch_size=args.batch_size)
         object_names = recognizer.object_names
         frames = recognize_frames(source, recognizer, batch_size=args.batch_size)
     out = Path(args.out)
@@ -247,6 +251,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--image-topic", metavar="T")
     p.add_argument("--pose-topic", metavar="T")
     p.add_argument("--poses", metavar="FILE", help="pose table CSV: timestamp or file, x, y")
+    p.add_argument("--pair-by", default="auto", choices=["auto", "file", "timestamp", "order"],
+                   help="how images meet their poses (image folders)")
+    p.add_argument("--max-gap", type=float, default=None, metavar="S",
+                   help="longest pose gap (s) to interpolate over (default 1)")
+    p.add_argument("--objects", metavar="LIST",
+                   help="comma-separated ImageNet classes to recognize (default: the 18 of the paper)")
     p.add_argument("--recognizer", default="inception_v3", help="torchvision classifier (default inception_v3)")
     p.add_argument("--weights", metavar="FILE", help="local weights file (default: torchvision's pretrained)")
     p.add_argument("--device", default="cpu")
