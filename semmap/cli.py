@@ -113,7 +113,8 @@ def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
         rows = results["over_time"]["sequences"]
         fig = plot.plot_over_time([r["name"] for r in rows], [r["ce_after_own"] for r in rows],
                                   [r["ce_after_all"] for r in rows], [r["accuracy_after_own"] for r in rows],
-                                  [r["accuracy_after_all"] for r in rows])
+                                  [r["accuracy_after_all"] for r in rows],
+                                  tolerance=results["over_time"]["similar_tolerance"])
         fig.savefig(out / "over_time.png", dpi=120)
         figures["over_time"] = "over_time.png"
     return figures

@@ -56,7 +56,7 @@ PUBLISHED_COMPARISON = {
     "Freiburg1/Saarbrucken2": {"SPMK": 0.5320, "SPACT": 0.5620, "SPMK+SPACT": 0.6089},
 }
 #: "Similar" in the over-time experiment: the end score is at most this much lower.
-SIMILAR_TOLERANCE = 0.05
+SIMILAR_TOLERANCE = 0.02
 
 
 @dataclass(frozen=True)

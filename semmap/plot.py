@@ -490,7 +490,7 @@ def plot_semantic_map(
 
 # ------------------------------------------------------------------ over time
 def plot_over_time(names, ce_after_own, ce_after_all, acc_after_own, acc_after_all, *,
-                   title="Learning one sequence after another", path=None) -> Figure:
+                   title="Learning one sequence after another", tolerance=0.02, path=None) -> Figure:
     """CE and accuracy of each sequence right after its own training and after all.
 
     Parameters
@@ -503,6 +503,9 @@ def plot_over_time(names, ce_after_own, ce_after_all, acc_after_own, acc_after_a
     acc_after_own, acc_after_all : array_like, shape (S,)
         Accuracy, likewise.
     title : str
+    tolerance : float
+        "Similar" means at most this much lower at the end than right after
+        the sequence's own training.
     path : str or Path, optional
 
     Returns
@@ -535,11 +538,11 @@ def plot_over_time(names, ce_after_own, ce_after_all, acc_after_own, acc_after_a
         own, final = series[f"{key}_after_own"], series[f"{key}_after_all"]
         ax.plot(x, own, "--o", color="#7f7f7f", ms=5, label="right after its own training")
         ax.plot(x, final, "-s", color="#1f77b4", ms=5, label="after all sequences")
-        worse = final < own - 0.02
+        worse = final < own - tolerance
         if worse.any():
             ax.scatter(x[worse], final[worse], s=90, facecolors="none", edgecolors=_WRONG_COLOR, zorder=5,
-                       label="worse at the end (by > 0.02)")
-        kept = float(np.mean(final >= own - 0.02))
+                       label=f"worse at the end (by > {tolerance:g})")
+        kept = float(np.mean(final >= own - tolerance))
         ax.set_ylabel(ylabel)
         lo = np.nanmin(np.concatenate([own, final]))
         ax.set_ylim(min(0.0, lo - 0.05) if np.isfinite(lo) else 0.0, 1.02)
