@@ -1,0 +1,107 @@
+"""The compiled (numba) and the pure-Python paths give bit-identical models (SPEC §3,
+note on numerics). Each path runs in its own interpreter, because the choice is
+made when semmap is imported."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+SCRIPT = textwrap.dedent(r"""
+    import json, sys
+    import numpy as np
+    import semmap.topological_map as tm
+    from semmap import OLARFDSSOM, SemanticMapper, TopologicalMap, get_config
+    from semmap._jit import JIT_ENABLED
+    from semmap.datasets import load_cold
+
+    data_dir, out_file = sys.argv[1], sys.argv[2]
+    seqs = load_cold(data_dir)
+    out = {}
+
+    # 1. the COLD pipeline, config A, all 18 sequences in canonical order
+    sm = SemanticMapper("A")
+    for s in seqs:
+        sm.new_environment(s.name)
+        sm.observe_many(s.positions, s.objects)
+    for k, v in sm.model_.get_state().items():
+        out["A/model/" + k] = v
+    for name, m in sm.maps_.items():
+        for k, v in m.get_state().items():
+            out[f"A/{name}/{k}"] = v
+        out[f"A/{name}/categories"] = sm.categories(name)
+
+    # 2. the per-sample path (observe), config B, two sequences
+    sb = SemanticMapper("B")
+    for s in seqs[:2]:
+        sb.new_environment(s.name)
+        for p, r in zip(s.positions, s.objects):
+            sb.observe(p, r)
+    for k, v in sb.model_.get_state().items():
+        out["B/model/" + k] = v
+    out["B/categories"] = np.concatenate([sb.categories(n) for n in sb.maps_])
+
+    # 3. OLARFDSSOM alone on every reference node vector, and its predictions
+    X = np.concatenate([s.node_objects for s in seqs])
+    som = OLARFDSSOM.from_config(get_config("B").olarfdssom).partial_fit(X)
+    for k, v in som.get_state().items():
+        out["som/" + k] = v
+    out["som/predict"] = som.predict(X)
+
+    # 4. SEMMAP with the grid search forced on, squared and Euclidean
+    tm.LINEAR_SEARCH_MAX_NODES = 0
+    for dist in ("squared", "euclidean"):
+        for s in seqs[::5]:
+            m = TopologicalMap(a_t=0.553947076, e=0.013933267, s_t=7, distance=dist)
+            out[f"grid/{dist}/{s.name}/emits"] = m.learn_many(s.positions, s.objects)
+            for k, v in m.get_state().items():
+                out[f"grid/{dist}/{s.name}/{k}"] = v
+
+    np.savez(out_file, **out)
+    print(json.dumps({"jit": JIT_ENABLED, "arrays": len(out), "clusters": int(sm.model_.n_clusters_)}))
+""")
+
+
+def _env(disable: bool) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("SEMMAP_DISABLE_JIT", "NUMBA_DISABLE_JIT")}
+    if disable:
+        env["SEMMAP_DISABLE_JIT"] = "1"
+    return env
+
+
+def test_compiled_and_pure_paths_are_bit_identical(cold_dir, tmp_path):
+    pytest.importorskip("numba")
+    procs = {}
+    for name, disable in (("pure", True), ("jit", False)):
+        procs[name] = subprocess.Popen(
+            [sys.executable, "-c", SCRIPT, str(cold_dir), str(tmp_path / f"{name}.npz")],
+            env=_env(disable), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    info = {}
+    for name, proc in procs.items():
+        try:
+            out, err = proc.communicate(timeout=240)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            pytest.fail(f"the {name} run did not finish in time")
+        assert proc.returncode == 0, f"{name} run failed:\n{err[-3000:]}"
+        info[name] = json.loads(out.strip().splitlines()[-1])
+    assert info["pure"]["jit"] is False and info["jit"]["jit"] is True
+    assert info["pure"]["arrays"] == info["jit"]["arrays"]
+
+    with np.load(tmp_path / "pure.npz") as a, np.load(tmp_path / "jit.npz") as b:
+        assert sorted(a.files) == sorted(b.files)
+        differ = [k for k in a.files
+                  if not (a[k].dtype == b[k].dtype and a[k].shape == b[k].shape
+                          and a[k].tobytes() == b[k].tobytes())]
+        assert not differ, f"compiled and pure paths differ in {differ[:10]}"
+        # sanity: the run did real work
+        nodes = sum(a[k].shape[0] for k in a.files if k.startswith("A/") and k.endswith("/centers")
+                    and not k.startswith("A/model/"))
+        assert nodes == 695
+        assert a["A/model/counters"][0] == info["jit"]["clusters"] >= 2
