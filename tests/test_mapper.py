@@ -380,3 +380,47 @@ def test_name_of_bad_cluster_id_is_input_error(bad):
     sm = trained_mapper()
     with pytest.raises(InputError, match="cluster"):
         sm.name_of(bad)
+
+
+def test_categories_from_another_thread_while_observing(cold_sequences):
+    import threading
+
+    s = cold_sequences[0]
+    sm = SemanticMapper("A")
+    sm.new_environment(s.name)
+    sm.observe_many(s.positions[:200], s.objects[:200])
+    errors, seen = [], []
+    done = threading.Event()
+
+    def train():
+        try:
+            for p, r in zip(s.positions[200:], s.objects[200:]):
+                sm.observe(p, r)
+        except Exception as exc:  # pragma: no cover
+            errors.append(repr(exc))
+        finally:
+            done.set()
+
+    def ask():
+        try:
+            while not done.is_set():
+                cats = sm.categories(s.name)
+                node = sm.maps_[s.name].n_nodes - 1
+                one = sm.category_of(s.name, node)
+                seen.append((len(cats), one))
+        except Exception as exc:
+            errors.append(repr(exc))
+
+    threads = [threading.Thread(target=train), threading.Thread(target=ask), threading.Thread(target=ask)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=10)
+    assert not any(t.is_alive() for t in threads)
+    assert not errors, errors[:3]
+    assert seen and all(0 < n <= s.n_nodes for n, _ in seen)
+    # the same stream without readers ends in the same state
+    ref = SemanticMapper("A")
+    ref.new_environment(s.name)
+    ref.observe_many(s.positions, s.objects)
+    assert snapshots_equal(snapshot(ref), snapshot(sm))
