@@ -424,3 +424,24 @@ def test_categories_from_another_thread_while_observing(cold_sequences):
     ref.new_environment(s.name)
     ref.observe_many(s.positions, s.objects)
     assert snapshots_equal(snapshot(ref), snapshot(sm))
+
+
+def test_pipeline_equals_semmap_emits_fed_to_olarfdssom(cold_sequences):
+    # SPEC §1: the place model is trained on exactly the vectors SEMMAP emits on
+    # transitions, in order, across environments
+    from semmap import OLARFDSSOM, TopologicalMap
+
+    cfg = CONFIGS["A"]
+    seqs = cold_sequences[:4]
+    sm = SemanticMapper("A")
+    emitted = []
+    for s in seqs:
+        sm.new_environment(s.name)
+        sm.observe_many(s.positions, s.objects)
+        m = TopologicalMap(**cfg.semmap)
+        emitted.append(m.learn_many(s.positions, s.objects))
+        assert states_equal(m.get_state(), sm.maps_[s.name].get_state())
+    X = np.concatenate(emitted)
+    assert sm.n_transitions_ == len(X)
+    som = OLARFDSSOM.from_config(cfg.olarfdssom).partial_fit(X)
+    assert states_equal(som.get_state(), sm.model_.get_state())
