@@ -161,6 +161,16 @@ def cmd_map(args) -> int:
     model_path = Path(args.model) if args.model else out / "model.semmap"
     if model_path.exists():
         mapper = SemanticMapper.load(model_path)
+        known = mapper.object_names
+        if object_names is not None and (
+                list(known) != list(object_names) if known is not None
+                else mapper.n_objects not in (None, len(object_names))):
+            # every frame would be rejected: say so once, before reading anything
+            raise InputError(
+                f"{model_path} was learned with {mapper.n_objects} objects"
+                + (f" {list(known)}" if known is not None else "")
+                + f"; this input gives {len(object_names)}: {list(object_names)}. "
+                  "Use the same objects (--objects) or another --model")
         _print(f"continuing {model_path}: {mapper.model_.n_clusters_} place categories, "
                f"environments {list(mapper.maps_)}")
     else:
@@ -196,6 +206,8 @@ def cmd_map(args) -> int:
                                      title=f"Semantic map of {env}")
         fig.savefig(out / "semantic_map.png", dpi=120)
         _print(f"wrote {model_path} and {out / 'semantic_map.png'}")
+    elif not m.n_nodes:
+        _print(f"wrote {model_path} (no frame was mapped: no figure)")
     else:
         _print(f"wrote {model_path} (no place category yet: the robot never left its first place)")
     return 0
