@@ -1,6 +1,7 @@
 """SemanticMapper, the SEMMAP -> OLARFDSSOM pipeline (SPEC §1)."""
 from __future__ import annotations
 
+import time
 from collections import Counter
 
 import numpy as np
@@ -386,16 +387,20 @@ def test_categories_from_another_thread_while_observing(cold_sequences):
     import threading
 
     s = cold_sequences[0]
+    P, R = s.positions[:700], s.objects[:700]
     sm = SemanticMapper("A")
     sm.new_environment(s.name)
-    sm.observe_many(s.positions[:200], s.objects[:200])
+    sm.observe_many(P[:200], R[:200])
     errors, seen = [], []
     done = threading.Event()
+    started = threading.Barrier(3, timeout=30)
 
     def train():
         try:
-            for p, r in zip(s.positions[200:], s.objects[200:]):
+            started.wait()
+            for p, r in zip(P[200:], R[200:]):
                 sm.observe(p, r)
+                time.sleep(0)  # let the readers in
         except Exception as exc:  # pragma: no cover
             errors.append(repr(exc))
         finally:
@@ -403,11 +408,15 @@ def test_categories_from_another_thread_while_observing(cold_sequences):
 
     def ask():
         try:
-            while not done.is_set():
+            started.wait()
+            while True:
+                finished = done.is_set()
                 cats = sm.categories(s.name)
                 node = sm.maps_[s.name].n_nodes - 1
                 one = sm.category_of(s.name, node)
                 seen.append((len(cats), one))
+                if finished:
+                    break
         except Exception as exc:
             errors.append(repr(exc))
 
@@ -415,14 +424,16 @@ def test_categories_from_another_thread_while_observing(cold_sequences):
     for t in threads:
         t.start()
     for t in threads:
-        t.join(timeout=10)
+        t.join(timeout=60)
     assert not any(t.is_alive() for t in threads)
     assert not errors, errors[:3]
-    assert seen and all(0 < n <= s.n_nodes for n, _ in seen)
+    n_nodes = sm.maps_[s.name].n_nodes
+    assert len(seen) >= 2 and all(0 < n <= n_nodes for n, _ in seen)
+    assert max(n for n, _ in seen) == n_nodes  # a query after the end sees the whole map
     # the same stream without readers ends in the same state
     ref = SemanticMapper("A")
     ref.new_environment(s.name)
-    ref.observe_many(s.positions, s.objects)
+    ref.observe_many(P, R)
     assert snapshots_equal(snapshot(ref), snapshot(sm))
 
 

@@ -520,10 +520,12 @@ def test_concurrent_predict_sees_complete_states():
     model.learn_one(X[0])
     errors, counts = [], [0, 0]
     done = threading.Event()
+    started = threading.Barrier(4, timeout=30)
     deadline = time.monotonic() + 2.5
 
     def trainer():
         try:
+            started.wait()
             t, k = 1, 0
             while t < len(X):
                 size = [1, 7, 1, 40, 3][k % 5]
@@ -541,7 +543,9 @@ def test_concurrent_predict_sees_complete_states():
 
     def reader(kind):
         try:
-            while not done.is_set() and time.monotonic() < deadline:
+            started.wait()
+            while True:
+                finished = done.is_set() or time.monotonic() > deadline
                 if kind == "predict":
                     p = tuple(model.predict(Q).tolist())
                     if p not in valid_pred:
@@ -553,6 +557,8 @@ def test_concurrent_predict_sees_complete_states():
                         errors.append("relevances of no complete state")
                     model.predict_one(Q[0])
                     counts[1] += 1
+                if finished:
+                    break
         except Exception as exc:
             errors.append(repr(exc))
 
@@ -561,13 +567,12 @@ def test_concurrent_predict_sees_complete_states():
     for th in threads:
         th.start()
     for th in threads:
-        th.join(timeout=5.0)
+        th.join(timeout=30.0)
     assert not any(th.is_alive() for th in threads)
     assert not errors, errors[:5]
     assert counts[0] > 0 and counts[1] > 0
     assert done.is_set()
-    if time.monotonic() < deadline:  # the trainer finished: same final model as the replay
-        assert states_equal(model.get_state(), replay.get_state())
+    assert states_equal(model.get_state(), replay.get_state())  # and the same final model
 
 
 # ------------------------------------------------------------------ validation
