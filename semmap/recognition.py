@@ -243,9 +243,20 @@ def _extract_state_dict(checkpoint: Any, path: Path) -> dict[str, Any]:
             f"{path}: not a model state_dict (expected a mapping of parameter names to tensors, "
             f"or a checkpoint dict with a 'state_dict' entry)"
         )
+    # torch keeps per-module versions in ``_metadata``; some models (mnasnet, ...)
+    # need it to load, so it must survive the copy and the prefix stripping
+    metadata = getattr(state, "_metadata", None)
     if all(k.startswith("module.") for k in state):  # saved from DataParallel
         state = {k[len("module."):]: v for k, v in state.items()}
-    return dict(state)
+        if metadata is not None:
+            metadata = type(metadata)(("" if k == "module" else k[len("module."):], v)
+                                      for k, v in metadata.items() if k == "module" or k.startswith("module."))
+    from collections import OrderedDict
+
+    out = OrderedDict(state)
+    if metadata is not None:
+        out._metadata = metadata
+    return out
 
 
 class ImageNetRecognizer:
