@@ -272,6 +272,8 @@ class SemanticMapper:
     def name_of(self, cluster_id: int) -> str | None:
         """The human name of a cluster, or None."""
         self._ensure_state()
+        if isinstance(cluster_id, bool) or not isinstance(cluster_id, (int, np.integer)):
+            raise InputError(f"cluster id: expected an integer, got {cluster_id!r}")
         return self.labels_.get(int(cluster_id))
 
     # -- persistence -------------------------------------------------------------------
@@ -300,14 +302,19 @@ class SemanticMapper:
     def load(cls, path, **kwargs) -> "SemanticMapper":
         """Load a model saved by :meth:`save`; it continues exactly where it stopped.
         ``kwargs`` (e.g. ``autosave=``) override the constructor parameters."""
-        meta, arrays = read_archive(path)
         from .exceptions import ModelFileError
 
+        meta, arrays = read_archive(path)
+        if meta.get("kind") != "SemanticMapper":
+            raise ModelFileError(f"model file {path}: holds a {meta.get('kind')!r}, not a SemanticMapper")
+        missing = [k for k in ("config", "environments", "current_environment", "labels", "n_transitions")
+                   if k not in meta]
+        if missing:
+            raise ModelFileError(f"model file {path}: inconsistent content (missing {', '.join(missing)})")
+        params = {"config": meta["config"], "object_names": meta.get("object_names")}
+        params.update(kwargs)  # keywords override what the file says
+        sm = cls(**params)
         try:
-            if meta.get("kind") != "SemanticMapper":
-                raise ModelFileError(f"model file {path}: holds a {meta.get('kind')!r}, not a SemanticMapper")
-            cfg = meta["config"]
-            sm = cls(config=cfg, object_names=meta.get("object_names"), **kwargs)
             sm._ensure_state()
             sm.model_.set_state({k[len("model/"):]: v for k, v in arrays.items() if k.startswith("model/")})
             for i, name in enumerate(meta["environments"]):
@@ -315,13 +322,20 @@ class SemanticMapper:
                 m = sm._new_map()
                 m.set_state({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)})
                 sm.maps_[name] = m
-            sm.environment_ = meta["current_environment"]
+            current = meta["current_environment"]
+            if current is not None and current not in sm.maps_:
+                raise ModelFileError(f"model file {path}: current environment {current!r} is not among "
+                                     f"the saved ones {list(sm.maps_)}")
+            sm.environment_ = current
+            if not isinstance(meta["labels"], dict):
+                raise ModelFileError(f"model file {path}: inconsistent content (labels must be a mapping, "
+                                     f"got {meta['labels']!r})")
             sm.labels_ = {int(k): str(v) for k, v in meta["labels"].items()}
             sm.n_transitions_ = int(meta["n_transitions"])
             sm._last_autosave = (sm.n_transitions_, time.monotonic())
         except ModelFileError:
             raise
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise ModelFileError(f"model file {path}: inconsistent content ({exc!r})") from None
         return sm
 

@@ -7,8 +7,8 @@ A model file is a ZIP archive (stored, not compressed) holding
   environment names, labels);
 * one ``.npy`` member per array (``numpy.lib.format``, never pickled).
 
-``checksum`` is the SHA-256 over every array's name, dtype, shape and bytes in
-name order, so a file that was truncated, bit-flipped or edited fails to load
+``checksum`` is the SHA-256 over the rest of the meta data and every array's
+name, dtype, shape and bytes in name order, so a file that was truncated, bit-flipped or edited fails to load
 with :class:`~semmap.ModelFileError` instead of half-loading. A file written by
 a newer format version is refused with a message saying so.
 
@@ -37,8 +37,12 @@ FORMAT_NAME = "semmap-model"
 FORMAT_VERSION = 1
 
 
-def checksum(arrays: dict[str, np.ndarray]) -> str:
+def checksum(arrays: dict[str, np.ndarray], meta: dict | None = None) -> str:
+    """SHA-256 over the arrays (name, dtype, shape, bytes, in name order) and the
+    meta data other than the checksum itself (canonical JSON)."""
     h = hashlib.sha256()
+    if meta is not None:
+        h.update(json.dumps({k: v for k, v in meta.items() if k != "checksum"}, sort_keys=True).encode())
     for name in sorted(arrays):
         a = np.ascontiguousarray(arrays[name])
         h.update(name.encode())
@@ -52,8 +56,8 @@ def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
     """Atomically write ``meta`` and ``arrays`` to ``path``; returns the path."""
     path = Path(path)
     meta = dict(meta)
-    meta.update(format=FORMAT_NAME, version=FORMAT_VERSION, semmap_version=__version__,
-                checksum=checksum(arrays))
+    meta.update(format=FORMAT_NAME, version=FORMAT_VERSION, semmap_version=__version__)
+    meta["checksum"] = checksum(arrays, meta)
     directory = path.parent if str(path.parent) else Path(".")
     directory.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
@@ -115,6 +119,6 @@ def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
         raise
     except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError, KeyError) as exc:
         raise ModelFileError(f"model file {path}: unreadable, truncated or corrupted ({exc})") from None
-    if checksum(arrays) != meta.get("checksum"):
+    if checksum(arrays, meta) != meta.get("checksum"):
         raise ModelFileError(f"model file {path}: checksum mismatch (the file is corrupted)")
     return meta, arrays

@@ -398,6 +398,7 @@ class OLARFDSSOM:
     def fit(self, X, y=None) -> "OLARFDSSOM":
         """Forget everything, then train on the rows of X in order."""
         X = as_matrix(X, "X")
+        self._param_vector(X.shape[1])  # bad parameters must not cost the current model
         with self._lock_obj():
             self.__dict__.pop("_arrays", None)
             self.__dict__.pop("_dim", None)

@@ -373,9 +373,6 @@ def test_dimension_fixed_across_environments():
     assert sm.maps_["b"].n_nodes == 0 and sm.maps_["b"].n_objects is None
 
 
-@pytest.mark.xfail(strict=True, raises=(TypeError, ValueError),
-                   reason="BUG: name_of() converts with int() unchecked: None or a list "
-                   "raise TypeError, a string raises a bare ValueError, not InputError")
 @pytest.mark.parametrize("bad", [None, "abc", [1]])
 def test_name_of_bad_cluster_id_is_input_error(bad):
     sm = trained_mapper()

@@ -39,12 +39,26 @@ def write_members(path, data: dict) -> None:
             zf.writestr(name, blob)
 
 
-def edit_meta(src, dst, fn) -> None:
+def edit_meta(src, dst, fn, resign=True) -> None:
+    """Edit meta.json; by default re-sign it (a new valid checksum) so the edit itself
+    is what the loader must catch, unless the edit sets the checksum."""
     data = members(src)
     meta = json.loads(data["meta.json"])
+    old = meta.get("checksum")
     fn(meta)
+    if resign and meta.get("checksum") == old:
+        arrays = {n[:-4]: np.lib.format.read_array(io.BytesIO(b)) for n, b in data.items() if n.endswith(".npy")}
+        meta["checksum"] = persistence.checksum(arrays, meta)
     data["meta.json"] = json.dumps(meta).encode()
     write_members(dst, data)
+
+
+def test_meta_is_covered_by_the_checksum(saved, tmp_path):
+    _, path = saved
+    edit_meta(path, tmp_path / "edited.semmap", lambda m: m.update(n_transitions=m["n_transitions"] + 1),
+              resign=False)
+    with pytest.raises(ModelFileError, match="checksum mismatch"):
+        SemanticMapper.load(tmp_path / "edited.semmap")
 
 
 def npy_bytes(a) -> bytes:
@@ -335,7 +349,7 @@ def test_inconsistent_arrays_with_valid_checksum(saved, tmp_path):
     arrays = {n[:-4]: np.lib.format.read_array(io.BytesIO(b)) for n, b in data.items() if n.endswith(".npy")}
     arrays["model/centers"] = arrays["model/centers"][:, :2]
     meta = json.loads(data["meta.json"])
-    meta["checksum"] = persistence.checksum(arrays)
+    meta["checksum"] = persistence.checksum(arrays, meta)
     out = {"meta.json": json.dumps(meta).encode()}
     out.update({n + ".npy": npy_bytes(a) for n, a in arrays.items()})
     write_members(tmp_path / "shape.semmap", out)
@@ -343,9 +357,6 @@ def test_inconsistent_arrays_with_valid_checksum(saved, tmp_path):
         SemanticMapper.load(tmp_path / "shape.semmap")
 
 
-@pytest.mark.xfail(strict=True, raises=AttributeError,
-                   reason="BUG: SemanticMapper.load does not catch AttributeError: "
-                   "meta 'labels' that is not a mapping escapes as AttributeError, not ModelFileError")
 @pytest.mark.parametrize("labels", [None, [1, 2], "kitchen"])
 def test_bad_labels_in_meta(saved, tmp_path, labels):
     _, path = saved
@@ -354,9 +365,6 @@ def test_bad_labels_in_meta(saved, tmp_path, labels):
         SemanticMapper.load(tmp_path / "labels.semmap")
 
 
-@pytest.mark.xfail(strict=True, raises=KeyError,
-                   reason="BUG: SemanticMapper.load accepts a current_environment that "
-                   "is not one of the saved environments; the next observe() fails with KeyError")
 def test_current_environment_not_saved(saved, tmp_path):
     _, path = saved
     edit_meta(path, tmp_path / "env.semmap", lambda m: m.update(current_environment="ghost"))
@@ -367,10 +375,6 @@ def test_current_environment_not_saved(saved, tmp_path):
     sm.observe([0.0, 0.0], [0.1, 0.2, 0.3])  # or at least a working mapper
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="BUG: a bad keyword argument of SemanticMapper.load (e.g. "
-                   "object_names=, config= or a typo) is reported as a corrupted model file "
-                   "(ModelFileError 'inconsistent content') instead of a TypeError/InputError about the call")
 def test_load_keyword_errors_do_not_blame_the_file(saved):
     _, path = saved
     with pytest.raises((TypeError, InputError)) as info:

@@ -667,9 +667,6 @@ def test_dimension_fixed_after_first_pattern():
         m.partial_fit(np.zeros((2, 4)))
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="BUG: fit() drops the learned model before validating the "
-                   "parameters, so a fit rejected for a bad parameter leaves an empty model")
 def test_fit_rejected_for_bad_parameter_keeps_the_model():
     m = _trained()
     before = m.get_state()

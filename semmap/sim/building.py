@@ -44,8 +44,10 @@ LAYOUTS = ("linear", "L", "loop")
 _GRID = 0.1
 #: Minimum distance (metres) between a door gap and the corner of its room.
 _DOOR_MARGIN = 0.3
-#: Objects are kept this far (metres) from the walls of their room.
-_OBJECT_MARGIN = 0.3
+#: Objects stand this far (metres, min and max) from a wall of their room.
+_WALL_BAND = (0.3, 0.8)
+#: Objects are kept this far (metres) from the door of their room.
+_DOOR_CLEARANCE = 1.0
 _TOL = 1e-9
 
 
@@ -438,22 +440,58 @@ def _shared_boundary(a, b):
     return None
 
 
-def _place_objects(rooms, categories, object_names, rng):
+def _segment_distance(points, seg):
+    """Distance from each point (N, 2) to the segment (x0, y0, x1, y1)."""
+    a, b = np.array(seg[:2]), np.array(seg[2:])
+    ab = b - a
+    t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * ab), axis=1)
+
+
+def _wall_spots(room, count, rng, keep_clear=()):
+    """``count`` points along the walls of ``room`` (furniture stands against
+    walls), at least ``_DOOR_CLEARANCE`` from the door segments in
+    ``keep_clear`` (nobody blocks a doorway)."""
+    w, h = room.x1 - room.x0, room.y1 - room.y0
+    inset = (min(_WALL_BAND[0], w / 4, h / 4), min(_WALL_BAND[1], w / 3, h / 3))
+    out = np.zeros((count, 2))
+    for k in range(count):
+        for attempt in range(20):
+            side = rng.choice(4, p=np.array([w, h, w, h]) / (2 * (w + h)))  # south, east, north, west
+            d = rng.uniform(*inset)
+            if side in (0, 2):
+                x = rng.uniform(room.x0 + inset[0], room.x1 - inset[0])
+                y = room.y0 + d if side == 0 else room.y1 - d
+            else:
+                y = rng.uniform(room.y0 + inset[0], room.y1 - inset[0])
+                x = room.x1 - d if side == 1 else room.x0 + d
+            point = np.array([[x, y]])
+            if all(_segment_distance(point, seg)[0] >= _DOOR_CLEARANCE for seg in keep_clear) or attempt == 19:
+                out[k] = point[0]
+                break
+    return out
+
+
+def _place_objects(rooms, doors, categories, object_names, rng):
+    """Objects of every room, drawn from its category's distribution.
+
+    In rooms, objects stand along the walls and not in front of a door; in
+    corridors (categories with ``per_area``) anywhere along their walls.
+    """
     index = {name: i for i, name in enumerate(object_names)}
     positions, classes = [], []
-    for room in rooms:
+    for r, room in enumerate(rooms):
         cat = categories[room.category]
         scale = room.area / cat.per_area if cat.per_area else 1.0
-        mx = min(_OBJECT_MARGIN, (room.x1 - room.x0) / 4)
-        my = min(_OBJECT_MARGIN, (room.y1 - room.y0) / 4)
+        keep_clear = [] if cat.per_area else [
+            d.segment for d in doors if r in d.rooms and categories[rooms[d.rooms[0] + d.rooms[1] - r].category].per_area
+            and categories[room.category].door_width is not None]
         for obj, expected in cat.objects.items():
             if obj not in index:  # the object list is configurable
                 continue
             mean = expected * scale
             count = int(mean) + int(rng.random() < mean - int(mean))
-            xs = rng.uniform(room.x0 + mx, room.x1 - mx, count)
-            ys = rng.uniform(room.y0 + my, room.y1 - my, count)
-            positions += list(zip(xs, ys))
+            positions += list(map(tuple, _wall_spots(room, count, rng, keep_clear)))
             classes += [index[obj]] * count
     return np.array(positions, dtype=np.float64).reshape(-1, 2), np.array(classes, dtype=np.int64)
 
@@ -568,7 +606,7 @@ def make_building(
             shared = _shared_boundary(corridor_rects[i], corridor_rects[j])
             if shared is not None:
                 doors.append(Door(*shared, rooms=(i, j)))
-    positions, classes = _place_objects(rooms, categories, object_names, rng)
+    positions, classes = _place_objects(rooms, doors, categories, object_names, rng)
     if isinstance(seed, np.random.Generator):
         seed_label = "rng"
     else:

@@ -96,55 +96,58 @@ def _categories(*cats: PlaceCategory) -> Mapping[str, PlaceCategory]:
 
 
 #: Default place categories. The distributions follow what the COLD vertex
-#: files show an ImageNet classifier reports in each kind of place: office
-#: chairs come out as "barber_chair", windows as "window_shade", and corridors
-#: are nearly empty.
+#: files show an ImageNet classifier reports in each kind of place: every
+#: category has a few characteristic objects, seen again and again there
+#: (printer areas: photocopiers; bathrooms: washbasins, toilet seats and soap
+#: dispensers; stairs: bannisters; kitchens: microwave, stove, dishwasher,
+#: toaster and a table; one-person offices: bookcases, monitors, desktop
+#: computers and a desk; two-person offices: twice the desks and monitors,
+#: office chairs (reported as "barber_chair") and windows (reported as
+#: "window_shade"); meeting rooms: a big table, couches and windows), and
+#: corridors are nearly empty. Rooms hold several instances of their
+#: characteristic objects, as real ones do.
 DEFAULT_CATEGORIES: Mapping[str, PlaceCategory] = _categories(
     PlaceCategory(
         CORRIDOR,
-        {"window_shade": 0.25, "bookcase": 0.06, "eletric_fan": 0.03, "barber_chair": 0.04},
+        {"window_shade": 0.02, "bookcase": 0.02},
         width=(2.0, 2.4),
         per_area=10.0,
     ),
     PlaceCategory(
         "one_person_office",
-        {"desk": 1.0, "monitor": 1.3, "desktop_computer": 1.0, "bookcase": 1.0,
-         "barber_chair": 1.0, "window_shade": 1.0, "eletric_fan": 0.3},
+        {"desk": 1.0, "monitor": 2.0, "desktop_computer": 2.0, "bookcase": 2.5},
         width=(2.8, 3.4),
     ),
     PlaceCategory(
         "two_person_office",
-        {"desk": 2.0, "monitor": 2.5, "desktop_computer": 2.0, "bookcase": 1.5,
-         "barber_chair": 2.0, "window_shade": 1.5, "eletric_fan": 0.4},
+        {"desk": 2.0, "monitor": 3.0, "barber_chair": 2.5, "window_shade": 3.0},
         width=(4.0, 5.0),
     ),
     PlaceCategory(
         "kitchen",
-        {"microwave": 1.0, "stove": 1.0, "dishwasher": 1.0, "toaster": 0.7,
-         "dining_table": 1.0, "window_shade": 0.5},
+        {"microwave": 1.5, "stove": 1.5, "dishwasher": 1.5, "toaster": 1.0, "dining_table": 1.0},
         width=(3.0, 4.0),
     ),
     PlaceCategory(
         "bathroom",
-        {"washbasin": 1.5, "soap_dispenser": 1.2, "toilet_seat": 1.5},
+        {"washbasin": 2.5, "soap_dispenser": 2.0, "toilet_seat": 2.0},
         width=(2.2, 2.8),
     ),
     PlaceCategory(
         "printer_area",
-        {"photocopier": 1.5, "bookcase": 0.5, "desk": 0.3},
+        {"photocopier": 2.5, "bookcase": 1.0, "eletric_fan": 1.0},
         width=(2.2, 3.0),
         door_width=None,
     ),
     PlaceCategory(
         "stairs",
-        {"bannister": 2.0, "window_shade": 0.5},
+        {"bannister": 4.0, "window_shade": 2.0},
         width=(2.8, 3.4),
         door_width=None,
     ),
     PlaceCategory(
         "meeting_room",
-        {"dining_table": 1.5, "studio_couch": 1.0, "window_shade": 1.0,
-         "monitor": 0.3, "eletric_fan": 0.3},
+        {"dining_table": 2.0, "studio_couch": 2.0, "window_shade": 3.0},
         width=(4.5, 6.0),
         door_width=1.2,
     ),

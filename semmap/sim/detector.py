@@ -64,7 +64,17 @@ class DetectorModel:
     certainty_noise : float
         Standard deviation of the log-normal noise on reported certainties.
     false_positive_rate : float
-        Chance per sample and class of a spurious detection.
+        Chance per sample and class of a spurious detection, whatever is in
+        view.
+    clutter_false_positive_rate : float
+        Added to that chance for each object in view (in range, field of view
+        and line of sight): a recognizer is confused far more often by a
+        cluttered room than by the bare walls of a corridor.
+    object_width_m : float
+        Width of an object seen from the robot. An object partly hidden behind
+        a wall (seen through a door at an angle) is recognized less well: the
+        detection quality is multiplied by the share of three sight lines
+        (to its centre and to both of its sides) that are clear.
     salience : mapping of str to float, optional
         How strongly each object class is recognized, in (0, 1]
         (default :data:`~semmap.sim.catalogue.DEFAULT_SALIENCE`; classes not
@@ -72,13 +82,15 @@ class DetectorModel:
     default_salience : float
     """
 
-    range_m: float = 5.0
-    near_m: float = 1.5
+    range_m: float = 4.5
+    near_m: float = 2.5
     fov_deg: float = 60.0
-    detect_probability: float = 0.5
+    detect_probability: float = 0.7
     threshold: float = 0.2
     certainty_noise: float = 0.3
-    false_positive_rate: float = 0.002
+    false_positive_rate: float = 0.0
+    clutter_false_positive_rate: float = 0.0005
+    object_width_m: float = 0.5
     salience: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_SALIENCE))
     default_salience: float = 0.8
 
@@ -86,6 +98,7 @@ class DetectorModel:
         checks = {
             "range_m": (0, None), "near_m": (0, None), "fov_deg": (0, 360), "detect_probability": (0, 1),
             "threshold": (0, 1), "certainty_noise": (0, None), "false_positive_rate": (0, 1),
+            "clutter_false_positive_rate": (0, 1), "object_width_m": (0, None),
             "default_salience": (0, 1),
         }
         for name, (lo, hi) in checks.items():
@@ -152,6 +165,20 @@ def visible_objects(building: Building, positions, headings, model: DetectorMode
     return samples, objects, dist[samples, objects], off[samples, objects]
 
 
+def _visible_share(building, pos, objects, samples, model):
+    """Share of the sight lines to the centre and both sides of each visible
+    object (whose centre is in sight) that cross no wall."""
+    if model.object_width_m == 0 or samples.size == 0:
+        return np.ones(samples.size)
+    centre = building.object_positions[objects]
+    ray = centre - pos[samples]
+    side = np.column_stack([-ray[:, 1], ray[:, 0]]) / np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 1e-9)[:, None]
+    half = side * (model.object_width_m / 2)
+    eyes = np.concatenate([pos[samples], pos[samples]])
+    clear = ~crosses_walls(eyes, np.concatenate([centre - half, centre + half]), building.walls)
+    return (1.0 + clear[: samples.size] + clear[samples.size:]) / 3.0
+
+
 def detect(building: Building, positions, headings, rng: np.random.Generator,
            model: DetectorModel | None = None) -> np.ndarray:
     """Object certainties seen from each pose.
@@ -177,7 +204,7 @@ def detect(building: Building, positions, headings, rng: np.random.Generator,
     samples, objects, dist, off = visible_objects(building, positions, headings, model)
     by_distance = np.clip((model.range_m - dist) / (model.range_m - model.near_m), 0.0, 1.0)
     by_angle = 1.0 - (off / (np.deg2rad(model.fov_deg) / 2)) ** 2
-    quality = np.clip(by_distance * by_angle, 0.0, 1.0)
+    quality = np.clip(by_distance * by_angle, 0.0, 1.0) * _visible_share(building, pos, objects, samples, model)
     salience = np.array([model.salience.get(name, model.default_salience) for name in building.object_names])
     classes = building.object_classes[objects]
     # Draw all random numbers for every visible pair, used or not, so that the
@@ -187,7 +214,9 @@ def detect(building: Building, positions, headings, rng: np.random.Generator,
     certainty = np.clip(salience[classes] * (0.35 + 0.65 * quality) * noise, 0.0, 1.0)
     out = np.zeros((n_samples, n_classes))
     np.maximum.at(out, (samples[hit], classes[hit]), certainty[hit])
-    spurious = rng.random((n_samples, n_classes)) < model.false_positive_rate
+    in_view = np.bincount(samples, minlength=n_samples)
+    fp_rate = np.minimum(model.false_positive_rate + model.clutter_false_positive_rate * in_view, 1.0)
+    spurious = rng.random((n_samples, n_classes)) < fp_rate[:, None]
     fake = rng.uniform(model.threshold, 0.6, (n_samples, n_classes))
     out = np.where(spurious, np.maximum(out, fake), out)
     out[out < model.threshold] = 0.0

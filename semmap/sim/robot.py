@@ -2,7 +2,12 @@
 
 The route follows the corridor centre line (the building's *spine*) and, at
 each room, turns towards its door, goes through it, visits one to three
-points inside and comes back out the same way, as the COLD robot did. The
+points inside and comes back out the same way, as the COLD robot did. At each
+point it visits inside a room the robot stops and looks around (turns in
+place, ``RobotModel.look_around_deg``), as a robot being shown a room does:
+the camera then sees the whole room from there, so a place accumulates the
+evidence of everything in the room, not only of what happened to lie ahead
+of it while driving. Corridors are driven through without stopping. The
 motion along the route has a smoothly varying speed that drops at turns; the
 heading is the direction of motion, smoothed (a robot turns in finite time);
 the reported positions carry SLAM-like errors: a slowly drifting offset plus
@@ -62,6 +67,11 @@ class RobotModel:
         Distance (m) the route keeps from the walls inside rooms.
     visit_probability : float
         Chance that each room is visited (1: all rooms).
+    look_around_deg : float
+        How far (degrees) the robot turns in place at each point it visits
+        inside a room, in a random direction (0: it does not stop).
+    turn_rate_deg : float
+        Speed of that turn in place, degrees per second.
     """
 
     speed: float = 0.4
@@ -75,10 +85,13 @@ class RobotModel:
     heading_smoothing: float = 1.0
     room_margin: float = 0.6
     visit_probability: float = 1.0
+    look_around_deg: float = 360.0
+    turn_rate_deg: float = 45.0
 
     def __post_init__(self):
-        positive = ("speed", "rate_hz", "drift_time", "room_margin")
-        non_negative = ("speed_variation", "position_noise", "drift", "heading_noise_deg", "heading_smoothing")
+        positive = ("speed", "rate_hz", "drift_time", "room_margin", "turn_rate_deg")
+        non_negative = ("speed_variation", "position_noise", "drift", "heading_noise_deg", "heading_smoothing",
+                        "look_around_deg")
         for name in positive + non_negative:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
@@ -117,8 +130,9 @@ def _project(point, spine, closed):
     return [(arc[k], foot[k]) for k in order]
 
 
-def _room_visit(building: Building, room_index: int, door, rng, margin) -> list:
-    """Waypoints from the door into the room, around it and back to the door."""
+def _room_visit(building: Building, room_index: int, door, rng, margin, look_around) -> tuple[list, list]:
+    """Waypoints from the door into the room, around it and back to the door,
+    and the in-place turn (radians, signed) at each of them."""
     room = building.rooms[room_index]
     cx, cy = door.center
     # The inward normal of the door: towards the room's centre.
@@ -136,10 +150,13 @@ def _room_visit(building: Building, room_index: int, door, rng, margin) -> list:
     tour = [gate, inside]
     for _ in range(n_points):
         tour.append(np.array([rng.uniform(room.x0 + mx, room.x1 - mx), rng.uniform(room.y0 + my, room.y1 - my)]))
-    return tour + [inside, gate]
+    # It looks around just inside the door and at every point it visits.
+    turns = [0.0] + [look_around * (1.0 if rng.random() < 0.5 else -1.0) for _ in range(n_points + 1)]
+    return tour + [inside, gate], turns + [0.0, 0.0]
 
 
-def plan_route(building: Building, rng: np.random.Generator, robot: RobotModel | None = None) -> np.ndarray:
+def plan_route(building: Building, rng: np.random.Generator, robot: RobotModel | None = None,
+               *, return_turns: bool = False):
     """Waypoints of a tour of the building.
 
     The tour starts at the first spine point, follows the spine and detours
@@ -154,10 +171,18 @@ def plan_route(building: Building, rng: np.random.Generator, robot: RobotModel |
         Must have a spine.
     rng : numpy.random.Generator
     robot : RobotModel, optional
+    return_turns : bool
+        Also return the in-place turn at each waypoint.
 
     Returns
     -------
     numpy.ndarray, shape (P, 2)
+        The waypoints.
+    numpy.ndarray, shape (P,)
+        Only with ``return_turns``: the angle (radians, positive
+        anticlockwise) the robot turns in place on reaching each waypoint;
+        non-zero at the points it visits inside rooms
+        (``robot.look_around_deg``).
     """
     robot = robot or RobotModel()
     if building.spine is None:
@@ -180,21 +205,28 @@ def plan_route(building: Building, rng: np.random.Generator, robot: RobotModel |
                 break
         else:
             continue  # no spine point in sight of this door: leave the room out
-        detours.append((arc, [foot] + _room_visit(building, room, door, rng, robot.room_margin) + [foot]))
+        tour, turns = _room_visit(building, room, door, rng, robot.room_margin, np.deg2rad(robot.look_around_deg))
+        detours.append((arc, [foot] + tour + [foot], [0.0] + turns + [0.0]))
     detours.sort(key=lambda d: d[0])
     pts = np.vstack([spine, spine[:1]]) if closed else spine
     vertex_arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    route, k = [pts[0]], 0
+    route, turn, k = [pts[0]], [0.0], 0
     for v in range(1, len(pts)):
         while k < len(detours) and detours[k][0] <= vertex_arc[v]:
             route += detours[k][1]
+            turn += detours[k][2]
             k += 1
         route.append(pts[v])
+        turn.append(0.0)
     if not closed:
         route += list(pts[-2::-1])
-    route = np.array(route)
+        turn += [0.0] * (len(pts) - 1)
+    route, turn = np.array(route), np.array(turn)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(route, axis=0), axis=1) > 1e-9])
-    return route[keep]
+    if not return_turns:
+        return route[keep]
+    # a turn at a dropped duplicate point happens at the point it duplicates
+    return route[keep], np.bincount(np.cumsum(keep) - 1, weights=turn)
 
 
 def _ar1(rng, n, correlation_steps):
@@ -206,7 +238,7 @@ def _ar1(rng, n, correlation_steps):
 
 
 def drive(building: Building, rng: np.random.Generator, robot: RobotModel | None = None,
-          waypoints: np.ndarray | None = None) -> Motion:
+          waypoints: np.ndarray | None = None, turns=None) -> Motion:
     """Drive along a route and sample the robot's state at ``robot.rate_hz``.
 
     Parameters
@@ -216,15 +248,28 @@ def drive(building: Building, rng: np.random.Generator, robot: RobotModel | None
     robot : RobotModel, optional
     waypoints : array_like, shape (P, 2), optional
         The route; planned with :func:`plan_route` when omitted.
+    turns : array_like, shape (P,), optional
+        With ``waypoints``: the angle (radians) to turn in place on reaching
+        each waypoint (default: none). A planned route brings its own.
 
     Returns
     -------
     Motion
     """
     robot = robot or RobotModel()
-    route = plan_route(building, rng, robot) if waypoints is None else np.asarray(waypoints, dtype=np.float64)
-    if route.ndim != 2 or route.shape[1] != 2 or route.shape[0] < 2:
-        raise InputError(f"waypoints: expected shape (P >= 2, 2), got {route.shape}")
+    if waypoints is None:
+        route, turns = plan_route(building, rng, robot, return_turns=True)
+    else:
+        route = np.asarray(waypoints, dtype=np.float64)
+        if route.ndim != 2 or route.shape[1] != 2 or route.shape[0] < 2:
+            raise InputError(f"waypoints: expected shape (P >= 2, 2), got {route.shape}")
+        if turns is None:
+            turns = np.zeros(route.shape[0])
+        turns = np.asarray(turns, dtype=np.float64).reshape(-1)
+        if turns.shape[0] != route.shape[0] or not np.all(np.isfinite(turns)):
+            raise InputError(f"turns: expected {route.shape[0]} finite angles (one per waypoint), got {turns.shape[0]}")
+    if not np.all(np.isfinite(route)):
+        raise InputError("waypoints: contain NaN or inf")
     seg_len = np.linalg.norm(np.diff(route, axis=0), axis=1)
     vertex_arc = np.concatenate([[0.0], np.cumsum(seg_len)])
     total = vertex_arc[-1]
@@ -237,18 +282,51 @@ def drive(building: Building, rng: np.random.Generator, robot: RobotModel | None
     s = np.arange(0.0, total + _DS, _DS)
     s[-1] = min(s[-1], total)
     variation = np.exp(robot.speed_variation * _ar1(rng, s.size, 2.0 / _DS) - robot.speed_variation**2 / 2)
-    to_vertex = _nearest_gap(s, vertex_arc)
-    corner = robot.turn_slowdown + (1 - robot.turn_slowdown) * np.clip(to_vertex / 0.4, 0.0, 1.0)
+    # The slowdown at a waypoint grows with the angle turned there: none
+    # where the route goes straight on (through a door), turn_slowdown for a
+    # U-turn; the ends of the route count as U-turns.
+    unit = np.diff(route, axis=0) / np.where(seg_len > 0, seg_len, 1.0)[:, None]
+    bend = np.ones(route.shape[0])
+    bend[1:-1] = np.arccos(np.clip(np.einsum("ij,ij->i", unit[:-1], unit[1:]), -1.0, 1.0)) / np.pi
+    to_vertex, nearest = _nearest_gap(s, vertex_arc)
+    slow = 1.0 - (1.0 - robot.turn_slowdown) * bend[nearest]
+    corner = slow + (1.0 - slow) * np.clip(to_vertex / 0.4, 0.0, 1.0)
     speed = robot.speed * variation * corner
     t_of_s = np.concatenate([[0.0], np.cumsum(np.diff(s) / (0.5 * (speed[1:] + speed[:-1])))])
-    times = np.arange(0.0, t_of_s[-1], 1.0 / robot.rate_hz)
-    arc = np.interp(times, t_of_s, s)
+
+    # Turns in place: the robot stops at waypoint k for |turns[k]| / turn_rate
+    # seconds. The clock then runs on while the driving clock stands still.
+    stop = np.abs(turns) / np.deg2rad(robot.turn_rate_deg)
+    stops = np.nonzero(stop > 0)[0]
+    times = np.arange(0.0, t_of_s[-1] + stop.sum(), 1.0 / robot.rate_hz)
+    seconds = stop[stops]
+    arrive = np.interp(vertex_arc[stops], s, t_of_s)  # driving clock at each stop
+    begin = arrive + np.concatenate([[0.0], np.cumsum(seconds)[:-1]])  # wall clock at each stop
+    k = np.searchsorted(begin, times, side="right") - 1  # the last stop begun at each sample
+    kk = np.maximum(k, 0)
+    if stops.size:
+        into = np.where(k >= 0, times - begin[kk], np.inf)  # seconds into that stop
+        turning = into < seconds[kk]
+        share = np.where(turning, into / seconds[kk], 0.0)
+        drive_t = np.where(turning, arrive[kk], times - np.concatenate([[0.0], np.cumsum(seconds)])[k + 1])
+    else:
+        turning, share, drive_t = np.zeros(times.size, dtype=bool), np.zeros(times.size), times
+    arc = np.interp(drive_t, t_of_s, s)
     true_xy = np.column_stack([np.interp(arc, vertex_arc, route[:, 0]), np.interp(arc, vertex_arc, route[:, 1])])
 
-    # Heading: direction of the route segment, averaged over heading_smoothing
-    # seconds (unit vectors are averaged, which handles the wrap-around).
+    # Heading: direction of the route segment (while turning in place: of the
+    # segment that led there, rotated by the share of the turn done),
+    # averaged over heading_smoothing seconds (unit vectors are averaged,
+    # which handles the wrap-around).
     seg = np.clip(np.searchsorted(vertex_arc, arc, side="right") - 1, 0, len(seg_len) - 1)
+    if stops.size:
+        seg = np.where(turning, np.clip(stops[kk] - 1, 0, len(seg_len) - 1), seg)
     direction = np.diff(route, axis=0)[seg] / seg_len[seg, None]
+    if stops.size:
+        angle = share * turns[stops][kk]
+        c, sn = np.cos(angle), np.sin(angle)
+        direction = np.column_stack([c * direction[:, 0] - sn * direction[:, 1],
+                                     sn * direction[:, 0] + c * direction[:, 1]])
     window = max(1, int(round(robot.heading_smoothing * robot.rate_hz)))
     if window > 1:
         kernel = np.ones(window) / window
@@ -266,6 +344,8 @@ def drive(building: Building, rng: np.random.Generator, robot: RobotModel | None
 
 
 def _nearest_gap(s, vertex_arc):
-    """Distance from each arc length in ``s`` to the nearest vertex arc length."""
+    """Distance from each arc length in ``s`` to the nearest vertex arc length,
+    and the index of that vertex."""
     k = np.clip(np.searchsorted(vertex_arc, s), 1, len(vertex_arc) - 1)
-    return np.minimum(np.abs(s - vertex_arc[k - 1]), np.abs(vertex_arc[k] - s))
+    before, after = np.abs(s - vertex_arc[k - 1]), np.abs(vertex_arc[k] - s)
+    return np.minimum(before, after), np.where(before <= after, k - 1, k)
