@@ -9,12 +9,12 @@ forgetting; the category of any node of any map can be asked for at any time.
 """
 from __future__ import annotations
 
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
+from ._locking import Lockable
 from ._jit import njit
 from .config import Config, get_config
 from .exceptions import InputError, NotFittedError
@@ -45,7 +45,7 @@ def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit):
     return P.shape[0], transitions
 
 
-class SemanticMapper:
+class SemanticMapper(Lockable):
     """Incremental semantic mapper: topological maps + on-line place categories.
 
     Parameters
@@ -92,12 +92,6 @@ class SemanticMapper:
         self.autosave_seconds = autosave_seconds
 
     # -- state -------------------------------------------------------------------
-    def _lock_obj(self):
-        lock = self.__dict__.get("_lock")
-        if lock is None:
-            lock = self.__dict__.setdefault("_lock", threading.RLock())
-        return lock
-
     def _ensure_state(self) -> None:
         if "config_" in self.__dict__:
             return
@@ -165,10 +159,18 @@ class SemanticMapper:
             self.new_environment("default")
         return self.maps_[self.environment_]
 
-    def _check_dim(self, n: int) -> None:
+    def _models_for(self, n: int) -> tuple[TopologicalMap, OLARFDSSOM]:
+        """The current map and the place model, ready for n-dimensional objects
+        (checked against the dimension fixed by the first observation)."""
         want = self.n_objects
         if want is not None and n != want:
             raise InputError(f"objects: expected dimension {want}, got {n}")
+        m = self._current_map()
+        if m.n_objects is None:
+            m._allocate(n)
+        if self.model_.n_features_in_ is None:
+            self.model_._allocate(n)
+        return m, self.model_
 
     # -- learning ------------------------------------------------------------------
     def observe(self, position, objects) -> int:
@@ -178,13 +180,7 @@ class SemanticMapper:
             self._ensure_state()
             p = as_position(position)
             r = as_certainties(objects)
-            self._check_dim(r.shape[0])
-            m = self._current_map()
-            som = self.model_
-            if m.n_objects is None:
-                m._allocate(r.shape[0])
-            if som.n_features_in_ is None:
-                som._allocate(r.shape[0])
+            m, som = self._models_for(r.shape[0])
             m._ensure_room()
             som._ensure_room()
             emit = np.empty(r.shape[0])
@@ -204,13 +200,7 @@ class SemanticMapper:
             R = as_certainty_matrix(objects)
             if P.shape[0] != R.shape[0]:
                 raise InputError(f"positions and objects: {P.shape[0]} positions but {R.shape[0]} object rows")
-            self._check_dim(R.shape[1])
-            m = self._current_map()
-            som = self.model_
-            if m.n_objects is None:
-                m._allocate(R.shape[1])
-            if som.n_features_in_ is None:
-                som._allocate(R.shape[1])
+            m, som = self._models_for(R.shape[1])
             t = 0
             total = 0
             scratch = np.empty(R.shape[1])
@@ -338,14 +328,6 @@ class SemanticMapper:
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
             raise ModelFileError(f"model file {path}: inconsistent content ({exc!r})") from None
         return sm
-
-    def __getstate__(self):
-        d = self.__dict__.copy()
-        d.pop("_lock", None)
-        return d
-
-    def __setstate__(self, d):
-        self.__dict__.update(d)
 
     def __repr__(self) -> str:
         return f"SemanticMapper(config={self.config!r})"

@@ -30,10 +30,10 @@ order and agree bit for bit.
 from __future__ import annotations
 
 import math
-import threading
 
 import numpy as np
 
+from ._locking import Lockable
 from ._jit import njit, njit_inline
 from .config import validate_olarfdssom_params
 from .exceptions import NotFittedError
@@ -227,7 +227,7 @@ def _grow(a: np.ndarray, rows: int) -> np.ndarray:
     return out
 
 
-class OLARFDSSOM:
+class OLARFDSSOM(Lockable):
     """On-line Local Adaptive Receptive Field Dimension Selective SOM (SPEC §3).
 
     A streaming subspace-clustering estimator: ``learn_one`` / ``partial_fit``
@@ -301,12 +301,6 @@ class OLARFDSSOM:
                 ("a_t", "lp", "beta", "maxcomp", "e_b", "e_n", "s", "c", "n_max", "epsilon")}
 
     # -- state ---------------------------------------------------------------
-    def _lock_obj(self):
-        lock = self.__dict__.get("_lock")
-        if lock is None:
-            lock = self.__dict__.setdefault("_lock", threading.RLock())
-        return lock
-
     def _param_vector(self, m: int) -> np.ndarray:
         p = validate_olarfdssom_params({k: v for k, v in self.get_params().items() if v is not None})
         prm = np.zeros(_PARAM_LEN)
@@ -448,14 +442,6 @@ class OLARFDSSOM:
             a[5][:k, :k] = st["neighbors"]
             a[6][:] = st["counters"]
             return self
-
-    def __getstate__(self):
-        d = self.__dict__.copy()
-        d.pop("_lock", None)
-        return d
-
-    def __setstate__(self, d):
-        self.__dict__.update(d)
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())

@@ -31,10 +31,10 @@ Implementation notes (why it looks like this):
 from __future__ import annotations
 
 import math
-import threading
 
 import numpy as np
 
+from ._locking import Lockable
 from ._jit import njit, njit_inline
 from .config import validate_semmap_params
 from .exceptions import InputError
@@ -402,7 +402,7 @@ def _grow_rows(a: np.ndarray, rows: int, fill=0) -> np.ndarray:
     return out
 
 
-class TopologicalMap:
+class TopologicalMap(Lockable):
     """SEMMAP topological map with object memory (SPEC §2).
 
     Parameters
@@ -523,12 +523,6 @@ class TopologicalMap:
         _reset_bbox(state)
         _grid_fill(centers, cell_next, node_slot, slot_key, slot_head, state, self._prm[P_CELL])
         self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state)
-
-    def _lock_obj(self):
-        lock = self.__dict__.get("_lock")
-        if lock is None:
-            lock = self.__dict__.setdefault("_lock", threading.RLock())
-        return lock
 
     @property
     def _state(self):
@@ -680,14 +674,6 @@ class TopologicalMap:
             if k >= self._prm[P_LINEAR_MAX]:
                 self._rebuild_grid(max(4 * arr[0].shape[0], 4 * k))
             return self
-
-    def __getstate__(self):
-        d = self.__dict__.copy()
-        d.pop("_lock", None)
-        return d
-
-    def __setstate__(self, d):
-        self.__dict__.update(d)
 
     def __repr__(self) -> str:
         return (f"TopologicalMap(a_t={self.a_t!r}, e={self.e!r}, s_t={self.s_t!r}, "
