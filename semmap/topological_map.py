@@ -30,6 +30,7 @@ Implementation notes (why it looks like this):
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -391,6 +392,33 @@ def semmap_run(P, R, start, arrays, prm, emits, n_emitted, emit):
 
 
 # ------------------------------------------------------------------ estimator
+@functools.lru_cache(maxsize=256)
+def _param_vector(a_t, e, s_t, n_max, distance) -> np.ndarray:
+    """The validated parameter vector of the kernels (cached: every map of an
+    experiment has the same parameters)."""
+    p = validate_semmap_params({"a_t": a_t, "e": e, "s_t": s_t, "n_max": n_max, "distance": distance})
+    prm = np.zeros(_PARAM_LEN)
+    prm[P_AT] = p["a_t"]
+    prm[P_E] = p["e"]
+    prm[P_ST] = p["s_t"]
+    prm[P_LOG_ST] = math.log(1.0 + p["s_t"])
+    prm[P_EUCLID] = 1.0 if p["distance"] == "euclidean" else 0.0
+    prm[P_NMAX] = float(p["n_max"]) if p.get("n_max") is not None else 2.0 ** 62
+    # Node spacing is about the radius where a = a_t; cells of that size hold a few nodes.
+    radius = 1.0 / p["a_t"] - 1.0
+    if prm[P_EUCLID] == 0.0:
+        radius = math.sqrt(radius)
+    prm[P_CELL] = radius if radius > 1e-6 else 1e-6
+    prm.setflags(write=False)
+    return prm
+
+
+def _filled(shape, value) -> np.ndarray:
+    a = np.empty(shape, dtype=np.int64)
+    a.fill(value)
+    return a
+
+
 def _reset_bbox(state: np.ndarray) -> None:
     state[S_MINX] = state[S_MINY] = 2 ** 62
     state[S_MAXX] = state[S_MAXY] = -(2 ** 62)
@@ -451,21 +479,12 @@ class TopologicalMap(Lockable):
 
     # -- state ---------------------------------------------------------------
     def _params(self) -> np.ndarray:
-        p = validate_semmap_params(
-            {"a_t": self.a_t, "e": self.e, "s_t": self.s_t, "n_max": self.n_max, "distance": self.distance}
-        )
-        prm = np.zeros(_PARAM_LEN)
-        prm[P_AT] = p["a_t"]
-        prm[P_E] = p["e"]
-        prm[P_ST] = p["s_t"]
-        prm[P_LOG_ST] = math.log(1.0 + p["s_t"])
-        prm[P_EUCLID] = 1.0 if p["distance"] == "euclidean" else 0.0
-        prm[P_NMAX] = float(p["n_max"]) if p.get("n_max") is not None else 2.0 ** 62
-        # Node spacing is about the radius where a = a_t; cells of that size hold a few nodes.
-        radius = 1.0 / p["a_t"] - 1.0
-        if prm[P_EUCLID] == 0.0:
-            radius = math.sqrt(radius)
-        prm[P_CELL] = radius if radius > 1e-6 else 1e-6
+        try:
+            prm = _param_vector(self.a_t, self.e, self.s_t, self.n_max, self.distance).copy()
+        except TypeError:  # an unhashable parameter: let validation name it
+            validate_semmap_params({"a_t": self.a_t, "e": self.e, "s_t": self.s_t, "n_max": self.n_max,
+                                    "distance": self.distance})
+            raise
         prm[P_LINEAR_MAX] = LINEAR_SEARCH_MAX_NODES
         return prm
 
@@ -481,11 +500,11 @@ class TopologicalMap(Lockable):
             np.zeros((cap, n_objects)),              # objects o
             np.zeros((2 * cap, 2), dtype=np.int64),  # edges
             np.zeros((2 * cap, 2), dtype=np.int64),  # edge links (next edge of each endpoint)
-            np.full(cap, NO_NODE, dtype=np.int64),   # first edge of each node
-            np.full(cap, NO_NODE, dtype=np.int64),   # grid: next node in the same cell
-            np.full(cap, -1, dtype=np.int64),        # grid: slot of each node
+            _filled(cap, NO_NODE),                   # first edge of each node
+            _filled(cap, NO_NODE),                   # grid: next node in the same cell
+            _filled(cap, -1),                        # grid: slot of each node
             np.zeros((4 * cap, 2), dtype=np.int64),  # grid: cell key of each slot
-            np.full(4 * cap, _EMPTY_SLOT, dtype=np.int64),  # grid: first node of each slot
+            _filled(4 * cap, _EMPTY_SLOT),           # grid: first node of each slot
             np.zeros(_STATE_LEN, dtype=np.int64),
         )
         self._arrays[-1][S_CURRENT] = NO_NODE
