@@ -1,11 +1,20 @@
 """``semmap demo``: the whole pipeline on simulated buildings, one after another.
 
-The robot tours N procedurally generated office buildings (:mod:`semmap.sim`).
-Each building gets a fresh SEMMAP map; all maps feed one OLARFDSSOM place model,
-which keeps learning from building to building. Because the simulator knows the
-walls and the rooms, every map can be scored: edge validity (edges that cross
-no wall), CE and accuracy of the found categories against the true room
-categories, and the number of clusters.
+The robot tours N procedurally generated office buildings (:mod:`semmap.sim`),
+each several times, as COLD has three runs of each path
+(:func:`semmap.sim.default_recordings`). Every run gets a fresh SEMMAP map;
+all maps feed one OLARFDSSOM place model, which keeps learning from run to run
+and from building to building. Because the simulator knows the walls and the
+rooms, every map can be scored: edge validity (edges that cross no wall), CE
+and accuracy of the found categories against the true room categories, the
+share of the most common category (what labelling every place with it would
+score), and the number of clusters. Every building is scored, over the nodes
+of all its runs, with the final model: later buildings must not have made the
+earlier ones worse.
+
+>>> out = run_demo(seed=0, buildings=1, runs=1, out=None, echo=lambda s: None)
+>>> [r.name for r in out["results"]], out["results"][0].runs
+(['linear-0'], 1)
 """
 from __future__ import annotations
 
@@ -15,15 +24,23 @@ from pathlib import Path
 import numpy as np
 
 from . import sim
+from .exceptions import InputError
 from .mapper import SemanticMapper
 from .metrics import accuracy, clustering_error, n_clusters
 
-__all__ = ["BuildingResult", "run_demo"]
+__all__ = ["BuildingResult", "run_demo", "HEADERS"]
+
+#: Columns of the printed table, in order.
+HEADERS = ["building", "runs", "samples", "nodes", "edges", "edge validity", "CE", "accuracy",
+           "majority rate", "clusters"]
 
 
 @dataclass
 class BuildingResult:
+    """Scores of one building, over the map nodes of all its runs."""
+
     name: str
+    runs: int
     samples: int
     nodes: int
     edges: int
@@ -33,51 +50,87 @@ class BuildingResult:
     majority_rate: float
     clusters: int
 
+    def row(self) -> list:
+        return [self.name, self.runs, self.samples, self.nodes, self.edges, f"{self.edge_validity:.3f}",
+                f"{self.ce:.3f}", f"{self.accuracy:.3f}", f"{self.majority_rate:.3f}", self.clusters]
 
-def _score(mapper: SemanticMapper, env: str, building) -> tuple[BuildingResult, np.ndarray, np.ndarray]:
-    m = mapper.maps_[env]
-    centers, edges = m.centers_, m.edges_
-    true = sim.node_categories(centers, building)
-    found = mapper.categories(env)
-    som = mapper.model_
-    rel = dict(zip(som.cluster_ids_.tolist(), som.relevances_))
+
+def _score(mapper: SemanticMapper, building, recordings) -> tuple[BuildingResult, list]:
+    """Score ``building`` over its runs; also returns (true, found) per run."""
+    rel = dict(zip(mapper.model_.cluster_ids_.tolist(), mapper.model_.relevances_))
+    per_run, bad_edges, n_edges, nodes = [], 0, 0, 0
+    for rec in recordings:
+        m = mapper.maps_[rec.name]
+        true = sim.node_categories(m.centers_, building)
+        found = mapper.categories(rec.name)
+        per_run.append((true, found))
+        bad_edges += int(sim.invalid_edges(m.centers_, m.edges_, building).sum())
+        n_edges += m.n_edges
+        nodes += m.n_nodes
+    true = np.concatenate([t for t, _ in per_run])
+    found = np.concatenate([f for _, f in per_run])
     res = BuildingResult(
-        name=env, samples=0, nodes=m.n_nodes, edges=m.n_edges,
-        edge_validity=float(sim.edge_validity(centers, edges, building)),
+        name=building.name, runs=len(recordings), samples=sum(len(r) for r in recordings),
+        nodes=nodes, edges=n_edges,
+        edge_validity=1.0 if n_edges == 0 else 1.0 - bad_edges / n_edges,
         ce=float(clustering_error(true, found, relevances=rel)),
         accuracy=float(accuracy(true, found)),
         majority_rate=float(np.bincount(true).max() / true.size),
         clusters=int(n_clusters(found)),
     )
-    return res, true, found
+    return res, per_run
 
 
 def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/demo", config="A",
-             figures: bool = True, echo=print) -> dict:
-    """Run the demo; returns the per-building results (and writes figures and
-    the saved model under ``out`` unless it is None)."""
+             figures: bool = True, echo=print, runs: int = 3) -> dict:
+    """Run the demo.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the buildings and the runs (:func:`semmap.sim.default_recordings`).
+    buildings : int
+        Number of buildings (layouts linear, L, loop, linear, ...).
+    out : path or None
+        Folder for the saved model (``model.semmap``) and, with ``figures``,
+        three PNGs per building (floor plan, topological map, semantic map of
+        its first run). Nothing is written when None.
+    config : str, mapping or path
+        Parameter configuration (SPEC §6), "A" by default.
+    figures : bool
+    echo : callable
+        Receives the printed lines (the results table first).
+    runs : int
+        Runs per building, all streamed into the one place model.
+
+    Returns
+    -------
+    dict
+        ``results`` (one :class:`BuildingResult` per building), ``mapper``
+        (the trained :class:`~semmap.SemanticMapper`), ``recordings``,
+        ``table`` (the printed table) and ``files`` (what was written).
+    """
     from .report import table
 
-    recordings = [sim.simulate_run(b, seed=(seed, i)) for i, b in enumerate(sim.default_buildings(buildings, seed))]
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise InputError(f"runs: expected a positive number of runs per building, got {runs!r}")
+    recordings = sim.default_recordings(buildings, runs=runs, seed=seed)
     mapper = SemanticMapper(config, object_names=list(recordings[0].object_names))
-    results = []
     for rec in recordings:
-        env = mapper.new_environment(rec.building.name)
+        mapper.new_environment(rec.name)
         mapper.observe_many(rec.positions, rec.objects)
-    # score every building with the final model: later buildings must not have
-    # made the earlier ones worse (the model keeps learning without forgetting)
-    scored = []
+    by_building: dict[str, list] = {}
     for rec in recordings:
-        res, true, found = _score(mapper, rec.building.name, rec.building)
-        res.samples = len(rec)
+        by_building.setdefault(rec.building.name, []).append(rec)
+    results, scored = [], []
+    for recs in by_building.values():
+        res, per_run = _score(mapper, recs[0].building, recs)
         results.append(res)
-        scored.append((rec, true, found))
-    echo(table(["building", "samples", "nodes", "edges", "edge validity", "CE", "accuracy",
-                "majority rate", "clusters"],
-               [[r.name, r.samples, r.nodes, r.edges, f"{r.edge_validity:.3f}", f"{r.ce:.3f}",
-                 f"{r.accuracy:.3f}", f"{r.majority_rate:.3f}", r.clusters] for r in results]))
+        scored.append((recs[0], *per_run[0]))
+    text = table(HEADERS, [r.row() for r in results])
+    echo(text)
     echo(f"place model: {mapper.model_.n_clusters_} categories after {mapper.n_transitions_} transitions "
-         f"in {len(recordings)} buildings")
+         f"in {len(results)} buildings, {runs} run{'s' if runs > 1 else ''} each")
     written = []
     if out is not None:
         out = Path(out)
@@ -88,18 +141,22 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
 
             cat_names = recordings[0].category_names
             for rec, true, found in scored:
-                m = mapper.maps_[rec.building.name]
-                stem = rec.building.name.replace("/", "_")
-                fig = plot.plot_floor_plan(rec.building, trajectory=rec.positions)
-                fig.savefig(out / f"{stem}_floor_plan.png", dpi=110)
-                fig = plot.plot_topological_map(m.centers_, m.edges_, rec.positions, building=rec.building,
-                                                title=f"Topological map of {rec.building.name}")
-                fig.savefig(out / f"{stem}_topological_map.png", dpi=110)
-                fig = plot.plot_semantic_map(m.centers_, m.edges_, found, true=true, labels=mapper.labels_,
-                                             category_names=cat_names, trajectory=rec.positions,
-                                             building=rec.building,
-                                             title=f"Semantic map of {rec.building.name}")
-                fig.savefig(out / f"{stem}_semantic_map.png", dpi=110)
-                written += [out / f"{stem}_{kind}.png" for kind in ("floor_plan", "topological_map", "semantic_map")]
+                b = rec.building
+                m = mapper.maps_[rec.name]
+                stem = b.name.replace("/", "_")
+                run = rec.name.rsplit("/", 1)[-1]
+                figs = {
+                    "floor_plan": plot.plot_floor_plan(b, trajectory=rec.positions),
+                    "topological_map": plot.plot_topological_map(
+                        m.centers_, m.edges_, rec.positions, building=b,
+                        title=f"Topological map of {b.name} ({run})"),
+                    "semantic_map": plot.plot_semantic_map(
+                        m.centers_, m.edges_, found, true=true, labels=mapper.labels_, category_names=cat_names,
+                        trajectory=rec.positions, building=b, title=f"Semantic map of {b.name} ({run})"),
+                }
+                for kind, fig in figs.items():
+                    path = out / f"{stem}_{kind}.png"
+                    fig.savefig(path, dpi=110)
+                    written.append(path)
         echo("wrote " + ", ".join(str(p) for p in written))
-    return {"results": results, "mapper": mapper, "files": written}
+    return {"results": results, "mapper": mapper, "recordings": recordings, "table": text, "files": written}

@@ -30,7 +30,10 @@ from semmap.sim import (
 )
 
 #: A detector without chance: every visible object is reported, nothing else.
-EXACT = DetectorModel(near_m=4.9, detect_probability=1.0, false_positive_rate=0.0, certainty_noise=0.0)
+EXACT = DetectorModel(range_m=5.0, near_m=4.9, detect_probability=1.0, false_positive_rate=0.0,
+                      clutter_false_positive_rate=0.0, certainty_noise=0.0)
+#: The default detector without false positives.
+NO_FALSE_POSITIVES = DetectorModel(false_positive_rate=0.0, clutter_false_positive_rate=0.0)
 SMALL_SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -139,7 +142,7 @@ def test_object_list_is_configurable():
     b = make_building(2, "linear", object_names=names)
     assert b.object_names == names
     assert set(b.object_names[c] for c in b.object_classes) <= {"stove", "desk"}
-    rec = simulate_run(b, seed=0, detector=DetectorModel(false_positive_rate=0.0))
+    rec = simulate_run(b, seed=0, detector=NO_FALSE_POSITIVES)
     assert rec.objects.shape[1] == 3
     assert rec.object_names == names
     assert (rec.objects[:, 2] == 0).all()  # no unicorn anywhere, no false positives
@@ -253,7 +256,8 @@ def test_objects_outside_field_of_view_or_range_are_not_seen():
 
 def test_certainty_and_detection_rate_fall_with_distance_and_angle():
     b = Building([Room("hall", "corridor", 0, 0, 20, 10)], [], [(10.0, 5.0)], [0], ("stove",), ("corridor",))
-    model = DetectorModel(detect_probability=1.0, false_positive_rate=0.0, certainty_noise=0.0, threshold=0.0)
+    model = DetectorModel(range_m=5.0, near_m=1.5, detect_probability=1.0, false_positive_rate=0.0,
+                          clutter_false_positive_rate=0.0, certainty_noise=0.0, threshold=0.0)
     repeats = 200
 
     def seen(poses, headings):
@@ -310,7 +314,7 @@ def test_next_room_is_seen_through_its_door_before_entering():
 def test_rooms_are_seen_before_entering_in_default_buildings(buildings):
     """The transition effect: in most room entries, an object class of the room
     is already reported during the last seconds in the corridor."""
-    detector = DetectorModel(false_positive_rate=0.0)
+    detector = NO_FALSE_POSITIVES
     for i, b in enumerate(buildings):
         rec = simulate_run(b, seed=(1, i), detector=detector)
         corridor = b.category_names.index("corridor")

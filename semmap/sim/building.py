@@ -4,7 +4,8 @@ A building is a set of axis-aligned rectangular rooms that tile its floor
 without overlapping. Every room boundary is a wall except where a door (a gap
 in the wall) or an open junction between two corridors is. Objects are points
 inside rooms, drawn from the room category's object distribution
-(:mod:`semmap.sim.catalogue`).
+(:mod:`semmap.sim.catalogue`); like furniture, they stand along the walls,
+and not in front of a door.
 
 Three layouts are generated, all built from corridors with rows of rooms on
 their sides:
@@ -15,7 +16,7 @@ their sides:
 
 >>> b = make_building(seed=3, layout="L")
 >>> b
-Building('L-3', layout='L', rooms=16, doors=15, walls=35, objects=83)
+Building('L-3', layout='L', rooms=16, doors=15, walls=35, objects=99)
 >>> b.category_names[0]
 'corridor'
 >>> sorted(set(b.room_categories[b.room_categories > 0])) == list(range(1, len(b.category_names)))

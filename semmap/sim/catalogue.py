@@ -8,7 +8,7 @@ on average, how wide such a room is along its corridor, and how wide its door is
 >>> len(DEFAULT_OBJECTS), DEFAULT_OBJECTS[2]
 (18, 'eletric_fan')
 >>> DEFAULT_CATEGORIES["kitchen"].objects["stove"]
-1.0
+1.5
 >>> [c.name for c in DEFAULT_CATEGORIES.values()][:3]
 ['corridor', 'one_person_office', 'two_person_office']
 """
@@ -98,14 +98,14 @@ def _categories(*cats: PlaceCategory) -> Mapping[str, PlaceCategory]:
 #: Default place categories. The distributions follow what the COLD vertex
 #: files show an ImageNet classifier reports in each kind of place: every
 #: category has a few characteristic objects, seen again and again there
-#: (printer areas: photocopiers; bathrooms: washbasins, toilet seats and soap
-#: dispensers; stairs: bannisters; kitchens: microwave, stove, dishwasher,
-#: toaster and a table; one-person offices: bookcases, monitors, desktop
-#: computers and a desk; two-person offices: twice the desks and monitors,
-#: office chairs (reported as "barber_chair") and windows (reported as
-#: "window_shade"); meeting rooms: a big table, couches and windows), and
-#: corridors are nearly empty. Rooms hold several instances of their
-#: characteristic objects, as real ones do.
+#: (printer areas: photocopiers and paper shelves; bathrooms: washbasins,
+#: toilet seats and soap dispensers; stairs: bannisters and windows, reported
+#: as "window_shade"; kitchens: microwave, stove, dishwasher, toaster and a
+#: table; one-person offices: bookcases, monitors, desktop computers and a
+#: desk; two-person offices: twice the desks and more monitors, office chairs,
+#: reported as "barber_chair", and windows; meeting rooms: a big table,
+#: couches and windows), and corridors are nearly empty. Rooms hold several
+#: instances of their characteristic objects, as real ones do.
 DEFAULT_CATEGORIES: Mapping[str, PlaceCategory] = _categories(
     PlaceCategory(
         CORRIDOR,
@@ -120,7 +120,7 @@ DEFAULT_CATEGORIES: Mapping[str, PlaceCategory] = _categories(
     ),
     PlaceCategory(
         "two_person_office",
-        {"desk": 2.0, "monitor": 3.0, "barber_chair": 2.5, "window_shade": 3.0},
+        {"desk": 2.0, "monitor": 3.0, "desktop_computer": 1.5, "barber_chair": 2.5, "window_shade": 3.0},
         width=(4.0, 5.0),
     ),
     PlaceCategory(
@@ -135,7 +135,7 @@ DEFAULT_CATEGORIES: Mapping[str, PlaceCategory] = _categories(
     ),
     PlaceCategory(
         "printer_area",
-        {"photocopier": 2.5, "bookcase": 1.0, "eletric_fan": 1.0},
+        {"photocopier": 2.5, "bookcase": 1.5},
         width=(2.2, 3.0),
         door_width=None,
     ),

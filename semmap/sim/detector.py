@@ -4,11 +4,15 @@ At each sample the robot looks along its heading. An object is *visible* when
 it is within ``range_m``, inside the horizontal field of view and in line of
 sight (the segment robot-object crosses no wall; door gaps are open). A
 visible object is reported with a probability and a certainty that both fall
-with distance and with the angle off the optical axis; certainties below the
-reporting threshold are dropped (COLD-semCTG kept only certainties >= 0.2,
-the "_20_" of its file names). False positives appear at a small rate in
-every class. The output for a sample is, per class, the highest certainty
-among that class's objects.
+with distance (beyond ``near_m``, with the square of the remaining range by
+default: an object's image shrinks with the square of its distance) and with
+the angle off the optical axis; certainties below the reporting threshold are
+dropped (COLD-semCTG kept only certainties >= 0.2, the "_20_" of its file
+names). False positives are rare, and rarer still where there is nothing to
+be confused by: their rate grows with the number of objects in view, so the
+bare walls of a corridor give almost none, as in COLD, whose corridor places
+mostly show no object at all. The output for a sample is, per class, the
+highest certainty among that class's objects.
 
 Because walls occlude but doors do not, the robot sees into a room through
 its door before it enters: the transition effect of the real data.
@@ -21,7 +25,8 @@ its door before it enters: the transition effect of the real data.
 >>> robot_at, looking_north = [[4.5, 0.2]], [np.pi / 2]   # both objects are in the field of view
 >>> visible_objects(b, robot_at, looking_north)[1].tolist()
 [0]
->>> exact = DetectorModel(near_m=3.0, detect_probability=1.0, false_positive_rate=0.0, certainty_noise=0.0)
+>>> exact = DetectorModel(near_m=3.0, detect_probability=1.0, false_positive_rate=0.0,
+...                       clutter_false_positive_rate=0.0, certainty_noise=0.0)
 >>> seen = detect(b, robot_at, looking_north, np.random.default_rng(0), exact)
 >>> bool(seen[0, 0] > 0), float(seen[0, 1])
 (True, 0.0)
@@ -51,14 +56,16 @@ class DetectorModel:
         Objects farther than this (metres) are never seen.
     near_m : float
         Up to this distance (metres) distance does not degrade recognition;
-        beyond it, detection probability and certainty fall linearly to 0 at
-        ``range_m``.
+        beyond it, the quality of a view falls to 0 at ``range_m`` as
+        ``((range_m - d) / (range_m - near_m)) ** falloff``.
     fov_deg : float
         Full horizontal field of view, degrees.
     detect_probability : float
         Chance of reporting a visible object seen head-on within ``near_m``;
-        it falls linearly with distance beyond ``near_m`` and quadratically
-        with the angle off the optical axis, to 0 at the edge of the field of view.
+        it is multiplied by the quality of the view, which falls with
+        distance beyond ``near_m`` and quadratically with the angle off the
+        optical axis, to 0 at the edge of the field of view. The certainty
+        reported is ``salience * (0.35 + 0.65 * quality)`` times noise.
     threshold : float
         Certainties below it are reported as 0.
     certainty_noise : float
@@ -70,11 +77,8 @@ class DetectorModel:
         Added to that chance for each object in view (in range, field of view
         and line of sight): a recognizer is confused far more often by a
         cluttered room than by the bare walls of a corridor.
-    object_width_m : float
-        Width of an object seen from the robot. An object partly hidden behind
-        a wall (seen through a door at an angle) is recognized less well: the
-        detection quality is multiplied by the share of three sight lines
-        (to its centre and to both of its sides) that are clear.
+    falloff : float
+        Exponent of the fall of view quality with distance (1: linear).
     salience : mapping of str to float, optional
         How strongly each object class is recognized, in (0, 1]
         (default :data:`~semmap.sim.catalogue.DEFAULT_SALIENCE`; classes not
@@ -82,15 +86,15 @@ class DetectorModel:
     default_salience : float
     """
 
-    range_m: float = 4.5
+    range_m: float = 5.0
     near_m: float = 2.5
     fov_deg: float = 60.0
     detect_probability: float = 0.7
     threshold: float = 0.2
     certainty_noise: float = 0.3
-    false_positive_rate: float = 0.0
-    clutter_false_positive_rate: float = 0.0005
-    object_width_m: float = 0.5
+    false_positive_rate: float = 0.00005
+    clutter_false_positive_rate: float = 0.0001
+    falloff: float = 2.0
     salience: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_SALIENCE))
     default_salience: float = 0.8
 
@@ -98,7 +102,7 @@ class DetectorModel:
         checks = {
             "range_m": (0, None), "near_m": (0, None), "fov_deg": (0, 360), "detect_probability": (0, 1),
             "threshold": (0, 1), "certainty_noise": (0, None), "false_positive_rate": (0, 1),
-            "clutter_false_positive_rate": (0, 1), "object_width_m": (0, None),
+            "clutter_false_positive_rate": (0, 1), "falloff": (0, None),
             "default_salience": (0, 1),
         }
         for name, (lo, hi) in checks.items():
@@ -165,20 +169,6 @@ def visible_objects(building: Building, positions, headings, model: DetectorMode
     return samples, objects, dist[samples, objects], off[samples, objects]
 
 
-def _visible_share(building, pos, objects, samples, model):
-    """Share of the sight lines to the centre and both sides of each visible
-    object (whose centre is in sight) that cross no wall."""
-    if model.object_width_m == 0 or samples.size == 0:
-        return np.ones(samples.size)
-    centre = building.object_positions[objects]
-    ray = centre - pos[samples]
-    side = np.column_stack([-ray[:, 1], ray[:, 0]]) / np.maximum(np.hypot(ray[:, 0], ray[:, 1]), 1e-9)[:, None]
-    half = side * (model.object_width_m / 2)
-    eyes = np.concatenate([pos[samples], pos[samples]])
-    clear = ~crosses_walls(eyes, np.concatenate([centre - half, centre + half]), building.walls)
-    return (1.0 + clear[: samples.size] + clear[samples.size:]) / 3.0
-
-
 def detect(building: Building, positions, headings, rng: np.random.Generator,
            model: DetectorModel | None = None) -> np.ndarray:
     """Object certainties seen from each pose.
@@ -202,9 +192,9 @@ def detect(building: Building, positions, headings, rng: np.random.Generator,
     pos, _ = _pose_arrays(building, positions, headings)
     n_samples, n_classes = pos.shape[0], building.n_objects
     samples, objects, dist, off = visible_objects(building, positions, headings, model)
-    by_distance = np.clip((model.range_m - dist) / (model.range_m - model.near_m), 0.0, 1.0)
+    by_distance = np.clip((model.range_m - dist) / (model.range_m - model.near_m), 0.0, 1.0) ** model.falloff
     by_angle = 1.0 - (off / (np.deg2rad(model.fov_deg) / 2)) ** 2
-    quality = np.clip(by_distance * by_angle, 0.0, 1.0) * _visible_share(building, pos, objects, samples, model)
+    quality = np.clip(by_distance * by_angle, 0.0, 1.0)
     salience = np.array([model.salience.get(name, model.default_salience) for name in building.object_names])
     classes = building.object_classes[objects]
     # Draw all random numbers for every visible pair, used or not, so that the

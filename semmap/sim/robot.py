@@ -67,6 +67,10 @@ class RobotModel:
         Distance (m) the route keeps from the walls inside rooms.
     visit_probability : float
         Chance that each room is visited (1: all rooms).
+    room_rounds : int
+        How many times the robot goes round the points it visits in a room
+        (just inside the door, then one to three points in the room) before
+        it leaves.
     look_around_deg : float
         How far (degrees) the robot turns in place at each point it visits
         inside a room, in a random direction (0: it does not stop).
@@ -85,6 +89,7 @@ class RobotModel:
     heading_smoothing: float = 1.0
     room_margin: float = 0.6
     visit_probability: float = 1.0
+    room_rounds: int = 2
     look_around_deg: float = 360.0
     turn_rate_deg: float = 45.0
 
@@ -98,6 +103,8 @@ class RobotModel:
                 raise InputError(f"robot model: {name} must be a finite number, got {v!r}")
             if v < 0 or (name in positive and v == 0):
                 raise InputError(f"robot model: {name} must be {'> 0' if name in positive else '>= 0'}, got {v!r}")
+        if isinstance(self.room_rounds, bool) or not isinstance(self.room_rounds, (int, np.integer)) or self.room_rounds < 1:
+            raise InputError(f"robot model: room_rounds must be an integer >= 1, got {self.room_rounds!r}")
         for name in ("turn_slowdown", "visit_probability"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 < v <= 1):
@@ -130,7 +137,8 @@ def _project(point, spine, closed):
     return [(arc[k], foot[k]) for k in order]
 
 
-def _room_visit(building: Building, room_index: int, door, rng, margin, look_around) -> tuple[list, list]:
+def _room_visit(building: Building, room_index: int, door, rng, margin, look_around,
+                rounds=1) -> tuple[list, list]:
     """Waypoints from the door into the room, around it and back to the door,
     and the in-place turn (radians, signed) at each of them."""
     room = building.rooms[room_index]
@@ -147,11 +155,15 @@ def _room_visit(building: Building, room_index: int, door, rng, margin, look_aro
     gate = np.array([cx, cy])
     inside = gate + inward * min(1.0, depth / 2)
     n_points = 1 + int(room.area > 12) + int(room.area > 22 and rng.random() < 0.5)
-    tour = [gate, inside]
-    for _ in range(n_points):
-        tour.append(np.array([rng.uniform(room.x0 + mx, room.x1 - mx), rng.uniform(room.y0 + my, room.y1 - my)]))
-    # It looks around just inside the door and at every point it visits.
-    turns = [0.0] + [look_around * (1.0 if rng.random() < 0.5 else -1.0) for _ in range(n_points + 1)]
+    points = [np.array([rng.uniform(room.x0 + mx, room.x1 - mx), rng.uniform(room.y0 + my, room.y1 - my)])
+              for _ in range(n_points)]
+    # It looks around just inside the door and at every point it visits, then
+    # goes round them again (rounds - 1 times) before it leaves.
+    looks = [look_around * (1.0 if rng.random() < 0.5 else -1.0) for _ in range(n_points + 1)]
+    tour, turns = [gate], [0.0]
+    for k in range(rounds):
+        tour += [inside] + points
+        turns += looks if k == 0 else [0.0] * (n_points + 1)
     return tour + [inside, gate], turns + [0.0, 0.0]
 
 
@@ -189,7 +201,7 @@ def plan_route(building: Building, rng: np.random.Generator, robot: RobotModel |
         raise InputError(f"building {building.name!r}: has no spine (corridor centre line) to plan a route along")
     spine, closed = building.spine, building.spine_closed
     corridor = building.category_names.index("corridor") if "corridor" in building.category_names else -1
-    detours = []  # (arc length along the spine, waypoints)
+    detours = []  # (arc length along the spine, waypoints, turns)
     for door in building.doors:
         a, b = door.rooms
         kinds = building.room_categories[[a, b]]
@@ -205,7 +217,8 @@ def plan_route(building: Building, rng: np.random.Generator, robot: RobotModel |
                 break
         else:
             continue  # no spine point in sight of this door: leave the room out
-        tour, turns = _room_visit(building, room, door, rng, robot.room_margin, np.deg2rad(robot.look_around_deg))
+        tour, turns = _room_visit(building, room, door, rng, robot.room_margin, np.deg2rad(robot.look_around_deg),
+                                  robot.room_rounds)
         detours.append((arc, [foot] + tour + [foot], [0.0] + turns + [0.0]))
     detours.sort(key=lambda d: d[0])
     pts = np.vstack([spine, spine[:1]]) if closed else spine
