@@ -441,7 +441,7 @@ def test_other_format_or_kind_is_refused(small_model_file, tmp_path):
     with pytest.raises(ModelFileError, match="not a semmap model file"):
         SemanticMapper.load(rezip(path, tmp_path / "f.semmap", meta_change=lambda m: m.update(format="other")))
     with pytest.raises(ModelFileError, match="not a SemanticMapper"):
-        SemanticMapper.load(rezip(path, tmp_path / "k.semmap", meta_change=lambda m: m.update(kind="Other")))
+        SemanticMapper.load(_rewrite(path, tmp_path / "k.semmap", meta_change=lambda m: m.update(kind="Other")))
 
 
 def test_edited_array_fails_the_checksum(small_model_file, tmp_path):
@@ -462,14 +462,15 @@ def test_edited_array_fails_the_checksum(small_model_file, tmp_path):
         SemanticMapper.load(rezip(path, tmp_path / "e.semmap", member_change=change))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: the checksum covers the arrays only, not meta.json; an edited n_transitions, labels, "
-    "environment names or configuration loads silently although semmap/persistence.py's "
-    "docstring promises an edited file fails to load (include canonical meta JSON in the hash)"))
-def test_edited_meta_fails_the_checksum(small_model_file, tmp_path):
+@pytest.mark.parametrize("change", [
+    {"n_transitions": 10 ** 6}, {"labels": {"0": "attic"}}, {"environments": ["hall", "lab"]},
+    {"current_environment": "lab"}, {"object_names": ["a", "b", "c"]}, {"semmap_version": "0.0.1"}])
+def test_edited_meta_fails_the_checksum(small_model_file, tmp_path, change):
+    """meta.json is covered by the checksum too: an edited transition count,
+    label, environment list or configuration is refused."""
     path, _ = small_model_file
-    edited = rezip(path, tmp_path / "m.semmap", meta_change=lambda m: m.update(n_transitions=10 ** 6))
-    with pytest.raises(ModelFileError):
+    edited = rezip(path, tmp_path / "m.semmap", meta_change=lambda m: m.update(change))
+    with pytest.raises(ModelFileError, match="checksum mismatch"):
         SemanticMapper.load(edited)
 
 
@@ -530,13 +531,14 @@ INCONSISTENT_REJECTED = {
     "strings for numbers": dict(array_change=_set("env0/objects", ["a", "b"])),
     "invalid configuration": dict(meta_change=lambda m: m.update(config={"semmap": {"a_t": 5}})),
     "non-integer label key": dict(meta_change=lambda m: m.update(labels={"x": "y"})),
+    "unknown current environment": dict(meta_change=lambda m: m.update(current_environment="zzz")),
+    "labels not a mapping": dict(meta_change=lambda m: m.update(labels=[1, 2])),
+    "missing meta field": dict(meta_change=lambda m: m.pop("n_transitions")),
 }
 
 INCONSISTENT_BUGS = {
     "current node out of range (SIGSEGV at the next observe)": dict(array_change=_set("env0/current", [10 ** 6])),
     "edge to a node that does not exist (SIGSEGV in load)": dict(array_change=_set("env0/edges", [[0, 10 ** 6]])),
-    "unknown current environment (KeyError at observe)": dict(meta_change=lambda m: m.update(current_environment="zzz")),
-    "labels not a mapping (AttributeError in load)": dict(meta_change=lambda m: m.update(labels=[1, 2])),
     "NaN node center (loads silently, poisons the map)": dict(array_change=_poke("env0/centers", (0, 0), np.nan)),
 }
 
@@ -555,15 +557,15 @@ def _probe(tmp_path: Path, src: Path, change: dict) -> str:
 def test_inconsistent_file_with_valid_checksum_is_rejected(small_model_file, tmp_path, case):
     path, _ = small_model_file
     edited = _rewrite(path, tmp_path / "inconsistent.semmap", **INCONSISTENT_REJECTED[case])
-    with pytest.raises(ModelFileError, match="inconsistent content"):
+    with pytest.raises(ModelFileError, match="model file"):
         SemanticMapper.load(edited)
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "BUG: SemanticMapper.load / TopologicalMap.set_state / OLARFDSSOM.set_state do not validate "
-    "a file whose checksum is right: node indices out of range crash the interpreter (numba "
-    "writes out of bounds), a bad current_environment or labels field raises KeyError/"
-    "AttributeError, non-finite state loads silently; load should raise ModelFileError"))
+    "BUG: TopologicalMap.set_state / OLARFDSSOM.set_state (used by SemanticMapper.load) do not "
+    "validate the arrays of a file whose checksum is right (a buggy writer, another tool, a "
+    "hand-made file): node indices out of range crash the interpreter (numba writes out of "
+    "bounds: SIGSEGV), non-finite centers load silently; load should raise ModelFileError"))
 @pytest.mark.parametrize("case", list(INCONSISTENT_BUGS))
 def test_inconsistent_file_with_valid_checksum_is_rejected_bugs(small_model_file, tmp_path, case):
     path, _ = small_model_file
