@@ -171,6 +171,118 @@ def test_building_rejects_bad_input():
         simulate_run(Building([Room("a", "corridor", 0, 0, 2, 2)], [], [], []), seed=0)
 
 
+def test_objects_stand_along_walls_and_clear_of_doors():
+    from semmap.sim.building import _DOOR_CLEARANCE, _WALL_BAND, _segment_distance
+
+    for seed, layout in [(0, "linear"), (1, "L"), (2, "loop"), (17, "loop")]:
+        b = make_building(seed, layout)
+        for k, r in enumerate(b.room_at(b.object_positions)):
+            room, (x, y) = b.rooms[r], b.object_positions[k]
+            assert min(x - room.x0, room.x1 - x, y - room.y0, room.y1 - y) <= _WALL_BAND[1] + 1e-9
+            if DEFAULT_CATEGORIES[room.category].door_width is None:
+                continue  # corridors, and alcoves open over their whole width
+            for d in b.doors_of(r):
+                assert _segment_distance(b.object_positions[k:k + 1], b.doors[d].segment)[0] >= _DOOR_CLEARANCE
+
+
+def test_rooms_hold_several_of_their_characteristic_objects():
+    b = make_building(0, "linear")
+    rooms = b.room_at(b.object_positions)
+    for r, room in enumerate(b.rooms):
+        expected = DEFAULT_CATEGORIES[room.category].objects
+        if room.category == "corridor":
+            assert (rooms == r).sum() <= 2  # corridors are nearly empty
+            continue
+        names = [b.object_names[c] for c in b.object_classes[rooms == r]]
+        assert set(names) <= set(expected)
+        assert len(names) >= sum(int(v) for v in expected.values())
+
+
+# ---------------------------------------------------------------- robot
+def test_robot_looks_around_inside_rooms_and_never_stops_in_corridors():
+    b = make_building(4, "L")
+    robot = RobotModel()
+    rec = simulate_run(b, seed=2, robot=robot)
+    step = np.linalg.norm(np.diff(rec.true_positions, axis=0), axis=1)
+    stopped = np.concatenate([[False], step < 1e-9])
+    corridor = b.category_names.index("corridor")
+    assert stopped.mean() > 0.15
+    assert not (stopped & (rec.category == corridor)).any()
+    # In every room but the corridors the robot turns round on the spot at least once.
+    turned = np.abs(np.diff(np.unwrap(rec.headings)))
+    for r in range(len(b.rooms)):
+        if b.room_categories[r] == corridor:
+            continue
+        in_place = stopped[1:] & stopped[:-1] & (rec.room[1:] == r)
+        assert np.rad2deg(turned[in_place].sum()) > robot.look_around_deg * 0.9, b.rooms[r].name
+    # Without looking around the robot never stops, and the run is shorter.
+    quick = simulate_run(b, seed=2, robot=RobotModel(look_around_deg=0.0))
+    assert (np.linalg.norm(np.diff(quick.true_positions, axis=0), axis=1) > 1e-9).all()
+    assert len(quick) < len(rec)
+
+
+def test_planned_turns_are_at_the_points_visited_inside_rooms():
+    b = make_building(0, "linear")
+    robot = RobotModel(look_around_deg=270.0)
+    route, turns = sim.plan_route(b, np.random.default_rng(3), robot, return_turns=True)
+    assert route.shape == (turns.shape[0], 2)
+    assert np.array_equal(route, sim.plan_route(b, np.random.default_rng(3), robot))
+    corridor = b.category_names.index("corridor")
+    at = b.room_categories[b.nearest_room(route[turns != 0])]
+    assert (at != corridor).all()
+    assert np.allclose(np.abs(turns[turns != 0]), np.deg2rad(270.0))
+    # Each room: one look just inside the door, one at every point visited.
+    rooms_looked_at = set(b.nearest_room(route[turns != 0]).tolist())
+    assert rooms_looked_at == {r for r in range(len(b.rooms)) if b.room_categories[r] != corridor}
+
+
+def test_going_round_a_room_twice_makes_the_route_longer_but_no_turn_longer():
+    b = make_building(1, "loop")
+    once, t1 = sim.plan_route(b, np.random.default_rng(5), RobotModel(room_rounds=1), return_turns=True)
+    twice, t2 = sim.plan_route(b, np.random.default_rng(5), RobotModel(room_rounds=2), return_turns=True)
+    length = lambda r: np.linalg.norm(np.diff(r, axis=0), axis=1).sum()
+    assert length(twice) > length(once) + 10.0
+    assert np.isclose(np.abs(t1).sum(), np.abs(t2).sum())  # the robot looks around on the first round only
+
+
+def test_turning_in_place_on_given_waypoints():
+    b = hall_and_kitchen()
+    robot = RobotModel(speed_variation=0.0, heading_noise_deg=0.0, turn_rate_deg=90.0, drift=0.0, position_noise=0.0)
+    route = [(1.0, 1.0), (5.0, 1.0), (9.0, 1.0)]
+    straight = sim.drive(b, np.random.default_rng(0), robot, waypoints=route)
+    turning = sim.drive(b, np.random.default_rng(0), robot, waypoints=route, turns=[0.0, 2 * np.pi, 0.0])
+    assert turning.times[-1] - straight.times[-1] == pytest.approx(4.0, abs=0.2)  # 360 degrees at 90 deg/s
+    at_middle = np.linalg.norm(turning.true_positions - [5.0, 1.0], axis=1) < 1e-9
+    assert at_middle.sum() == pytest.approx(4.0 * robot.rate_hz, abs=2)
+    assert np.rad2deg(np.abs(np.diff(np.unwrap(turning.headings[at_middle]))).sum()) > 300
+
+
+def test_false_positives_come_from_clutter():
+    empty = Building([Room("hall", "corridor", 0, 0, 20, 10)], [], [], np.zeros(0, int), ("stove", "toaster"),
+                     ("corridor",))
+    cluttered = Building([Room("hall", "corridor", 0, 0, 20, 10)], [], [(6.0, 5.0 + 0.2 * k) for k in range(-5, 5)],
+                         [0] * 10, ("stove", "toaster"), ("corridor",))
+    model = DetectorModel(false_positive_rate=0.0, clutter_false_positive_rate=0.001)
+    poses, heading = np.tile([[3.0, 5.0]], (20_000, 1)), np.zeros(20_000)
+    toaster_empty = (detect(empty, poses, heading, np.random.default_rng(0), model)[:, 1] > 0).mean()
+    toaster_cluttered = (detect(cluttered, poses, heading, np.random.default_rng(0), model)[:, 1] > 0).mean()
+    assert toaster_empty == 0.0
+    assert toaster_cluttered == pytest.approx(10 * 0.001, rel=0.3)
+
+
+def test_recognition_falls_faster_with_the_square_of_distance():
+    b = Building([Room("hall", "corridor", 0, 0, 20, 10)], [], [(10.0, 5.0)], [0], ("stove",), ("corridor",))
+    rates = {}
+    for falloff in (1.0, 2.0):
+        model = DetectorModel(range_m=5.0, near_m=1.0, falloff=falloff, false_positive_rate=0.0,
+                              clutter_false_positive_rate=0.0, threshold=0.0)
+        seen = detect(b, np.tile([[7.0, 5.0]], (4000, 1)), np.zeros(4000), np.random.default_rng(0), model)
+        rates[falloff] = (seen[:, 0] > 0).mean()
+    # 3 m away: view quality 0.5 (linear) or 0.25 (squared)
+    assert rates[1.0] == pytest.approx(0.7 * 0.5, abs=0.03)
+    assert rates[2.0] == pytest.approx(0.7 * 0.25, abs=0.03)
+
+
 # ---------------------------------------------------------------- recordings
 def test_every_sample_has_a_valid_room_and_category(recordings):
     for rec in recordings:
@@ -338,7 +450,19 @@ def test_detector_and_robot_models_reject_bad_parameters():
         RobotModel(speed=0)
     with pytest.raises(InputError, match="visit_probability"):
         RobotModel(visit_probability=1.5)
+    with pytest.raises(InputError, match="room_rounds"):
+        RobotModel(room_rounds=0)
+    with pytest.raises(InputError, match="turn_rate_deg"):
+        RobotModel(turn_rate_deg=0.0)
+    with pytest.raises(InputError, match="look_around_deg"):
+        RobotModel(look_around_deg=-90.0)
+    with pytest.raises(InputError, match="clutter_false_positive_rate"):
+        DetectorModel(clutter_false_positive_rate=2.0)
+    with pytest.raises(InputError, match="falloff"):
+        DetectorModel(falloff=-1.0)
     b = hall_and_kitchen()
+    with pytest.raises(InputError, match="turns"):
+        sim.drive(b, np.random.default_rng(0), waypoints=[(1.0, 1.0), (5.0, 1.0)], turns=[0.0])
     with pytest.raises(InputError, match="headings"):
         detect(b, [[1.0, 1.0], [2.0, 1.0]], [0.0], np.random.default_rng(0))
 
@@ -387,6 +511,25 @@ def test_node_categories_follow_the_room_of_the_center():
     b = hall_and_kitchen()
     cats = node_categories([[1.0, 1.0], [1.0, 5.0], [1.0, 6.2], [-0.1, 1.0]], b)
     assert cats.tolist() == [0, 1, 1, 0]  # the last two lie just outside: nearest room
+
+
+def test_semmap_nodes_of_default_buildings_are_categorizable(recordings):
+    """Like COLD's vertex files: corridor places mostly see nothing, and room
+    places see their category's characteristic objects, little else."""
+    topological_map = pytest.importorskip("semmap.topological_map")
+    for rec in recordings:
+        tm = topological_map.TopologicalMap(a_t=0.553947076, e=0.013933267, s_t=5)
+        tm.learn_many(rec.positions, rec.objects)
+        true, o = node_categories(tm.centers_, rec.building), tm.objects_
+        corridor = rec.category_names.index("corridor")
+        assert (o[true == corridor].max(axis=1) == 0).mean() > 0.25
+        for c, name in enumerate(rec.category_names):
+            if c == corridor or not (true == c).any():
+                continue
+            own = [rec.object_names.index(n) for n in DEFAULT_CATEGORIES[name].objects]
+            rest = [i for i in range(len(rec.object_names)) if i not in own]
+            assert o[true == c][:, own].mean() > 0.4, name
+            assert o[true == c][:, rest].mean() < 0.06, name
 
 
 def test_semmap_maps_of_default_buildings_have_valid_edges(buildings, recordings):

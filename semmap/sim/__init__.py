@@ -15,6 +15,13 @@ scored without the COLD data.
 * :mod:`~semmap.sim.recording` - :func:`simulate_run` puts them together;
 * :mod:`~semmap.sim.evaluation` - :func:`edge_validity`, :func:`node_categories`.
 
+The defaults aim at what makes COLD categorizable: most frames see nothing
+(about three in four), corridors are nearly empty, every category has a few
+characteristic objects that the robot sees again and again while it looks
+around and goes round each room, so that SEMMAP's places accumulate them
+(``o = log_6(1 + phi)`` grows large only for objects seen often near a
+place), and the next room is seen through its door before the robot enters.
+
 Everything random comes from a seeded :class:`numpy.random.Generator`: the
 same seeds give the same buildings and recordings.
 
