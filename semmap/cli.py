@@ -126,7 +126,9 @@ def cmd_demo(args) -> int:
 
     if args.buildings < 1:
         raise InputError("--buildings: must be at least 1")
-    run_demo(seed=args.seed, buildings=args.buildings, out=args.out, config=args.config,
+    if args.runs < 1:
+        raise InputError("--runs: must be at least 1")
+    run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
              figures=not args.no_figures, echo=_print)
     return 0
 
@@ -240,6 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the full pipeline over simulated buildings (no data needed)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--buildings", type=int, default=3)
+    p.add_argument("--runs", type=int, default=3, help="robot tours per building (default 3, like COLD)")
     p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
     _add_config(p)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
