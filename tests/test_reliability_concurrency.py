@@ -63,29 +63,27 @@ def learned_digest(sm: SemanticMapper) -> str:
 
 
 def training_schedule(seed=11, n_ops=1500):
-    """A deterministic list of training calls over three environments."""
+    """A deterministic list of training calls over three environments, after a
+    prologue that creates the environments and gives each its first sample
+    (their allocation races with map readers: see test_first_sample_of_a_map_is_atomic)."""
     rng = np.random.default_rng(seed)
     pos = {e: rng.normal(0.0, 5.0, 2) for e in ENVS}
-    ops, created, current = [], [], None
+    prologue = []
+    for env in ENVS:
+        prologue += [("new_environment", env), ("observe", pos[env], rng.random(DIM) * 0.5)]
+    ops, current = [], ENVS[-1]
     for i in range(n_ops):
         r = rng.random()
-        if current is None or r < 0.02:
-            env = ENVS[len(created)] if len(created) < len(ENVS) and (current is None or rng.random() < 0.5) else None
-            if env is not None:
-                ops.append(("new_environment", env))
-                created.append(env)
-                current = env
-                continue
-            env = created[int(rng.integers(len(created)))]
-            ops.append(("switch_environment", env))
-            current = env
+        if r < 0.02:
+            current = ENVS[int(rng.integers(len(ENVS)))]
+            ops.append(("switch_environment", current))
             continue
         n = int(rng.integers(1, 40)) if r < 0.75 else 1
         P = pos[current] + np.cumsum(rng.normal(0.0, 0.9, (n, 2)), axis=0)
         pos[current] = P[-1]
         R = rng.random((n, DIM)) * (rng.random((n, DIM)) < 0.2)
         ops.append(("observe_many", P, R) if n > 1 else ("observe", P[0], R[0]))
-    return ops
+    return prologue, ops
 
 
 def apply(sm: SemanticMapper, op) -> None:
@@ -123,7 +121,7 @@ def expected_category_of(state: dict, env: str, node: int):
 
 @pytest.mark.slow
 def test_training_thread_and_querying_threads_never_see_a_torn_state(tmp_path):
-    ops = training_schedule()
+    prologue, ops = training_schedule()
     X = np.random.default_rng(3).random((40, DIM)) * (np.random.default_rng(4).random((40, DIM)) < 0.3)
     sm = SemanticMapper(CONFIG)
     done = [0]  # training calls finished
@@ -230,7 +228,8 @@ def test_training_thread_and_querying_threads_never_see_a_torn_state(tmp_path):
                 counts["save"] = counts.get("save", 0) + 1
             k += 1
 
-    sm._ensure_state()
+    for op in prologue:
+        apply(sm, op)
     threads = [threading.Thread(target=f, name=f.__name__) for f in
                (trainer, categories_reader, categories_reader, model_reader, labeller, saver)]
     start = time.monotonic()
@@ -246,7 +245,8 @@ def test_training_thread_and_querying_threads_never_see_a_torn_state(tmp_path):
 
     # replay the same training calls alone, recording what each state answers
     replay = SemanticMapper(CONFIG)
-    replay._ensure_state()
+    for op in prologue:
+        apply(replay, op)
     states = [query_answers(replay, X)]
     for op in ops[:n_done]:
         apply(replay, op)
@@ -312,6 +312,40 @@ def test_another_process_always_loads_a_complete_file(tmp_path):
     assert proc.returncode == 0
     assert loads > 10 and len(seen) > 3
     print(f"\nconcurrent loads: {loads}, {len(seen)} distinct saves seen of {len(saved) + 1}")
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG: the first sample of an environment allocates its map outside the map's lock "
+    "(semmap/mapper.py SemanticMapper._models_for -> TopologicalMap._allocate, called from "
+    "observe/observe_many under the mapper lock only; _allocate publishes _arrays before "
+    "S_CURRENT, the bounding box and _n_objects are set), and the step runs in a later critical "
+    "section: a thread reading that map (get_state, objects_, current_node_) sees a state no "
+    "complete call produced (arrays allocated, n_objects -1, or allocated with no node). Take "
+    "the model and map locks before _models_for and hold them through allocation, growth and "
+    "the step. Found by the stress test above"))
+def test_first_sample_of_a_map_is_atomic(monkeypatch):
+    import semmap.topological_map as tm
+
+    sm = SemanticMapper("A")
+    sm.new_environment("lab")
+    m = sm.maps_["lab"]
+    before = h(*[v for _, v in sorted(m.get_state().items())])
+    real_reset = tm._reset_bbox
+    inside = threading.Event()
+
+    def slow_reset(state):  # called by _allocate after it published the new arrays
+        inside.set()
+        time.sleep(0.3)
+        real_reset(state)
+
+    monkeypatch.setattr(tm, "_reset_bbox", slow_reset)
+    t = threading.Thread(target=sm.observe, args=([0.0, 0.0], [0.5, 0.1]))
+    t.start()
+    assert inside.wait(5)
+    seen = h(*[v for _, v in sorted(m.get_state().items())])  # while the first observe is running
+    t.join()
+    after = h(*[v for _, v in sorted(m.get_state().items())])
+    assert seen in (before, after)
 
 
 @pytest.mark.xfail(strict=True, reason=(
