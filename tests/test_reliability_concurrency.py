@@ -148,7 +148,7 @@ def test_training_thread_and_querying_threads_never_see_a_torn_state(tmp_path):
 
     @guarded
     def trainer():
-        deadline = time.monotonic() + 12.0
+        deadline = time.monotonic() + 10.0
         for op in ops:
             if stop.is_set() or time.monotonic() > deadline:
                 break
