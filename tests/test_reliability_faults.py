@@ -493,8 +493,11 @@ PROBE = textwrap.dedent('''
             sm.switch_environment(env)
             sm.categories(env)
         sm.switch_environment(sm.environment_) if sm.environment_ in sm.maps_ else None
-        sm.observe_many(np.random.default_rng(0).random((50, 2)) * 30, np.full((50, 18), 0.25))
-        assert np.isfinite(sm.maps_[sm.environment_].centers_).all()
+        sm.observe_many(np.random.default_rng(0).random((50, 2)) * 30, np.full((50, sm.n_objects), 0.25))
+        for m in sm.maps_.values():  # still a sound model?
+            assert np.isfinite(m.centers_).all(), "non-finite centers"
+            assert m.n_edges == 0 or (m.edges_ < m.n_nodes).all(), "edge to a missing node"
+            assert -1 <= m.current_node_ < m.n_nodes, "current node out of range"
         print("loaded and usable")
     except Exception as exc:
         print("use raised", type(exc).__name__, exc)
@@ -537,7 +540,7 @@ INCONSISTENT_REJECTED = {
 }
 
 INCONSISTENT_BUGS = {
-    "current node out of range (SIGSEGV at the next observe)": dict(array_change=_set("env0/current", [10 ** 6])),
+    "current node out of range (out-of-bounds access at the next observe)": dict(array_change=_set("env0/current", [10 ** 6])),
     "edge to a node that does not exist (SIGSEGV in load)": dict(array_change=_set("env0/edges", [[0, 10 ** 6]])),
     "NaN node center (loads silently, poisons the map)": dict(array_change=_poke("env0/centers", (0, 0), np.nan)),
 }
@@ -551,6 +554,12 @@ def _probe(tmp_path: Path, src: Path, change: dict) -> str:
     if result.returncode < 0:
         return f"killed by signal {-result.returncode}"
     return result.stdout.strip() or result.stderr.strip()[-300:]
+
+
+def test_probe_passes_an_intact_file(small_model_file, tmp_path):
+    """Control for the probe below: a file rewritten without change loads and is sound."""
+    path, _ = small_model_file
+    assert _probe(tmp_path, path, {}) == "loaded and usable"
 
 
 @pytest.mark.parametrize("case", list(INCONSISTENT_REJECTED))

@@ -368,7 +368,7 @@ def map_ops(draw):
     return ops
 
 
-@fuzz(300)
+@fuzz(500)
 @given(params=semmap_params, ops=map_ops())
 def test_topological_map_learn_one_learn_many_nearest(params, ops):
     a, b = TopologicalMap(**params), TopologicalMap(**params)
@@ -435,7 +435,7 @@ def som_ops(draw):
     return ops
 
 
-@fuzz(300)
+@fuzz(500)
 @given(params=som_params, ops=som_ops())
 def test_olarfdssom_learn_and_predict(params, ops):
     a, b = OLARFDSSOM(**params), OLARFDSSOM(**params)
@@ -537,7 +537,7 @@ def _env_of(sm: SemanticMapper, env):
         return None
 
 
-@fuzz(300)
+@fuzz(500)
 @given(case=mapper_case())
 def test_semantic_mapper_observe_and_queries(case):
     config, object_names, ops = case
@@ -844,7 +844,7 @@ def feed_frames(frames, target) -> None:
             assert mapper_digest(sm) == before
 
 
-@fuzz(300)
+@fuzz(400)
 @given(table=object_tables(), newline=st.sampled_from(["\n", "\r\n"]), bom=st.booleans(),
        noise=st.integers(0, 2))
 def test_object_vector_csv(tmp_path_factory, table, newline, bom, noise):
@@ -862,7 +862,7 @@ def test_object_vector_csv(tmp_path_factory, table, newline, bom, noise):
         feed_frames(list(source), "ObjectVectorSource (CSV) -> observe")
 
 
-@fuzz(200)
+@fuzz(300)
 @given(table=object_tables(), noise=st.integers(0, 1))
 def test_object_vector_arff(tmp_path_factory, table, noise):
     columns, rows, ragged = table
@@ -934,7 +934,7 @@ def cold_path_files(draw):
     return text, valid, expected
 
 
-@fuzz(120)
+@fuzz(200)
 @given(case=cold_path_files())
 def test_cold_loader_path_file(tmp_path_factory, case):
     text, valid, expected = case
@@ -1010,7 +1010,7 @@ def reference_at(kt, kp, t, max_gap):
     return None
 
 
-@fuzz(300)
+@fuzz(400)
 @given(samples=pose_samples(), on_conflict=st.sampled_from(["error", "last"]),
        max_gap=st.sampled_from([0.4, 1.0, 5.0, math.inf]),
        queries=st.lists(st.sampled_from([-1.0, 0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 2.0, 3.0, 10.0, 1e9]), max_size=6))
@@ -1178,7 +1178,7 @@ def reference_bag(records, max_gap):
     return "frames", frames, +skips
 
 
-@fuzz(120)
+@fuzz(150)
 @given(bag=bags())
 def test_rosbag_duplicate_out_of_order_and_corrupt_messages(tmp_path_factory, bag):
     ros, pose_kind, image_type, records, max_gap = bag
