@@ -59,6 +59,7 @@ __all__ = [
     "load_cold",
     "load_subset",
     "download_cold",
+    "check_arff_rows",
 ]
 
 #: Commit of ygorsousa/SEMMAP-OLARFDSSOM whose ``dataset/`` folder the registry pins.
@@ -287,12 +288,68 @@ def cold_data_dir(data_dir=None) -> Path:
 # ------------------------------------------------------------------------- reading
 
 
+def _count_arff_fields(line: str, delimiter: str) -> int:
+    """Fields of one (stripped) ARFF data line; ``'...'`` and ``"..."`` values may hold the delimiter."""
+    if "'" not in line and '"' not in line:
+        return line.count(delimiter) + 1
+    n, quote, escaped, field_start = 1, None, False, True
+    for ch in line:
+        if quote is not None:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == quote:
+                quote = None
+        elif ch == delimiter:
+            n += 1
+            field_start = True
+        elif field_start and ch in "'\"":
+            quote, field_start = ch, False
+        elif not ch.isspace():
+            field_start = False
+    return n
+
+
+def check_arff_rows(path, n_attributes: int, error: type[InputError] = DataError) -> None:
+    """Raise unless every data line of the ARFF file ``path`` has ``n_attributes`` fields.
+
+    :func:`scipy.io.arff.loadarff` silently drops the extra fields of a data row (and
+    gives no line numbers), so a misaligned row would go unnoticed; call this after it
+    parsed the file, with the number of attributes it found. Lines up to ``@data``,
+    comments (``%``) and blank lines are skipped, as loadarff does; fields are split at
+    the delimiter of the first data line (``,`` or a tab), outside quoted values.
+
+    Raises
+    ------
+    DataError (or ``error``, an InputError subclass)
+        A data line with another number of fields; the message names the file, the
+        line number and both counts.
+    """
+    delimiter = None
+    in_data = False
+    with open(path, encoding="utf-8", errors="replace") as lines:
+        for number, raw in enumerate(lines, start=1):
+            if not in_data:
+                in_data = raw.lstrip().lower().startswith("@data")
+                continue
+            line = raw.strip()
+            if not line or raw.startswith("%"):
+                continue
+            if delimiter is None:
+                delimiter = "," if "," in line or "\t" not in line else "\t"
+            n_fields = _count_arff_fields(line, delimiter)
+            if n_fields != n_attributes:
+                raise error(f"{path}, line {number}: {n_fields} fields, header has {n_attributes} attributes")
+
+
 def _read_arff(file: Path, leading: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Numeric columns ``leading + OBJECT_NAMES`` and the integer ``category`` column."""
     try:
         data, meta = arff.loadarff(file)
     except (arff.ArffError, ValueError, UnicodeDecodeError, NotImplementedError) as exc:
         raise DataError(f"{file}: not a valid ARFF file ({exc})") from None
+    check_arff_rows(file, len(meta.names()))
     expected = leading + OBJECT_NAMES + ("category",)
     columns = tuple(meta.names())
     if columns != expected:

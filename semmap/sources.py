@@ -249,6 +249,12 @@ class PoseTrack:
             )
         if self.times.size == 0:
             raise InputError("pose track: no poses")
+        if not np.all(np.isfinite(self.times)):
+            i = int(np.flatnonzero(~np.isfinite(self.times))[0])
+            raise InputError(f"pose track: timestamp {i} is not finite ({self.times[i]!r})")
+        if not np.all(np.isfinite(self.positions)):
+            i = int(np.argwhere(~np.isfinite(self.positions))[0, 0])
+            raise InputError(f"pose track: position {i} is not finite ({tuple(self.positions[i].tolist())})")
         if np.any(np.diff(self.times) <= 0):
             raise InputError("pose track: timestamps must be strictly increasing")
         if not (max_gap > 0):
@@ -981,8 +987,12 @@ class RosbagSource(Source):
         for index, (connection, bag_time, raw) in enumerate(self._messages(reader, connections)):
             try:
                 msg = reader.deserialize(raw, connection.msgtype)
-                times.append(_stamp_seconds(msg, bag_time))
-                positions.append(_pose_xy(msg, connection.msgtype))
+                stamp = _stamp_seconds(msg, bag_time)
+                xy = _pose_xy(msg, connection.msgtype)
+                if not all(math.isfinite(v) for v in (stamp, *xy)):
+                    raise ValueError(f"non-finite pose: time {stamp!r}, position {xy!r}")
+                times.append(stamp)
+                positions.append(xy)
             except Exception as exc:
                 self.stats.record_skip(
                     "corrupt pose message", f"{self.pose_topic}[{index}] at {bag_time * 1e-9:.9f} s: {exc}"
@@ -1094,11 +1104,14 @@ class ObjectVectorSource(Source):
     def _read_arff(self):
         from scipy.io import arff
 
+        from .datasets import check_arff_rows
+
         try:
             data, meta = arff.loadarff(str(self.path))
         except Exception as exc:
             raise InputError(f"{self.path}: not a readable ARFF file ({exc})") from None
         header = list(meta.names())
+        check_arff_rows(self.path, len(header), InputError)  # loadarff drops extra fields silently
         columns: dict[str, Any] = {}
         for name in header:
             kind = meta[name][0]

@@ -879,10 +879,6 @@ def test_object_vector_arff(tmp_path_factory, table, noise):
         feed_frames(list(source), "ObjectVectorSource (ARFF) -> observe")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: an ARFF data row with more fields than attributes is silently truncated by "
-    "scipy.io.arff.loadarff, and ObjectVectorSource (and the COLD loader) accept it; the CSV "
-    "reader rejects the same row ('N fields, header has M'). Misaligned rows go unnoticed"))
 def test_arff_row_with_extra_fields_is_rejected(tmp_path):
     path = tmp_path / "v.arff"
     path.write_text("@relation r\n@attribute x numeric\n@attribute y numeric\n@attribute a numeric\n"
@@ -1032,10 +1028,6 @@ def test_pose_track_duplicate_and_out_of_order_timestamps(samples, on_conflict, 
             assert got.tolist() == expected
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: PoseTrack (semmap/sources.py) accepts NaN timestamps -- the 'strictly increasing' "
-    "check np.any(np.diff(times) <= 0) is False for NaN -- and NaN/inf positions; at() then "
-    "answers NaN positions. It should raise InputError for non-finite times and positions"))
 def test_pose_track_rejects_non_finite_times_and_positions():
     for times, positions in (([0.0, NAN, 2.0], [[0, 0], [1, 1], [2, 2]]),
                              ([0.0, 1.0, 2.0], [[0, 0], [NAN, 1], [2, 2]]),
@@ -1201,11 +1193,6 @@ def test_rosbag_duplicate_out_of_order_and_corrupt_messages(tmp_path_factory, ba
     feed_frames(got, "RosbagSource -> observe")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: RosbagSource yields frames with NaN/inf positions when a pose message holds a "
-    "non-finite coordinate (semmap/sources.py RosbagSource._read_poses keeps it): both frames "
-    "around that pose are poisoned and the skip statistics say 'none skipped'. Non-finite "
-    "poses should be skipped and counted as 'corrupt pose message'"))
 def test_rosbag_non_finite_pose_is_skipped_and_counted(tmp_path):
     def rec(t, topic, *rest):
         ns = int(round(t * 1e9))
