@@ -73,7 +73,8 @@ def validate_semmap_params(p: Mapping) -> dict:
             raise InputError(f"config semmap: missing parameter {k!r}")
     _check_number("semmap", "a_t", p["a_t"], 0.0, 1.0, lo_open=True)
     _check_number("semmap", "e", p["e"], 0.0, 1.0)
-    _check_number("semmap", "s_t", p["s_t"], 0.0, lo_open=True)
+    # s_t >= 1: below it a first certainty (up to 1) would already exceed the limit
+    _check_number("semmap", "s_t", p["s_t"], 1.0)
     if p.get("n_max") is not None:
         _check_number("semmap", "n_max", p["n_max"], 1, integer=True)
         p["n_max"] = int(p["n_max"])

@@ -10,6 +10,7 @@ forgetting; the category of any node of any map can be asked for at any time.
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +28,10 @@ __all__ = ["SemanticMapper", "observe_run"]
 
 
 @njit
-def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit):
+def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit, max_transitions):
     """Stream samples ``start..`` of (P, R) through SEMMAP, training OLARFDSSOM on
-    every emitted vector; stops early when either needs more room. Returns
+    every emitted vector; stops early when either needs more room or after
+    ``max_transitions`` transitions (so that an auto-save can run). Returns
     (index of the first sample not processed, transitions); ``emit`` is scratch."""
     som_capacity = som_arrays[0].shape[0]
     som_state = som_arrays[6]
@@ -42,7 +44,13 @@ def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit):
         if semmap_step(P[t], R[t], sem_arrays, sem_prm, emit) == 1:
             som_learn_step(emit, som_arrays, som_prm)
             transitions += 1
+            if transitions >= max_transitions:
+                return t + 1, transitions
     return P.shape[0], transitions
+
+
+#: Samples per compiled call when auto-saving every T seconds (time is checked between calls).
+_TIMED_CHUNK = 4096
 
 
 class SemanticMapper(Lockable):
@@ -95,21 +103,25 @@ class SemanticMapper(Lockable):
     def _ensure_state(self) -> None:
         if "config_" in self.__dict__:
             return
-        cfg = get_config(self.config)
-        if self.object_names is not None:
-            names = [str(n) for n in self.object_names]
-            if not names or len(set(names)) != len(names):
-                raise InputError("object_names: expected distinct names, at least one")
-        for key, val in (("autosave_every", self.autosave_every), ("autosave_seconds", self.autosave_seconds)):
-            if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float)) or val <= 0):
-                raise InputError(f"{key}: expected a positive number, got {val!r}")
-        self.config_: Config = cfg
-        self.model_ = OLARFDSSOM.from_config(cfg.olarfdssom)
-        self.maps_: dict[str, TopologicalMap] = {}
-        self.environment_: str | None = None
-        self.labels_: dict[int, str] = {}
-        self.n_transitions_ = 0
-        self._last_autosave = (0, time.monotonic())
+        with self._lock_obj():
+            if "config_" in self.__dict__:
+                return
+            cfg = get_config(self.config)
+            if self.object_names is not None:
+                names = [str(n) for n in self.object_names]
+                if not names or len(set(names)) != len(names):
+                    raise InputError("object_names: expected distinct names, at least one")
+            for key, val in (("autosave_every", self.autosave_every), ("autosave_seconds", self.autosave_seconds)):
+                if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float)) or val <= 0):
+                    raise InputError(f"{key}: expected a positive number, got {val!r}")
+            self.model_ = OLARFDSSOM.from_config(cfg.olarfdssom)
+            self.maps_: dict[str, TopologicalMap] = {}
+            self.environment_: str | None = None
+            self.labels_: dict[int, str] = {}
+            self.n_transitions_ = 0
+            self.autosave_error_: Exception | None = None
+            self._last_autosave = (0, time.monotonic())
+            self.config_: Config = cfg  # last: its presence means the state is complete
 
     def _new_map(self) -> TopologicalMap:
         return TopologicalMap(**self.config_.semmap)
@@ -120,15 +132,19 @@ class SemanticMapper(Lockable):
         self._ensure_state()
         if self.object_names is not None:
             return len(self.object_names)
-        return self.model_.n_features_in_ or next(
-            (m.n_objects for m in self.maps_.values() if m.n_objects is not None), None)
+        with self._lock_obj():
+            return self.model_.n_features_in_ or next(
+                (m.n_objects for m in self.maps_.values() if m.n_objects is not None), None)
 
     def new_environment(self, name: str | None = None) -> str:
         """Start a fresh map (a new building); the place model carries over."""
         with self._lock_obj():
             self._ensure_state()
             if name is None:
-                name = f"env{len(self.maps_)}"
+                k = len(self.maps_)
+                while f"env{k}" in self.maps_:
+                    k += 1
+                name = f"env{k}"
             if not isinstance(name, str) or not name:
                 raise InputError(f"environment name: expected a non-empty string, got {name!r}")
             if name in self.maps_:
@@ -139,6 +155,8 @@ class SemanticMapper(Lockable):
 
     def switch_environment(self, name: str) -> None:
         """Continue observing in an existing environment."""
+        if not isinstance(name, str):
+            raise InputError(f"environment name: expected a string, got {name!r}")
         with self._lock_obj():
             self._map(name)
             self.environment_ = name
@@ -160,17 +178,23 @@ class SemanticMapper(Lockable):
         return self.maps_[self.environment_]
 
     def _models_for(self, n: int) -> tuple[TopologicalMap, OLARFDSSOM]:
-        """The current map and the place model, ready for n-dimensional objects
-        (checked against the dimension fixed by the first observation)."""
+        """The current map and the place model, for n-dimensional objects (checked
+        against the dimension fixed by the first observation)."""
         want = self.n_objects
         if want is not None and n != want:
             raise InputError(f"objects: expected dimension {want}, got {n}")
-        m = self._current_map()
+        return self._current_map(), self.model_
+
+    @staticmethod
+    def _make_room(m: TopologicalMap, som: OLARFDSSOM, n: int) -> None:
+        """Allocate or grow both models for one more step; the caller holds both
+        models' locks, so no reader ever sees a half-made state."""
         if m.n_objects is None:
             m._allocate(n)
-        if self.model_.n_features_in_ is None:
-            self.model_._allocate(n)
-        return m, self.model_
+        if som.n_features_in_ is None:
+            som._allocate(n)
+        m._ensure_room()
+        som._ensure_room()
 
     # -- learning ------------------------------------------------------------------
     def observe(self, position, objects) -> int:
@@ -181,10 +205,9 @@ class SemanticMapper(Lockable):
             p = as_position(position)
             r = as_certainties(objects)
             m, som = self._models_for(r.shape[0])
-            m._ensure_room()
-            som._ensure_room()
             emit = np.empty(r.shape[0])
             with som._lock_obj(), m._lock_obj():
+                self._make_room(m, som, r.shape[0])
                 if semmap_step(p, r, m._arrays, m._prm, emit) == 1:
                     som_learn_step(emit, som._arrays, som._prm)
                     self.n_transitions_ += 1
@@ -206,13 +229,21 @@ class SemanticMapper(Lockable):
             scratch = np.empty(R.shape[1])
             with som._lock_obj(), m._lock_obj():
                 while t < P.shape[0]:
-                    m._ensure_room()
-                    som._ensure_room()
-                    t, k = observe_run(P, R, t, m._arrays, m._prm, som._arrays, som._prm, scratch)
+                    self._make_room(m, som, R.shape[1])
+                    limit, end = 2 ** 62, P.shape[0]
+                    if self.autosave is not None:  # stop where a save falls due
+                        if self.autosave_every is not None:
+                            limit = max(1, self.autosave_every - (self.n_transitions_ - self._last_autosave[0]))
+                        elif self.autosave_seconds is None:
+                            limit = 1
+                        if self.autosave_seconds is not None:
+                            end = min(end, t + _TIMED_CHUNK)
+                    t, k = observe_run(P[:end], R[:end], t, m._arrays, m._prm, som._arrays, som._prm,
+                                       scratch, limit)
                     total += k
-            self.n_transitions_ += total
-            if total:
-                self._maybe_autosave()
+                    self.n_transitions_ += k
+                    if k:
+                        self._maybe_autosave()
             return total
 
     def _maybe_autosave(self) -> None:
@@ -224,7 +255,16 @@ class SemanticMapper(Lockable):
         if self.autosave_every is None and self.autosave_seconds is None:
             due = True
         if due:
-            self.save(self.autosave)
+            try:
+                self.save(self.autosave)
+            except OSError as exc:
+                # the sample is learned; failing here would make a retry learn it twice.
+                # The save stays due and is tried again at the next transition.
+                self.autosave_error_ = exc
+                warnings.warn(f"semmap: auto-save to {self.autosave} failed: {exc}", RuntimeWarning,
+                              stacklevel=3)
+            else:
+                self.autosave_error_ = None
 
     # -- querying --------------------------------------------------------------------
     def categories(self, env: str | None = None) -> np.ndarray:

@@ -18,6 +18,7 @@ a crash at any moment leaves either the previous save or the new one.
 """
 from __future__ import annotations
 
+import glob
 import hashlib
 import io
 import json
@@ -60,7 +61,8 @@ def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
     meta["checksum"] = checksum(arrays, meta)
     directory = path.parent if str(path.parent) else Path(".")
     directory.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    # the pid in the name lets a later save recognise the leftovers of a killed one
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=directory)
     try:
         with os.fdopen(fd, "wb") as fh:
             with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_STORED) as zf:
@@ -86,7 +88,31 @@ def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
             os.close(dfd)
     except OSError:
         pass
+    _remove_stale_temporaries(path)
     return path
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def _remove_stale_temporaries(path: Path) -> None:
+    """Delete temporary files of saves to ``path`` whose process died before the rename."""
+    prefix = f".{path.name}."
+    for tmp in path.parent.glob(f"{glob.escape(prefix)}*.tmp"):
+        pid_text = tmp.name[len(prefix):].split(".", 1)[0]
+        if pid_text.isdigit() and int(pid_text) != os.getpid() and not _pid_alive(int(pid_text)):
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+
 
 
 def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
@@ -117,7 +143,8 @@ def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
                         arrays[name[:-4]] = np.lib.format.read_array(io.BytesIO(fh.read()), allow_pickle=False)
     except ModelFileError:
         raise
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError, KeyError) as exc:
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError, KeyError,
+            NotImplementedError, RuntimeError) as exc:  # the last two: flipped compression/encryption flags
         raise ModelFileError(f"model file {path}: unreadable, truncated or corrupted ({exc})") from None
     if checksum(arrays, meta) != meta.get("checksum"):
         raise ModelFileError(f"model file {path}: checksum mismatch (the file is corrupted)")

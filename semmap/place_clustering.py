@@ -36,7 +36,7 @@ import numpy as np
 from ._locking import Lockable
 from ._jit import njit, njit_inline
 from .config import validate_olarfdssom_params
-from .exceptions import NotFittedError
+from .exceptions import InputError, NotFittedError
 from .validation import as_matrix, as_vector
 
 __all__ = ["OLARFDSSOM", "som_learn_step", "som_learn_run", "som_predict"]
@@ -219,6 +219,30 @@ def som_predict(X, arrays, prm, out):
     for t in range(X.shape[0]):
         s, _ = _winner(X[t], centers, w, istate[I_NODES], prm[Q_EPS])
         out[t] = ids[s]
+
+
+def _check_saved_model(st: dict, k: int, m: int) -> None:
+    """Refuse saved state whose arrays do not fit together (InputError)."""
+    counters = np.asarray(st["counters"])
+    if counters.shape != (3,) or k < 0 or counters[I_NWINS] < 0:
+        raise InputError("saved place model: bad counters")
+    for name in ("centers", "distances", "relevances"):
+        a = np.asarray(st[name])
+        if a.shape != (k, m):
+            raise InputError(f"saved place model: {name} of shape {a.shape}, expected {(k, m)}")
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"saved place model: {name} contain NaN or inf")
+    w = np.asarray(st["relevances"])
+    if w.size and (w.min() < 0.0 or w.max() > 1.0):
+        raise InputError("saved place model: relevances outside [0, 1]")
+    wins, ids = np.asarray(st["wins"]), np.asarray(st["ids"])
+    if wins.shape != (k,) or ids.shape != (k,) or (k and wins.min() < 0):
+        raise InputError("saved place model: wins / ids do not match the node count")
+    if np.unique(ids).size != k or (k and (ids.min() < 0 or ids.max() >= counters[I_NEXT_ID])):
+        raise InputError("saved place model: cluster ids not unique or beyond the next id")
+    nb = np.asarray(st["neighbors"])
+    if nb.shape != (k, k) or nb.dtype != np.bool_ or not np.array_equal(nb, nb.T) or (k and nb.diagonal().any()):
+        raise InputError("saved place model: connections not a symmetric (K, K) boolean matrix")
 
 
 def _grow(a: np.ndarray, rows: int) -> np.ndarray:
@@ -435,6 +459,7 @@ class OLARFDSSOM(Lockable):
             if dim < 0:
                 return self
             k = int(np.asarray(st["counters"])[I_NODES])
+            _check_saved_model(st, k, dim)
             self._allocate(dim, capacity=max(16, k + 1))
             a = self._arrays
             a[0][:k], a[1][:k], a[2][:k] = st["centers"], st["distances"], st["relevances"]

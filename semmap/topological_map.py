@@ -413,6 +413,28 @@ def _param_vector(a_t, e, s_t, n_max, distance) -> np.ndarray:
     return prm
 
 
+def _check_saved_map(centers, acc, obj, edges, current, n_obj) -> None:
+    """Refuse a saved map whose arrays do not fit together (InputError; the loader
+    turns it into ModelFileError). The kernels trust their state: an edge past
+    the arrays would make them read out of bounds."""
+    k = centers.shape[0]
+    if centers.ndim != 2 or centers.shape[1] != 2:
+        raise InputError(f"saved map: centers of shape {centers.shape}, expected (K, 2)")
+    for name, a in (("accumulators", acc), ("objects", obj)):
+        if a.shape != (k, n_obj):
+            raise InputError(f"saved map: {name} of shape {a.shape}, expected {(k, n_obj)}")
+    for name, a in (("centers", centers), ("accumulators", acc), ("objects", obj)):
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"saved map: {name} contain NaN or inf")
+    if edges.size:
+        if edges.min() < 0 or edges.max() >= k or np.any(edges[:, 0] >= edges[:, 1]):
+            raise InputError("saved map: an edge is not a pair i < j of existing nodes")
+        if np.unique(edges, axis=0).shape[0] != edges.shape[0]:
+            raise InputError("saved map: duplicate edges")
+    if not (-1 <= current < k) or (k > 0 and current < 0):
+        raise InputError(f"saved map: current node {current} outside 0..{k - 1}")
+
+
 def _filled(shape, value) -> np.ndarray:
     a = np.empty(shape, dtype=np.int64)
     a.fill(value)
@@ -527,7 +549,12 @@ class TopologicalMap(Lockable):
         if state[S_GRID_OK] == GRID_LATER and state[S_NODES] >= self._prm[P_LINEAR_MAX]:
             self._rebuild_grid(4 * centers.shape[0])
         elif 2 * (state[S_SLOTS] + 2) > slot_head.shape[0]:
-            self._rebuild_grid(2 * slot_head.shape[0])
+            # Slots of cells that nodes have left stay in the table; a rebuild
+            # keeps only occupied cells, so the table grows with the nodes, not
+            # with how far they have drifted.
+            self._rebuild_grid(4 * centers.shape[0])
+            if 2 * (self._arrays[-1][S_SLOTS] + 2) > self._arrays[9].shape[0]:
+                self._rebuild_grid(2 * self._arrays[9].shape[0])
 
     def _rebuild_grid(self, n_slots: int) -> None:
         """A fresh hash grid of ``n_slots`` (a power of two) from the node centers."""
@@ -678,6 +705,8 @@ class TopologicalMap(Lockable):
             centers = np.asarray(st["centers"], dtype=np.float64)
             k = centers.shape[0]
             edges = np.asarray(st["edges"], dtype=np.int64).reshape(-1, 2)
+            _check_saved_map(centers, np.asarray(st["accumulators"]), np.asarray(st["objects"]), edges,
+                             int(np.asarray(st["current"])[0]), n_obj)
             self._allocate(n_obj, capacity=max(64, k + 1))
             arr = self._arrays
             while arr[3].shape[0] <= edges.shape[0]:

@@ -34,7 +34,7 @@ def _numeric(a, what: str) -> np.ndarray:
         raise InputError(f"{what}: cannot be read as a numeric array ({exc})") from None
     if arr.dtype.kind not in "fiu":
         raise InputError(f"{what}: expected real numbers, got dtype {arr.dtype}")
-    return np.ascontiguousarray(arr, dtype=np.float64)
+    return np.asarray(arr, dtype=np.float64, order="C")  # keeps 0-d input 0-d
 
 
 def _check_finite(arr: np.ndarray, what: str) -> None:

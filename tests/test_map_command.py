@@ -558,7 +558,7 @@ def test_corrupt_messages_are_counted_and_skipped(tmp_path, capsys, caplog, monk
     assert bar.total == len(positions) and bar.n == 29 and bar.kwargs["unit"] == "frame"
 
 
-def test_nan_position_is_reported_rejected_and_the_rest_processed(tmp_path, capsys, fast_weights):
+def test_nan_pose_is_skipped_by_the_reader_and_counted(tmp_path, capsys, fast_weights):
     make = Messages(ROS2)
     positions = tour(lanes=1, length=4.0)  # 41 frames
 
@@ -571,12 +571,47 @@ def test_nan_position_is_reported_rejected_and_the_rest_processed(tmp_path, caps
     out = tmp_path / "out"
     code, stdout, stderr = run(capsys, "--bag", bag, "--recognizer", FAST, "--weights", fast_weights, "--out", out)
     assert code == 0, stderr
-    assert summary_line(stdout, "nan").startswith("nan: 41 frames read, 0 skipped by the reader, 1 rejected;")
-    assert "semmap: skipped frame /camera/image[20]:" in stderr and "NaN" in stderr
-    sm = SemanticMapper.load(out / "model.semmap")
-    m = sm.maps_["nan"]
+    # frame 20 gets its pose interpolated from its neighbours
+    assert summary_line(stdout, "nan").startswith(
+        "nan: 41 frames read, 1 skipped by the reader ({'corrupt pose message': 1}), 0 rejected;")
+    m = SemanticMapper.load(out / "model.semmap").maps_["nan"]
     assert m.n_nodes >= 3 and np.all(np.isfinite(m.centers_))
+    assert m.centers_[:, 0].max() > 3.0
+
+
+def test_rejected_frame_is_reported_counted_and_the_rest_processed(tmp_path, capsys, fast_weights):
+    make = Messages(ROS2)
+    positions = tour(lanes=1, length=4.0)  # 41 frames
+
+    def poison(records):  # a finite pose the mapper refuses (beyond 1e100)
+        for i, (topic, msgtype, t, _) in enumerate(records):
+            if msgtype == ODOM and abs(t - 2.0) < 1e-9:
+                records[i] = (topic, msgtype, t, make.odometry(t, 1e200, 0.0))
+
+    bag = tour_bag(tmp_path / "far", 2, positions, edit=poison)
+    out = tmp_path / "out"
+    code, stdout, stderr = run(capsys, "--bag", bag, "--recognizer", FAST, "--weights", fast_weights, "--out", out)
+    assert code == 0, stderr
+    line = summary_line(stdout, "far")
+    assert line.startswith("far: 41 frames read, 0 skipped by the reader, ") and " 0 rejected" not in line
+    assert "semmap: skipped frame /camera/image[20]:" in stderr and "1e+100" in stderr
+    m = SemanticMapper.load(out / "model.semmap").maps_["far"]
+    assert m.n_nodes >= 3 and np.all(np.abs(m.centers_) < 100)
     assert m.centers_[:, 0].max() > 3.0  # frames after the bad one were mapped
+
+
+def test_no_readable_pose_is_a_clear_error(tmp_path, capsys, fast_weights):
+    make = Messages(ROS2)
+
+    def poison(records):
+        for i, (topic, msgtype, t, _) in enumerate(records):
+            if msgtype == ODOM:
+                records[i] = (topic, msgtype, t, make.odometry(t, math.nan, math.nan))
+
+    bag = tour_bag(tmp_path / "lost", 2, tour(lanes=1, length=0.5), edit=poison)  # 6 frames
+    code, _, stderr = run(capsys, "--bag", bag, "--recognizer", FAST, "--weights", fast_weights,
+                          "--out", tmp_path / "out")
+    assert code == 2 and "no readable pose message" in stderr
 
 
 def test_no_usable_frame_still_saves_and_says_so(tmp_path, capsys, fast_weights):
@@ -585,7 +620,7 @@ def test_no_usable_frame_still_saves_and_says_so(tmp_path, capsys, fast_weights)
     def poison(records):
         for i, (topic, msgtype, t, _) in enumerate(records):
             if msgtype == ODOM:
-                records[i] = (topic, msgtype, t, make.odometry(t, math.nan, math.nan))
+                records[i] = (topic, msgtype, t, make.odometry(t, 1e200, 1e200))
 
     bag = tour_bag(tmp_path / "lost", 2, tour(lanes=1, length=0.5), edit=poison)  # 6 frames
     out = tmp_path / "out"

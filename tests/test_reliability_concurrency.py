@@ -314,15 +314,6 @@ def test_another_process_always_loads_a_complete_file(tmp_path):
     print(f"\nconcurrent loads: {loads}, {len(seen)} distinct saves seen of {len(saved) + 1}")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: the first sample of an environment allocates its map outside the map's lock "
-    "(semmap/mapper.py SemanticMapper._models_for -> TopologicalMap._allocate, called from "
-    "observe/observe_many under the mapper lock only; _allocate publishes _arrays before "
-    "S_CURRENT, the bounding box and _n_objects are set), and the step runs in a later critical "
-    "section: a thread reading that map (get_state, objects_, current_node_) sees a state no "
-    "complete call produced (arrays allocated, n_objects -1, or allocated with no node). Take "
-    "the model and map locks before _models_for and hold them through allocation, growth and "
-    "the step. Found by the stress test above"))
 def test_first_sample_of_a_map_is_atomic(monkeypatch):
     import semmap.topological_map as tm
 
@@ -348,11 +339,6 @@ def test_first_sample_of_a_map_is_atomic(monkeypatch):
     assert seen in (before, after)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: SemanticMapper._ensure_state (semmap/mapper.py) publishes config_ first and the rest "
-    "(model_, maps_, labels_, ...) afterwards, and n_objects / name_of call it without the "
-    "lock: a thread asking while another thread's first observe() is initialising gets "
-    "AttributeError ('labels_', 'model_'). Assign config_ last, or take the lock in both"))
 def test_queries_during_lazy_initialisation(monkeypatch):
     real = mapper_module.OLARFDSSOM.from_config
     entered = threading.Event()

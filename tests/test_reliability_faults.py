@@ -239,10 +239,6 @@ def test_kill_between_write_and_rename_keeps_the_previous_save(tmp_path):
     assert len(temp_files(path)) == 1  # the orphan of the killed save
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: temporary files of saves killed before their rename are never removed; every crash "
-    "during a save leaves a full-size '.<name>.*.tmp' beside the model, forever "
-    "(semmap/persistence.py write_archive: nothing cleans stale temporaries)"))
 def test_stray_temporary_files_do_not_accumulate(tmp_path):
     path = tmp_path / "model.semmap"
     sm = trained_mapper()
@@ -388,21 +384,21 @@ def _local_header_offsets(data: bytes) -> list[int]:
         return [info.header_offset for info in zf.infolist()]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: read_archive (semmap/persistence.py, the except clause of the ZIP reading block) "
-    "lets zipfile's NotImplementedError (unsupported compression method / version needed) and "
-    "RuntimeError (member flagged encrypted) escape instead of ModelFileError; about 1% of "
-    "single-bit flips hit those header fields"))
 @pytest.mark.parametrize("field,offset,bit", [("version needed", 4, 0x80), ("flags: encrypted", 6, 0x01),
                                               ("compression method", 8, 0x01)])
-def test_zip_header_flips_raise_model_file_error(small_model_file, tmp_path, field, offset, bit):
-    path, _ = small_model_file
-    data = bytearray(path.read_bytes())
-    start = _local_header_offsets(bytes(data))[0]  # meta.json's local header
-    data[start + offset] ^= bit
-    (tmp_path / "f.semmap").write_bytes(bytes(data))
-    with pytest.raises(ModelFileError):
-        SemanticMapper.load(tmp_path / "f.semmap")
+def test_zip_header_flips_are_rejected_or_harmless(small_model_file, tmp_path, field, offset, bit):
+    # flags that make zipfile refuse a member (NotImplementedError, RuntimeError) must
+    # come out as ModelFileError; where zipfile ignores the field, the model is intact
+    path, digest = small_model_file
+    for k, start in enumerate(_local_header_offsets(path.read_bytes())):
+        data = bytearray(path.read_bytes())
+        data[start + offset] ^= bit
+        (tmp_path / f"f{k}.semmap").write_bytes(bytes(data))
+        try:
+            loaded = SemanticMapper.load(tmp_path / f"f{k}.semmap")
+        except ModelFileError:
+            continue
+        assert state_digest(loaded) == digest, field
 
 
 def test_garbage_empty_missing_and_directory_are_rejected(tmp_path):
@@ -570,11 +566,6 @@ def test_inconsistent_file_with_valid_checksum_is_rejected(small_model_file, tmp
         SemanticMapper.load(edited)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: TopologicalMap.set_state / OLARFDSSOM.set_state (used by SemanticMapper.load) do not "
-    "validate the arrays of a file whose checksum is right (a buggy writer, another tool, a "
-    "hand-made file): node indices out of range crash the interpreter (numba writes out of "
-    "bounds: SIGSEGV), non-finite centers load silently; load should raise ModelFileError"))
 @pytest.mark.parametrize("case", list(INCONSISTENT_BUGS))
 def test_inconsistent_file_with_valid_checksum_is_rejected_bugs(small_model_file, tmp_path, case):
     path, _ = small_model_file
@@ -665,7 +656,7 @@ def test_autosave_continues_after_load(tmp_path):
     path = tmp_path / "auto.semmap"
     sm = SemanticMapper(SMALL, autosave=path, autosave_every=10)
     sm.observe_many(*walk(np.random.default_rng(4), 200))
-    n = sm.n_transitions_
+    n = sm.n_transitions_ // 10 * 10  # the last auto-save (every 10, also inside the batch)
     sm = SemanticMapper.load(path, autosave=path, autosave_every=10)
     assert sm.n_transitions_ == n
     spy = _SaveSpy(sm)
@@ -682,11 +673,6 @@ def test_autosave_rejects_bad_settings():
             sm.observe([0.0, 0.0], [0.5])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: observe_many checks auto-save once, after the whole batch (semmap/mapper.py "
-    "observe_many -> _maybe_autosave after the compiled loop): a batch of 10^5 samples with "
-    "autosave_every=100 saves once, so a crash in the batch loses all of it. observe_run "
-    "should stop after autosave_every transitions (or T seconds) so Python can save"))
 def test_autosave_every_n_transitions_inside_observe_many(tmp_path):
     path = tmp_path / "auto.semmap"
     sm = SemanticMapper(SMALL, autosave=path, autosave_every=100)
@@ -696,12 +682,6 @@ def test_autosave_every_n_transitions_inside_observe_many(tmp_path):
     assert len(spy.saves) >= sm.n_transitions_ // 100
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: a failing auto-save (disk full, unwritable folder) raises OSError out of observe() "
-    "after the sample was learned (semmap/mapper.py observe -> _maybe_autosave inside the "
-    "learning block): the caller sees an error for a call that changed the model, a retry "
-    "learns the sample twice, and a robot loop that stops on errors stops learning. Catch "
-    "OSError in _maybe_autosave, warn, keep the save due and retry at the next transition"))
 def test_failing_autosave_does_not_break_observe(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")

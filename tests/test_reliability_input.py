@@ -612,11 +612,6 @@ def test_semantic_mapper_observe_and_queries(case):
         check_som(a.model_)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: semmap/validation.py _numeric returns np.ascontiguousarray(arr, dtype=float64), which "
-    "turns a 0-d input into shape (1,): a scalar is accepted as a 1-element vector by as_vector "
-    "(TopologicalMap.learn_one(p, 0.3), OLARFDSSOM.learn_one(0.3), observe(p, 0.3) all learn), "
-    "contrary to 'expected a 1-D vector'. Check arr.ndim before ascontiguousarray"))
 def test_scalar_is_not_a_vector():
     m = TopologicalMap(a_t=0.5, e=0.1, s_t=2)
     with pytest.raises(InputError, match="1-D"):
@@ -641,11 +636,6 @@ def test_name_of_rejects_bad_ids_with_input_error():
     assert sm.name_of(np.int64(1)) == "kitchen" and sm.name_of(12345) is None
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: switch_environment(None) is accepted (semmap/mapper.py: _map(None) resolves the current "
-    "environment) and then sets environment_ = None; the next observe() calls "
-    "new_environment('default') and fails with \"environment 'default' exists already\" for ever "
-    "(or silently starts a new 'default' map). Reject None, or keep the current environment"))
 def test_switch_environment_none_keeps_the_current_environment():
     sm = SemanticMapper("A")
     sm.observe([0.0, 0.0], [0.5, 0.0])
@@ -658,21 +648,12 @@ def test_switch_environment_none_keeps_the_current_environment():
     assert list(sm.maps_) == ["default"] and sm.maps_["default"].n_nodes == 2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: new_environment() without a name picks f'env{len(maps_)}' (semmap/mapper.py) and "
-    "fails with 'exists already' when the user named an environment like that; it should pick "
-    "the next free name"))
 def test_new_environment_without_name_never_collides():
     sm = SemanticMapper("A")
     sm.new_environment("env1")
     assert sm.new_environment() not in ("env1",)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: semmap s_t is only checked > 0 (semmap/config.py validate_semmap_params), but SPEC §2 "
-    "keeps phi in [0, s_t] and o in [0, 1]: with s_t < 1 a new node stores phi = r > s_t and "
-    "o > 1 (o = 1.58 for r = 0.9, s_t = 0.5), and with s_t below ~1e-16 log(1 + s_t) == 0 and "
-    "the kernel raises ZeroDivisionError. Require s_t >= 1 (or clip phi at creation)"))
 @pytest.mark.parametrize("s_t", [0.5, 1e-17])
 def test_summation_limit_below_one_is_rejected_or_kept_in_range(s_t):
     try:

@@ -201,14 +201,6 @@ def test_soak_exploration_node_counts_stay_within_limits(exploration):
           f"RSS {0 if exploration['rss'] is None else exploration['rss'] / 2 ** 20:+.1f} MiB")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: the SEMMAP grid's slot table grows without bound once n_max binds and node centers "
-    "keep moving: TopologicalMap._ensure_room rebuilds it at twice its size whenever the "
-    "slots ever created (including cells no node occupies any more) fill half of it "
-    "(semmap/topological_map.py: self._rebuild_grid(2 * slot_head.shape[0])), so memory grows "
-    "with time although the map holds n_max nodes (2048 -> 32768 slots over 10^6 samples). "
-    "Rebuild at a size derived from the node capacity (e.g. 4 * centers.shape[0]) and double "
-    "only if that is still more than half full"))
 def test_soak_exploration_memory_grows_only_with_the_edges(exploration):
     """With n_max binding, the only state that may still grow is the edge list
     (bounded by n_max (n_max - 1) / 2): 32 bytes per edge slot, capacity doubling."""
