@@ -41,12 +41,18 @@ from semmap.datasets import cold_data_dir, load_cold  # noqa: E402
 
 
 def median_time(fn, repeats: int) -> float:
+    """Median wall time of ``fn()``; like timeit, the garbage collector is off
+    while timing (collected once before the series)."""
     times = []
-    for _ in range(repeats):
-        gc.collect()
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
+    gc.collect()
+    gc.disable()
+    try:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+    finally:
+        gc.enable()
     return statistics.median(times)
 
 
@@ -86,10 +92,26 @@ def walk(n: int, rng, extent: float, step: float = 0.1) -> np.ndarray:
     return np.where(p > extent, 2 * extent - p, p)
 
 
+def compile_seconds(data) -> float:
+    """Time to compile the pipeline kernels from scratch: a fresh process with an
+    empty numba cache runs one short sequence (the import itself is not counted)."""
+    import subprocess
+    import tempfile
+
+    code = ("import time, semmap, numpy as np; m = semmap.SemanticMapper('A'); "
+            "P = np.c_[np.arange(200.0) * 0.3, np.zeros(200)]; R = np.zeros((200, 18)); "
+            "t0 = time.perf_counter(); m.observe_many(P, R); m.observe(P[0], R[0]); "
+            "print(time.perf_counter() - t0)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(REPO))
+        res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return float(res.stdout.strip().splitlines()[-1])
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", help="COLD-semCTG folder (default: $SEMMAP_DATA, ../shared/data/cold-semctg, cache)")
-    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a shorter stream (smoke run)")
     args = ap.parse_args(argv)
     data = args.data or os.environ.get("SEMMAP_DATA")
@@ -103,9 +125,10 @@ def main(argv=None) -> dict:
     out = {"semmap_version": semmap.__version__, "jit": JIT_ENABLED, "repeats": repeats,
            "cold_samples": n_samples}
 
+    out["numba_compile_seconds"] = compile_seconds(data) if JIT_ENABLED else 0.0
     t0 = time.perf_counter()
-    mapper = pipeline(seqs, cfg)  # first call: numba compiles or loads its cache
-    out["warmup_compile_seconds"] = time.perf_counter() - t0
+    mapper = pipeline(seqs, cfg)  # first call: numba loads its on-disk cache
+    out["warmup_seconds"] = time.perf_counter() - t0
     for s in seqs[:1]:  # warm the one-sample path too
         m2 = SemanticMapper(cfg)
         m2.observe(s.positions[0], s.objects[0])
