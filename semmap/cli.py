@@ -97,7 +97,7 @@ def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
     if "topology" in results:
         fig = plot.plot_topological_map(built.centers, built.edges, trajectory=seq.positions,
                                         title=f"SEMMAP topological map, {name}")
-        fig.savefig(out / "topological_map.png", dpi=120)
+        fig.savefig(out / "topological_map.png", dpi=120, bbox_inches="tight")
         figures["topological_map"] = "topological_map.png"
     if "all_data" in results:
         # the model of the first Both/Freiburg repetition, trained as in all_data_run
@@ -107,7 +107,7 @@ def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
         fig = plot.plot_semantic_map(built.centers, built.edges, found, true=seq.node_categories,
                                      trajectory=seq.positions,
                                      title=f"Semantic map of {name} (trained on {train}, repetition 1)")
-        fig.savefig(out / "semantic_map.png", dpi=120)
+        fig.savefig(out / "semantic_map.png", dpi=120, bbox_inches="tight")
         figures["semantic_map"] = "semantic_map.png"
     if "over_time" in results:
         rows = results["over_time"]["sequences"]
@@ -115,7 +115,7 @@ def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
                                   [r["ce_after_all"] for r in rows], [r["accuracy_after_own"] for r in rows],
                                   [r["accuracy_after_all"] for r in rows],
                                   tolerance=results["over_time"]["similar_tolerance"])
-        fig.savefig(out / "over_time.png", dpi=120)
+        fig.savefig(out / "over_time.png", dpi=120, bbox_inches="tight")
         figures["over_time"] = "over_time.png"
     return figures
 
@@ -206,7 +206,7 @@ def cmd_map(args) -> int:
         fig = plot.plot_semantic_map(m.centers_, m.edges_, mapper.categories(env), labels=mapper.labels_,
                                      trajectory=np.array(trajectory) if trajectory else None,
                                      title=f"Semantic map of {env}")
-        fig.savefig(out / "semantic_map.png", dpi=120)
+        fig.savefig(out / "semantic_map.png", dpi=120, bbox_inches="tight")
         _print(f"wrote {model_path} and {out / 'semantic_map.png'}")
     elif not m.n_nodes:
         _print(f"wrote {model_path} (no frame was mapped: no figure)")

@@ -156,7 +156,7 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
                 }
                 for kind, fig in figs.items():
                     path = out / f"{stem}_{kind}.png"
-                    fig.savefig(path, dpi=110)
+                    fig.savefig(path, dpi=110, bbox_inches="tight")
                     written.append(path)
         echo("wrote " + ", ".join(str(p) for p in written))
     return {"results": results, "mapper": mapper, "recordings": recordings, "table": text, "files": written}

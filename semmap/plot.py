@@ -107,7 +107,7 @@ def _finish(fig, path, dpi=120):
         path = Path(path)
         if path.parent and not path.parent.exists():
             raise InputError(f"path: folder {str(path.parent)!r} does not exist")
-        fig.savefig(path, dpi=dpi)
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")  # legends sit outside the axes
     return fig
 
 
@@ -140,18 +140,18 @@ def _labels_per_node(values, n, what):
     return arr
 
 
-def _fit_figsize(points_list, building, width=7.5, panels=1, extra_width=0.0):
-    """A figure size whose aspect follows the drawn area."""
+def _fit_figsize(points_list, building, width=7.5, panels=1, extra_width=0.0, extra_height=0.0):
+    """A figure size whose aspect follows the drawn area (plus room for legends)."""
     boxes = [p for p in points_list if p is not None and len(p)]
     if building is not None:
         x0, y0, x1, y1 = building.bounds
         boxes.append(np.array([[x0, y0], [x1, y1]]))
     if not boxes:
-        return (width * panels + extra_width, width * 0.75)
+        return (width * panels + extra_width, width * 0.75 + extra_height)
     allp = np.vstack(boxes)
     span = np.ptp(allp, axis=0) + 2.0
     aspect = float(np.clip(span[1] / span[0], 0.25, 2.5))
-    return (width * panels + extra_width, max(3.0, min(width * aspect + 1.0, 12.0)))
+    return (width * panels + extra_width, max(3.0, min(width * aspect + 1.0, 12.0)) + extra_height)
 
 
 def _draw_building(ax, building, faint=False, labels=True):
@@ -419,8 +419,9 @@ def plot_semantic_map(
         used_markers[color] += 1
 
     panels = 2 if truth is not None else 1
-    fig, axes = _new_axes(None, _fit_figsize([c, traj], building, width=7.0, panels=panels, extra_width=0.5),
-                          ncols=panels)
+    legend_rows = (len(clusters) + 2) // 2  # the legend below the map has two columns
+    fig, axes = _new_axes(None, _fit_figsize([c, traj], building, width=7.0, panels=panels, extra_width=0.5,
+                                             extra_height=0.12 * legend_rows), ncols=panels)
     found_ax = axes[0]
 
     def backdrop(ax):
