@@ -217,7 +217,7 @@ def check_outputs(out_dir: Path, model_path: Path | None = None) -> SemanticMapp
     figure = out_dir / "semantic_map.png"
     assert figure.is_file() and figure.stat().st_size > 10_000
     with Image.open(figure) as img:
-        assert img.width > 300 and img.height > 300
+        assert img.width > 300 and img.height > 200  # cropped tight: a straight tour is a wide, low figure
         pixels = np.asarray(img.convert("RGB")).reshape(-1, 3)
         assert len(np.unique(pixels, axis=0)) > 5  # not a blank canvas
     return SemanticMapper.load(model_path)
