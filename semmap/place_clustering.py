@@ -107,10 +107,21 @@ def _adapt(x, centers, delta, w, j, e, beta, s):
         for i in range(m):
             w[j, i] = 1.0
     else:
+        # Dimensions whose delta is exactly 0 (objects never seen at the node's
+        # places: most of them) share one relevance, computed once: the same
+        # operations on the same inputs, so the same bits, at a fraction of the exps.
+        w_zero = -1.0
         for i in range(m):
-            z = (delta[j, i] - mean) / spread
+            d = delta[j, i]
+            if d == 0.0 and w_zero >= 0.0:
+                w[j, i] = w_zero
+                continue
+            z = (d - mean) / spread
             # exp overflows past 709.78: the sigmoid is then 0 to double precision
-            w[j, i] = 0.0 if z > 709.0 else 1.0 / (1.0 + math.exp(z))
+            wi = 0.0 if z > 709.0 else 1.0 / (1.0 + math.exp(z))
+            w[j, i] = wi
+            if d == 0.0:
+                w_zero = wi
     for i in range(m):
         centers[j, i] = centers[j, i] + e * (x[i] - centers[j, i])
 
