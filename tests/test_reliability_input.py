@@ -593,8 +593,8 @@ def test_semantic_mapper_observe_and_queries(case):
                 assert a.name_of(cid) == text.strip()
         elif kind == "new_environment":
             name = op[1]
-            good = (isinstance(name, str) and name and name not in b.maps_) or (
-                name is None and f"env{len(b.maps_)}" not in b.maps_)
+            # None picks the next free automatic name, so it is always accepted
+            good = (isinstance(name, str) and name and name not in b.maps_) or name is None
             ok, out = attempt(target, VALID if good else INVALID, lambda: a.new_environment(name))
             if ok:
                 assert out == b.new_environment(name)
