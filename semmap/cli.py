@@ -22,7 +22,7 @@ EXPERIMENTS = ("topology", "comparison", "all-data", "over-time")
 
 def _add_config(p: argparse.ArgumentParser, default: str | None = "A") -> None:
     p.add_argument("--config", default=default, metavar="A|B|FILE",
-                   help="parameter configuration: A, B (SPEC §6) or a JSON file" +
+                   help="parameter configuration: A or B (the published ones) or a JSON file" +
                         (f" (default: {default})" if default else ""))
 
 
@@ -248,7 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (SPEC §7)")
+    p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
     p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all",))
     p.add_argument("--data", metavar="DIR", help="COLD-semCTG folder (default: $SEMMAP_DATA, then the user cache)")
     p.add_argument("--repetitions", type=int, default=30, help="repetitions of the all-data experiment (default 30)")
