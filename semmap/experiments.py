@@ -27,7 +27,7 @@ from typing import Iterable, Sequence as Seq
 
 import numpy as np
 
-from .config import Config, get_config
+from .config import Config
 from .datasets import Sequence, sequence_names
 from .metrics import accuracy, clustering_error, n_clusters, topology_stats
 from .place_clustering import OLARFDSSOM

@@ -115,8 +115,13 @@ def _append(path: Path, rec: dict) -> None:
         os.fsync(fh.fileno())
 
 
+def _ranked(records: list[dict]) -> list[dict]:
+    """Best first: higher mean CE score, then accuracy, then the lower sample index."""
+    return sorted(records, key=lambda r: (-r["score"], -r["accuracy"], r["index"]))
+
+
 def _write_results(out: Path, records: list[dict]) -> tuple[Path, Path]:
-    records = sorted(records, key=lambda r: (-r["score"], -r["accuracy"], r["index"]))
+    """Write results.csv and best.json from records in rank order."""
     cols = ["rank", "index", "score", "accuracy", "clusters", "s_t", *PARAMETERS[:-1]]
     csv_path = out / "results.csv"
     with open(csv_path, "w", newline="") as fh:
@@ -170,9 +175,9 @@ def run_search(args) -> int:
             done[rec["index"]] = rec
             _append(samples_path, rec)
             bar.update(1)
-    records = [done[i] for i in sorted(done)]
+    records = _ranked(list(done.values()))
     csv_path, best_path = _write_results(out, records)
-    top = sorted(records, key=lambda r: (-r["score"], -r["accuracy"], r["index"]))[:10]
+    top = records[:10]
     print(table(["rank", "sample", "CE (mean)", "accuracy (mean)", "clusters", "s_t", "a_t", "lp", "maxcomp"],
                 [[k + 1, r["index"], f"{r['score']:.4f}", f"{r['accuracy']:.4f}", f"{r['clusters']:.1f}",
                   r["config"]["semmap"]["s_t"], f"{r['config']['olarfdssom']['a_t']:.4f}",
