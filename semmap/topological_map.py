@@ -163,7 +163,7 @@ def _activation(sq, euclidean):
 
 
 @njit_inline
-def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, state):
+def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, sq, state):
     """SPEC §2 step 2: s = argmax_j a_j (lowest index on ties); returns (s, a_s).
 
     a_j is a monotone non-increasing function of the squared distance (also in
@@ -224,15 +224,15 @@ def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, state
                 while j != NO_NODE:
                     # visiting order is not index order: a lower index that is a
                     # hair farther may still tie, so look at those too
-                    sq = _squared_distance(px, py, centers, j)
-                    if s < 0 or sq < sq_best or (j < s and (math.sqrt(sq) if euclidean else sq)
-                                                 <= d_best + 1e-12 * (1.0 + d_best)):
-                        a, d = _activation(sq, euclidean)
+                    sq_j = _squared_distance(px, py, centers, j)
+                    if s < 0 or sq_j < sq_best or (j < s and (math.sqrt(sq_j) if euclidean else sq_j)
+                                                   <= d_best + 1e-12 * (1.0 + d_best)):
+                        a, d = _activation(sq_j, euclidean)
                         if s < 0 or a > best or (a == best and j < s):
                             best = a
                             s = j
                             d_best = d
-                            sq_best = sq
+                            sq_best = sq_j
                     j = cell_next[j]
             if k >= max_k:
                 return s, best
@@ -247,17 +247,43 @@ def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, state
             k += 1
             if (2 * k + 1) * (2 * k + 1) > n_nodes:
                 break  # the grid would cost more than a scan from here on
+    return _scan_winner(px, py, centers, n_nodes, euclidean, sq)
+
+
+@njit_inline
+def _scan_winner(px, py, centers, n_nodes, euclidean, sq):
+    """Step 2 by a scan of every node: the lowest index j whose a_j equals
+    max a = a(min_j d_j) (a is monotone in d). Three passes that compile to
+    straight-line code, unlike one loop whose "closer than the best so far?"
+    branch the processor keeps mispredicting: the squared distances into the
+    scratch ``sq`` (a vector loop; centers are stored column by column), their
+    minimum (four independent chains), and the first node whose activation
+    equals the best one. Only nodes within a hair of the minimum can tie, so
+    the last pass divides for those alone."""
+    for j in range(n_nodes):
+        sq[j] = _squared_distance(px, py, centers, j)
+    m0 = sq[0]
+    m1 = m0
+    m2 = m0
+    m3 = m0
+    j = 1
+    while j + 4 <= n_nodes:
+        m0 = min(m0, sq[j])
+        m1 = min(m1, sq[j + 1])
+        m2 = min(m2, sq[j + 2])
+        m3 = min(m3, sq[j + 3])
+        j += 4
+    while j < n_nodes:
+        m0 = min(m0, sq[j])
+        j += 1
+    best, d_min = _activation(min(min(m0, m1), min(m2, m3)), euclidean)
+    # a_j == best needs 1 + d_j within a few ulps of 1 + d_min: a generous bound
+    bound = d_min + 1e-12 * (1.0 + d_min)
+    if euclidean:
+        bound = bound * bound * (1.0 + 1e-12)  # on the squared distance
     s = 0
-    sq_best = _squared_distance(px, py, centers, 0)
-    best, _ = _activation(sq_best, euclidean)
-    for j in range(1, n_nodes):
-        sq = _squared_distance(px, py, centers, j)
-        if sq < sq_best:
-            a, _ = _activation(sq, euclidean)
-            if a > best:  # on a tie the lower index s stays, and so does sq_best
-                best = a
-                s = j
-                sq_best = sq
+    while sq[s] > bound or _activation(sq[s], euclidean)[0] != best:
+        s += 1  # stops at the latest at the node of the minimum
     return s, best
 
 
@@ -307,7 +333,7 @@ def _set_objects(j, acc, obj, log_st):
 
 @njit_inline
 def _new_node(p, r, arrays, prm):
-    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = arrays
+    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = arrays
     j = state[S_NODES]
     centers[j, 0] = p[0]
     centers[j, 1] = p[1]
@@ -325,13 +351,13 @@ def _new_node(p, r, arrays, prm):
 def semmap_step(p, r, arrays, prm, emit):
     """Process one sample (SPEC §2). Returns 1 and fills ``emit`` with o_u on a
     transition, else 0. The caller guarantees room for one node and one edge."""
-    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = arrays
+    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = arrays
     n_nodes = state[S_NODES]
     if n_nodes == 0:
         state[S_CURRENT] = _new_node(p, r, arrays, prm)
         return 0
     u = state[S_CURRENT]
-    s, a_s = _winner(p[0], p[1], centers, n_nodes, prm, cell_next, slot_key, slot_head, state)
+    s, a_s = _winner(p[0], p[1], centers, n_nodes, prm, cell_next, slot_key, slot_head, sq, state)
     if a_s < prm[P_AT] and n_nodes < prm[P_NMAX]:
         eta = _new_node(p, r, arrays, prm)
         _connect(eta, u, edges, links, head, state)
@@ -367,11 +393,13 @@ def semmap_step(p, r, arrays, prm, emit):
 def has_room(arrays, prm):
     """True if the arrays can take one more node, one more edge and two grid
     cells, and the grid needs no building."""
-    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = arrays
-    if state[S_GRID_OK] == GRID_LATER and state[S_NODES] >= prm[P_LINEAR_MAX]:
-        return False  # time to build the grid
-    return (state[S_NODES] < centers.shape[0] and state[S_EDGES] < edges.shape[0]
-            and 2 * (state[S_SLOTS] + 2) <= slot_head.shape[0])
+    centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = arrays
+    if state[S_NODES] >= centers.shape[0] or state[S_EDGES] >= edges.shape[0]:
+        return False
+    grid = state[S_GRID_OK]
+    if grid == GRID_LATER:
+        return state[S_NODES] < prm[P_LINEAR_MAX]  # else: time to build the grid
+    return grid == GRID_OFF or 2 * (state[S_SLOTS] + 2) <= slot_head.shape[0]
 
 
 @njit
@@ -446,8 +474,21 @@ def _reset_bbox(state: np.ndarray) -> None:
     state[S_MAXX] = state[S_MAXY] = -(2 ** 62)
 
 
+#: The state vector of a new map: no nodes, no current node, the grid not built yet.
+_NEW_STATE = np.zeros(_STATE_LEN, dtype=np.int64)
+_NEW_STATE[S_CURRENT] = NO_NODE
+_NEW_STATE[S_GRID_OK] = GRID_LATER
+_reset_bbox(_NEW_STATE)
+_NEW_STATE.setflags(write=False)
+#: Stand-ins for the grid arrays of a map without a grid (size 0: never written).
+_NO_GRID_1D = np.zeros(0, dtype=np.int64)
+_NO_GRID_2D = np.zeros((0, 2), dtype=np.int64)
+
+
 def _grow_rows(a: np.ndarray, rows: int, fill=0) -> np.ndarray:
-    out = np.full((rows,) + a.shape[1:], fill, dtype=a.dtype)
+    """``a`` with ``rows`` rows, the new ones set to ``fill``; keeps a column-major layout."""
+    order = "F" if a.ndim == 2 and not a.flags.c_contiguous else "C"
+    out = np.full((rows,) + a.shape[1:], fill, dtype=a.dtype, order=order)
     out[: a.shape[0]] = a
     return out
 
@@ -510,45 +551,54 @@ class TopologicalMap(Lockable):
         prm[P_LINEAR_MAX] = LINEAR_SEARCH_MAX_NODES
         return prm
 
-    def _allocate(self, n_objects: int, capacity: int = 64) -> None:
+    def _allocate(self, n_objects: int, capacity: int = 128) -> None:
         self._prm = self._params()
         cap = max(int(capacity), 4)
         if self._prm[P_NMAX] < cap:
             cap = int(self._prm[P_NMAX])
         cap = max(cap, 1)
+        # The four grid arrays stay empty until the map outgrows the linear scan
+        # (most maps never do): a new map costs a few allocations, not eleven.
         self._arrays = (
-            np.zeros((cap, 2)),                      # centers
+            np.zeros((cap, 2), order="F"),           # centers, x then y (vector loops)
             np.zeros((cap, n_objects)),              # accumulators phi
             np.zeros((cap, n_objects)),              # objects o
             np.zeros((2 * cap, 2), dtype=np.int64),  # edges
             np.zeros((2 * cap, 2), dtype=np.int64),  # edge links (next edge of each endpoint)
             _filled(cap, NO_NODE),                   # first edge of each node
-            _filled(cap, NO_NODE),                   # grid: next node in the same cell
-            _filled(cap, -1),                        # grid: slot of each node
-            np.zeros((4 * cap, 2), dtype=np.int64),  # grid: cell key of each slot
-            _filled(4 * cap, _EMPTY_SLOT),           # grid: first node of each slot
-            np.zeros(_STATE_LEN, dtype=np.int64),
+            _NO_GRID_1D,                             # grid: next node in the same cell
+            _NO_GRID_1D,                             # grid: slot of each node
+            _NO_GRID_2D,                             # grid: cell key of each slot
+            _NO_GRID_1D,                             # grid: first node of each slot
+            np.zeros(cap),                           # scratch: squared distances of a scan
+            _NEW_STATE.copy(),
         )
-        self._arrays[-1][S_CURRENT] = NO_NODE
-        self._arrays[-1][S_GRID_OK] = GRID_LATER
-        _reset_bbox(self._arrays[-1])
         self._n_objects = n_objects
 
     def _ensure_room(self) -> None:
         """Grow the arrays (doubling) so that one more step fits."""
-        centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = self._arrays
-        if state[S_NODES] >= centers.shape[0]:
+        arrays = self._arrays
+        state = arrays[-1]
+        n_nodes, n_edges, _, grid, n_slots = state[:S_SLOTS + 1].tolist()
+        if n_nodes < arrays[0].shape[0] and n_edges < arrays[3].shape[0] and (
+                grid == GRID_OFF or 2 * (n_slots + 2) <= arrays[9].shape[0]) and (
+                grid != GRID_LATER or n_nodes < self._prm[P_LINEAR_MAX]):
+            return  # the common case: room for one more step
+        centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = arrays
+        if n_nodes >= centers.shape[0]:
             cap = 2 * centers.shape[0]
-            centers, acc, obj = (_grow_rows(a, cap) for a in (centers, acc, obj))
-            head, cell_next = (_grow_rows(a, cap, NO_NODE) for a in (head, cell_next))
-            node_slot = _grow_rows(node_slot, cap, -1)
-        if state[S_EDGES] >= edges.shape[0]:
+            centers, acc, obj, sq = (_grow_rows(a, cap) for a in (centers, acc, obj, sq))
+            head = _grow_rows(head, cap, NO_NODE)
+            if cell_next.shape[0]:  # the grid was built
+                cell_next = _grow_rows(cell_next, cap, NO_NODE)
+                node_slot = _grow_rows(node_slot, cap, -1)
+        if n_edges >= edges.shape[0]:
             cap_e = 2 * edges.shape[0]
             edges, links = (_grow_rows(a, cap_e) for a in (edges, links))
-        self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state)
-        if state[S_GRID_OK] == GRID_LATER and state[S_NODES] >= self._prm[P_LINEAR_MAX]:
+        self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state)
+        if grid == GRID_LATER and n_nodes >= self._prm[P_LINEAR_MAX]:
             self._rebuild_grid(4 * centers.shape[0])
-        elif 2 * (state[S_SLOTS] + 2) > slot_head.shape[0]:
+        elif grid == GRID_ACTIVE and 2 * (n_slots + 2) > slot_head.shape[0]:
             # Slots of cells that nodes have left stay in the table; a rebuild
             # keeps only occupied cells, so the table grows with the nodes, not
             # with how far they have drifted.
@@ -558,7 +608,7 @@ class TopologicalMap(Lockable):
 
     def _rebuild_grid(self, n_slots: int) -> None:
         """A fresh hash grid of ``n_slots`` (a power of two) from the node centers."""
-        centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = self._arrays
+        centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = self._arrays
         n_slots = 1 << max(int(n_slots) - 1, 1).bit_length()
         slot_key = np.zeros((n_slots, 2), dtype=np.int64)
         slot_head = np.full(n_slots, _EMPTY_SLOT, dtype=np.int64)
@@ -568,7 +618,7 @@ class TopologicalMap(Lockable):
         state[S_GRID_OK] = GRID_ACTIVE
         _reset_bbox(state)
         _grid_fill(centers, cell_next, node_slot, slot_key, slot_head, state, self._prm[P_CELL])
-        self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state)
+        self._arrays = (centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state)
 
     @property
     def _state(self):
@@ -646,7 +696,7 @@ class TopologicalMap(Lockable):
             raise InputError(f"positions and objects: {P.shape[0]} positions but {R.shape[0]} object rows")
         with self._lock_obj():
             if not hasattr(self, "_arrays"):
-                self._allocate(R.shape[1], capacity=64)
+                self._allocate(R.shape[1])
             emits = np.empty((P.shape[0], R.shape[1]))
             n_emitted = np.zeros(1, dtype=np.int64)
             scratch = np.empty(R.shape[1])
@@ -664,8 +714,8 @@ class TopologicalMap(Lockable):
                 from .exceptions import NotFittedError
 
                 raise NotFittedError("the map has no nodes yet")
-            centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, state = self._arrays
-            s, _ = _winner(p[0], p[1], centers, state[S_NODES], self._prm, cell_next, slot_key, slot_head, state)
+            centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = self._arrays
+            s, _ = _winner(p[0], p[1], centers, state[S_NODES], self._prm, cell_next, slot_key, slot_head, sq, state)
             return int(s)
 
     # -- export / persistence ---------------------------------------------------
@@ -707,7 +757,7 @@ class TopologicalMap(Lockable):
             edges = np.asarray(st["edges"], dtype=np.int64).reshape(-1, 2)
             _check_saved_map(centers, np.asarray(st["accumulators"]), np.asarray(st["objects"]), edges,
                              int(np.asarray(st["current"])[0]), n_obj)
-            self._allocate(n_obj, capacity=max(64, k + 1))
+            self._allocate(n_obj, capacity=max(128, k + 1))
             arr = self._arrays
             while arr[3].shape[0] <= edges.shape[0]:
                 arr = arr[:3] + (_grow_rows(arr[3], 2 * arr[3].shape[0]), _grow_rows(arr[4], 2 * arr[4].shape[0])) + arr[5:]

@@ -79,9 +79,19 @@ def as_matrix(X, what: str, dim: int | None = None, allow_empty: bool = False,
     return arr
 
 
+#: IEEE-754 bits of 1.0. For float64 x, ``0 <= bits(x) <= _ONE_BITS`` holds exactly
+#: for x in [+0.0, 1.0]: negative numbers (and -0.0) have the sign bit set, and
+#: NaN, inf and numbers above 1 have larger bit patterns.
+_ONE_BITS = np.uint64(0x3FF0000000000000)
+
+
 def _check_certainties(arr: np.ndarray, what: str) -> None:
     """Certainties in [0, 1]; the range check also rules out NaN and inf."""
-    if arr.size == 0 or (arr.min() >= 0.0 and arr.max() <= 1.0):
+    # one pass over the data on the happy path (a streamed array is usually not in
+    # cache: a second pass costs as much as the first); -0.0 takes the slow path
+    if arr.size == 0 or arr.view(np.uint64).max() <= _ONE_BITS:
+        return
+    if arr.min() >= 0.0 and arr.max() <= 1.0:
         return
     _check_finite(arr, what)  # names NaN / inf first
     idx = np.argwhere((arr < 0.0) | (arr > 1.0))[0]

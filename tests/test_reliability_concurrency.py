@@ -321,15 +321,15 @@ def test_first_sample_of_a_map_is_atomic(monkeypatch):
     sm.new_environment("lab")
     m = sm.maps_["lab"]
     before = h(*[v for _, v in sorted(m.get_state().items())])
-    real_reset = tm._reset_bbox
+    real_room = tm.TopologicalMap._ensure_room
     inside = threading.Event()
 
-    def slow_reset(state):  # called by _allocate after it published the new arrays
+    def slow_room(self):  # called after _allocate published the new arrays
         inside.set()
         time.sleep(0.3)
-        real_reset(state)
+        real_room(self)
 
-    monkeypatch.setattr(tm, "_reset_bbox", slow_reset)
+    monkeypatch.setattr(tm.TopologicalMap, "_ensure_room", slow_room)
     t = threading.Thread(target=sm.observe, args=([0.0, 0.0], [0.5, 0.1]))
     t.start()
     assert inside.wait(5)
