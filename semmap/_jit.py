@@ -11,9 +11,31 @@ differs between the two paths.
 """
 from __future__ import annotations
 
+import functools
+import hashlib
 import os
+from pathlib import Path
 
-__all__ = ["njit", "njit_inline", "JIT_ENABLED"]
+__all__ = ["njit", "njit_inline", "JIT_ENABLED", "kernel_sources_stamp"]
+
+
+@functools.lru_cache(maxsize=None)
+def kernel_sources_stamp(folder: str) -> str:
+    """SHA-256 over every module in ``folder`` that compiles kernels.
+
+    numba's on-disk cache checks only the file of the cached function itself,
+    but a kernel inlines helpers from other modules (``observe_run`` in
+    mapper.py inlines the SEMMAP step of topological_map.py): after an edit or
+    a partial update of one module, another module's cache would silently
+    keep the old machine code. Every semmap kernel's cache entry is therefore
+    stamped with this digest too.
+    """
+    h = hashlib.sha256()
+    for f in sorted(Path(folder).glob("*.py")):
+        text = f.read_bytes()
+        if b"njit" in text:
+            h.update(f.name.encode() + b"\0" + text + b"\0")
+    return h.hexdigest()
 
 
 def _jit_wanted() -> bool:
@@ -40,9 +62,45 @@ try:  # pragma: no cover - exercised by the two CI paths
     except Exception:  # an option of numba's own; without it only speed differs
         pass
 
+    def _stamped_cache(fn):
+        """numba's function cache for ``fn``, its freshness stamp extended by
+        :func:`kernel_sources_stamp` (numba's caching classes are internal: if
+        they change, :func:`_compile` falls back to plain ``cache=True``)."""
+        from numba.core import caching
+
+        class _StampedLocator:
+            def __init__(self, inner):
+                self._inner = inner
+
+            def __getattr__(self, name):
+                return getattr(self._inner, name)
+
+            def get_source_stamp(self):
+                return (self._inner.get_source_stamp(),
+                        kernel_sources_stamp(os.path.dirname(os.path.abspath(fn.__code__.co_filename))))
+
+        class _Impl(caching.CompileResultCacheImpl):
+            def __init__(self, py_func):
+                super().__init__(py_func)
+                self._locator = _StampedLocator(self._locator)
+
+        class _Cache(caching.FunctionCache):
+            _impl_class = _Impl
+
+        return _Cache(fn)
+
+    def _compile(fn, **options):
+        opts = dict(_OPTIONS, **options)
+        try:
+            disp = _numba.njit(**dict(opts, cache=False))(fn)
+            disp._cache = _stamped_cache(fn)  # what cache=True does, with the wider stamp
+            return disp
+        except Exception:  # pragma: no cover - another numba's internals
+            return _numba.njit(**opts)(fn)
+
     def njit(fn):
         """Compile ``fn`` with numba (nopython, cached, no fastmath)."""
-        return _numba.njit(**_OPTIONS)(fn)
+        return _compile(fn)
 
     def njit_inline(fn):
         """Like :func:`njit`, and inlined into compiled callers at numba-IR level.
@@ -51,7 +109,7 @@ try:  # pragma: no cover - exercised by the two CI paths
         every array argument with an atomic reference-count increment and
         decrement, which would cost more than the arithmetic itself.
         """
-        return _numba.njit(inline="always", **_OPTIONS)(fn)
+        return _compile(fn, inline="always")
 
 except ImportError:  # pragma: no cover
     JIT_ENABLED = False

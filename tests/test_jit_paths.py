@@ -105,3 +105,33 @@ def test_compiled_and_pure_paths_are_bit_identical(cold_dir, tmp_path):
                     and not k.startswith("A/model/"))
         assert nodes == 695
         assert a["A/model/counters"][0] == info["jit"]["clusters"] >= 2
+
+
+def test_cached_kernel_is_recompiled_when_an_inlined_helper_changes(tmp_path):
+    """numba checks only the cached function's own file; semmap's kernels also
+    carry a digest of their folder's kernel modules, so editing the module of
+    an inlined helper recompiles the caller instead of running stale code."""
+    pytest.importorskip("numba")
+    import semmap
+
+    pkg = tmp_path / "kpkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    helper = pkg / "helper.py"
+    helper.write_text("from semmap._jit import njit_inline\n\n@njit_inline\ndef f(x):\n    return x + 1.0\n")
+    (pkg / "caller.py").write_text("from semmap._jit import njit\nfrom .helper import f\n\n"
+                                   "@njit\ndef g(x):\n    return f(x) * 10.0\n")
+    code = ("from kpkg.caller import g; v = g(1.0); "
+            "print(v, sum(g.stats.cache_hits.values()), sum(g.stats.cache_misses.values()))")
+    env = dict(_env(False), PYTHONPATH=os.pathsep.join([str(tmp_path), os.path.dirname(os.path.dirname(semmap.__file__))]))
+
+    def run():
+        res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stderr[-2000:]
+        value, hits, misses = res.stdout.split()
+        return float(value), int(hits), int(misses)
+
+    assert run() == (20.0, 0, 1)   # compiled and written to the cache
+    assert run() == (20.0, 1, 0)   # loaded from the cache
+    helper.write_text(helper.read_text().replace("x + 1.0", "x + 2.0"))  # caller.py unchanged
+    assert run() == (30.0, 0, 1)   # the caller's stale entry is not used
