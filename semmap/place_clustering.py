@@ -49,24 +49,51 @@ _PARAM_LEN = 11
 
 
 @njit_inline
-def _activation(x, centers, w, j, eps):
-    """ac_j = S_j / (S_j + D_w(x, c_j) + epsilon)."""
+def _activation(s_j, d2_j, eps):
+    """ac_j = S_j / (S_j + D_w(x, c_j) + epsilon) from S_j and D_w^2."""
+    return s_j / (s_j + math.sqrt(d2_j) + eps)
+
+
+@njit_inline
+def _activation_pair(x, centers, w, j, k, eps):
+    """(ac_j, ac_k): S_j = sum_i w_ji and D_w(x, c_j)^2 = sum_i w_ji (x_i - c_ji)^2.
+
+    Two nodes per loop: each node's sums run left to right (the same bits as
+    one node at a time), and the processor gets two independent chains of
+    additions instead of one whose latency it must wait out. ``k = j`` gives
+    one node."""
     s_j = 0.0
-    d2 = 0.0
+    d2_j = 0.0
+    s_k = 0.0
+    d2_k = 0.0
     for i in range(x.shape[0]):
         s_j += w[j, i]
         diff = x[i] - centers[j, i]
-        d2 += w[j, i] * (diff * diff)
-    return s_j / (s_j + math.sqrt(d2) + eps)
+        d2_j += w[j, i] * (diff * diff)
+        s_k += w[k, i]
+        diff = x[i] - centers[k, i]
+        d2_k += w[k, i] * (diff * diff)
+    return _activation(s_j, d2_j, eps), _activation(s_k, d2_k, eps)
 
 
 @njit_inline
 def _winner(x, centers, w, n_nodes, eps):
-    """s = argmax_j ac_j (the lowest index on ties) and ac_s."""
+    """s = argmax_j ac_j (the lowest index on ties) and ac_s; nodes are
+    evaluated two at a time, compared in index order."""
     best = -1.0
     s = -1
-    for j in range(n_nodes):
-        a = _activation(x, centers, w, j, eps)
+    j = 0
+    while j + 1 < n_nodes:
+        a, b = _activation_pair(x, centers, w, j, j + 1, eps)
+        if a > best:
+            best = a
+            s = j
+        if b > best:
+            best = b
+            s = j + 1
+        j += 2
+    if j < n_nodes:
+        a, _ = _activation_pair(x, centers, w, j, j, eps)
         if a > best:
             best = a
             s = j

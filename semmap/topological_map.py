@@ -367,7 +367,12 @@ def semmap_step(p, r, arrays, prm, emit):
         return 1
     s_t = prm[P_ST]
     log_st = prm[P_LOG_ST]
-    for i in range(acc.shape[1]):
+    # Most samples see no object at all (r = 0 leaves phi_s as it is): one
+    # branch-free pass over r spares them the update loop.
+    seen = False
+    for i in range(r.shape[0]):
+        seen |= r[i] != 0.0
+    for i in range(acc.shape[1] if seen else 0):
         v = acc[s, i] + r[i]
         if v > s_t:
             v = s_t
