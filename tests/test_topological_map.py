@@ -642,3 +642,60 @@ def test_bad_parameters_rejected_at_first_sample(params, fragment):
 def test_input_error_is_exported_value_error():
     assert issubclass(semmap.InputError, ValueError)
     assert issubclass(semmap.NotFittedError, semmap.InputError)
+
+
+# ------------------------------------------------------- linear scan exactness
+
+def test_scan_tie_of_activations_goes_to_the_lowest_index_not_the_closest_node():
+    # a = 1/(1+d) rounds to 1.0 for both: node 0 wins although node 1 is closer
+    m = map_with_centers([[1e-9, 0.0], [0.0, 0.0], [5.0, 5.0]], a_t=0.5)
+    assert 1.0 / (1.0 + 1e-18) == 1.0
+    assert m.nearest_node([0.0, 0.0]) == 0
+    # far away: node 0 is farther than node 1 by one ulp of d, and 1/(1+d) rounds
+    # both to the same activation, so the tie goes to node 0
+    x = 2.0 ** 25 * (1 - 1e-9)
+    c = np.array([[x, 0.26], [x, 0.0]])
+    d = (c ** 2).sum(axis=1)
+    assert d[0] > d[1] and 1.0 / (1.0 + d[0]) == 1.0 / (1.0 + d[1])
+    m = map_with_centers(c, a_t=0.5)
+    assert m.nearest_node([0.0, 0.0]) == brute_winner(c, np.zeros(2)) == 0
+    m = map_with_centers(c[::-1], a_t=0.5)
+    assert m.nearest_node([0.0, 0.0]) == 0  # now node 0 is the closer one
+
+
+@st.composite
+def near_tie_maps(draw):
+    """Small maps (scanned, no grid) built to make the activations of different
+    nodes round to the same value: duplicates, ulp-sized offsets, points at equal
+    or nearly equal distances, tiny and huge scales."""
+    seed = draw(st.integers(0, 2 ** 32 - 1))
+    rng = np.random.default_rng(seed)
+    n = draw(st.integers(1, 95))
+    scale = draw(st.sampled_from([1e-12, 1e-9, 1e-3, 1.0, 1e3, 1e7, 1e12]))
+    base = rng.normal(0.0, scale, size=(n, 2))
+    kind = draw(st.sampled_from(["ring", "ulps", "duplicates", "random", "far"]))
+    if kind == "far":  # seen from the origin, distances differ by ulps of d: 1/(1+d) collides
+        x = 2.0 ** draw(st.integers(5, 40)) * (1 - 1e-9)
+        base = np.stack([np.full(n, x), rng.uniform(0.0, 2.0, n) * x * 2.0 ** -25], 1)
+    elif kind == "ring":  # every node at (nearly) the same distance from the origin
+        ang = rng.uniform(0, 2 * np.pi, n)
+        base = np.stack([np.cos(ang), np.sin(ang)], 1) * scale
+    elif kind == "ulps":  # one point, moved by a few ulps
+        base = np.full((n, 2), scale) + rng.integers(-4, 5, size=(n, 2)) * np.spacing(scale)
+    elif kind == "duplicates":
+        base = base[rng.integers(0, max(1, n // 3), n)]
+    queries = np.concatenate([np.zeros((1, 2)), base[rng.integers(0, n, 5)],
+                              rng.normal(0.0, scale, size=(5, 2)),
+                              rng.normal(0.0, 1e6 * scale, size=(3, 2))])
+    distance = draw(st.sampled_from(["squared", "euclidean"]))
+    return base, queries, distance
+
+
+@settings(max_examples=200, deadline=None)
+@given(near_tie_maps())
+def test_scan_equals_brute_force_argmax_on_near_ties(args):
+    c, queries, distance = args
+    m = map_with_centers(c, a_t=0.5, distance=distance)
+    assert m._arrays[-1][tm.S_GRID_OK] == tm.GRID_LATER  # the linear scan serves every query
+    for q in queries:
+        assert m.nearest_node(q) == brute_winner(m.centers_, q, euclidean=(distance == "euclidean")), q.tolist()
