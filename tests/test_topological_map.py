@@ -699,3 +699,26 @@ def test_scan_equals_brute_force_argmax_on_near_ties(args):
     assert m._arrays[-1][tm.S_GRID_OK] == tm.GRID_LATER  # the linear scan serves every query
     for q in queries:
         assert m.nearest_node(q) == brute_winner(m.centers_, q, euclidean=(distance == "euclidean")), q.tolist()
+
+
+@pytest.mark.parametrize("far_at", [10, 150, 299])
+def test_a_node_beyond_the_grid_range_switches_to_the_scan(far_at):
+    """A node whose cell index would overflow turns the grid off for good, before
+    it is built (10), while it is in use (150) or at the end (299); learning and
+    growing go on with the scan, exactly as a map that never had a grid."""
+    rng = np.random.default_rng(far_at)
+    P, R = _random_stream(rng, 400, step=2.0)
+    P[far_at] = [3e17, -1e16]  # beyond 2^50 cells of about 0.9 m
+    P[far_at + 1:far_at + 3] = [[3e17, -1e16 + 5.0], [3e17 + 5.0, -1e16]]
+    with linear_search_max(10 ** 12):
+        ref = TopologicalMap(a_t=A_T, e=0.05, s_t=4)
+        ref_emits = ref.learn_many(P, R)
+    m = TopologicalMap(a_t=A_T, e=0.05, s_t=4)
+    emits = m.learn_many(P, R)
+    assert m.n_nodes > tm.LINEAR_SEARCH_MAX_NODES
+    assert m._arrays[-1][tm.S_GRID_OK] == tm.GRID_OFF
+    assert emits.tobytes() == ref_emits.tobytes()
+    for k, v in ref.get_state().items():
+        assert m.get_state()[k].tobytes() == v.tobytes(), k
+    for q in np.concatenate([P[::17], [[3e17, -1e16], [0.0, 0.0]]]):
+        assert m.nearest_node(q) == brute_winner(m.centers_, q)
