@@ -13,7 +13,8 @@ Figures (targets in the README's Performance section):
   maps built from scratch (data already loaded);
 * ``olarfdssom_step_us`` -- one training step for 10/100/1000 nodes x dimension 18/128/1024;
 * ``semmap_step_ns`` -- one SEMMAP step with 100, 10^4 and 10^5 map nodes;
-* ``stream_peak_mb`` -- memory over a 10^6-sample stream with node limits.
+* ``stream`` -- memory over a 10^6-sample stream with node limits;
+* ``targets`` -- each target of the Performance issue, its figure and whether it is met.
 """
 from __future__ import annotations
 
@@ -113,6 +114,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--data", help="COLD-semCTG folder (default: $SEMMAP_DATA, ../shared/data/cold-semctg, cache)")
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a shorter stream (smoke run)")
+    ap.add_argument("--skip-compile", action="store_true",
+                    help="do not measure the compile time (a fresh process with an empty numba cache)")
     args = ap.parse_args(argv)
     data = args.data or os.environ.get("SEMMAP_DATA")
     if data is None and (REPO.parent / "shared/data/cold-semctg").is_dir():
@@ -125,7 +128,7 @@ def main(argv=None) -> dict:
     out = {"semmap_version": semmap.__version__, "jit": JIT_ENABLED, "repeats": repeats,
            "cold_samples": n_samples}
 
-    out["numba_compile_seconds"] = compile_seconds(data) if JIT_ENABLED else 0.0
+    out["numba_compile_seconds"] = compile_seconds(data) if JIT_ENABLED and not args.skip_compile else None
     t0 = time.perf_counter()
     mapper = pipeline(seqs, cfg)  # first call: numba loads its on-disk cache
     out["warmup_seconds"] = time.perf_counter() - t0
@@ -211,7 +214,24 @@ def main(argv=None) -> dict:
                      "traced_mb_after_first_chunk": peaks[0], "traced_mb_at_end": peaks[-1],
                      "traced_peak_mb": peak / 2 ** 20,
                      "process_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    out["targets"] = targets(out)
     return out
+
+
+def targets(out: dict) -> dict:
+    """Each target of the Performance issue with the figure it is judged on."""
+    per_node_dim = [v for k, v in out["olarfdssom_ns_per_node_dim"].items() if not k.startswith("10x")]
+    spread = max(per_node_dim) / min(per_node_dim)  # flat (within 2x) when linear in nodes x dimension
+    growth = out["stream"]["traced_mb_at_end"] / out["stream"]["traced_mb_after_first_chunk"]
+    rows = {
+        "pipeline_samples_per_s >= 1e7": (out["pipeline_samples_per_s"], out["pipeline_samples_per_s"] >= 1e7),
+        "all_data_seconds <= 1": (out["all_data_seconds"], out["all_data_seconds"] <= 1.0),
+        "semmap_step_ratio_1e5_vs_100 <= 3": (out["semmap_step_ratio_1e5_vs_100"],
+                                              out["semmap_step_ratio_1e5_vs_100"] <= 3.0),
+        "olarfdssom ns per node x dim, max/min from 100 nodes <= 2": (spread, spread <= 2.0),
+        "stream memory end / first chunk <= 1.5": (growth, growth <= 1.5),
+    }
+    return {k: {"value": v, "met": bool(ok)} for k, (v, ok) in rows.items()}
 
 
 if __name__ == "__main__":

@@ -1,0 +1,41 @@
+"""The benchmark script runs end to end and reports every figure and target
+(it measures speed; the targets themselves are judged on its output, not here)."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench.py"
+
+
+def test_bench_quick_run_reports_all_figures(cold_dir):
+    res = subprocess.run([sys.executable, str(BENCH), "--data", str(cold_dir), "--quick", "--skip-compile"],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout)
+    assert out["cold_samples"] == 30292 and out["olarfdssom_transitions"] == 1241
+    for key in ("pipeline_samples_per_s", "semmap_samples_per_s", "olarfdssom_learn_per_s",
+                "olarfdssom_predict_per_s", "observe_one_us", "all_data_seconds"):
+        assert out[key] > 0, key
+    assert set(out["olarfdssom_step_us"]) == {f"{k}x{m}" for k in (10, 100, 1000) for m in (18, 128, 1024)}
+    assert set(out["semmap_step_ns"]) == {"100", "10000", "100000"}
+    assert out["stream"]["samples"] == 200_000 and out["stream"]["map_nodes"] == 2000
+    assert len(out["targets"]) == 5
+    assert all(isinstance(t["met"], bool) and t["value"] > 0 for t in out["targets"].values())
+
+
+def test_targets_are_judged_on_the_figures():
+    spec = importlib.util.spec_from_file_location("bench", BENCH)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    fig = {"pipeline_samples_per_s": 9.9e6, "all_data_seconds": 0.5, "semmap_step_ratio_1e5_vs_100": 3.5,
+           "olarfdssom_ns_per_node_dim": {"10x18": 9.0, "100x18": 1.0, "1000x18": 1.9},
+           "stream": {"traced_mb_at_end": 1.2, "traced_mb_after_first_chunk": 1.0}}
+    met = {k: v["met"] for k, v in bench.targets(fig).items()}
+    assert met == {"pipeline_samples_per_s >= 1e7": False, "all_data_seconds <= 1": True,
+                   "semmap_step_ratio_1e5_vs_100 <= 3": False,
+                   "olarfdssom ns per node x dim, max/min from 100 nodes <= 2": True,
+                   "stream memory end / first chunk <= 1.5": True}
