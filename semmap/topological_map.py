@@ -23,10 +23,14 @@ Implementation notes (why it looks like this):
   numba the same function runs as Python with identical results;
 * edges are stored once (``i < j``) with per-node linked lists, so the
   "never duplicated" check costs the degree of a node, not the edge count;
-* the winner search uses a uniform hash grid over node centers once a map is
-  large. It returns exactly the argmax of step 2: it only stops widening its
-  search when every node not yet looked at is provably farther than any node
-  whose activation could tie with the best one (see :func:`_winner`).
+* small maps are scanned (:func:`_scan_winner`: three straight-line passes
+  over the centers, stored column by column so that the distances are one
+  vector loop); once a map outgrows ``LINEAR_SEARCH_MAX_NODES`` the winner
+  search uses a uniform hash grid over node centers, whose arrays are only
+  allocated then. Both return exactly the argmax of step 2: the grid only
+  stops widening its search when every node not yet looked at is provably
+  farther than any node whose activation could tie with the best one (see
+  :func:`_winner`).
 """
 from __future__ import annotations
 
