@@ -197,6 +197,9 @@ def main(argv=None) -> dict:
     lim_cfg = cfg.replace({"n_max": 2000}, {"n_max": 200})
     P = walk(n_stream, rng, extent=200.0, step=0.2)
     R = (rng.random((n_stream, 18)) < 0.05) * rng.random((n_stream, 18))
+    # warm-up: these arrays are writable, the COLD ones read-only, and numba compiles
+    # (or loads) a kernel per array type; a compile must not count as stream memory
+    SemanticMapper(lim_cfg).observe_many(P[:1000], R[:1000])
     m = SemanticMapper(lim_cfg)
     m.new_environment("soak")
     tracemalloc.start()
