@@ -42,8 +42,10 @@ from semmap.datasets import cold_data_dir, load_cold  # noqa: E402
 
 
 def median_time(fn, repeats: int) -> float:
-    """Median wall time of ``fn()``; like timeit, the garbage collector is off
-    while timing (collected once before the series)."""
+    """Median wall time of ``fn()`` after one untimed call (which compiles or loads
+    the kernels it needs); like timeit, the garbage collector is off while timing
+    (collected once before the series)."""
+    fn()
     times = []
     gc.collect()
     gc.disable()
