@@ -1,7 +1,7 @@
 """semmap benchmarks: prints one JSON object of figures (medians over repeated runs,
 in one process, after warm-up; the numba compile/cache-load time separately).
 
-    python benchmarks/bench.py [--data DIR] [--repeats 7] [--quick]
+    python benchmarks/bench.py [--data DIR] [--repeats 31] [--quick] [--skip-compile]
 
 Figures (targets in the README's Performance section):
 
@@ -114,7 +114,7 @@ def compile_seconds(data) -> float:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", help="COLD-semCTG folder (default: $SEMMAP_DATA, ../shared/data/cold-semctg, cache)")
-    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--repeats", type=int, default=31)
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a shorter stream (smoke run)")
     ap.add_argument("--skip-compile", action="store_true",
                     help="do not measure the compile time (a fresh process with an empty numba cache)")
