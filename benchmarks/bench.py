@@ -11,7 +11,8 @@ Figures (targets in the README's Performance section):
 * ``semmap_samples_per_s``, ``olarfdssom_learn_per_s``, ``olarfdssom_predict_per_s``;
 * ``all_data_seconds`` -- the all-data experiment, 6 conditions x 30 repetitions,
   maps built from scratch (data already loaded);
-* ``olarfdssom_step_us`` -- one training step for 10/100/1000 nodes x dimension 18/128/1024;
+* ``olarfdssom_step_us`` -- one training step for 10/100/1000 nodes x dimension 18/128/1024
+  (``olarfdssom_marginal_ns_per_node_dim``: the cost of one more node x dimension);
 * ``semmap_step_ns`` -- one SEMMAP step with 100, 10^4 and 10^5 map nodes;
 * ``stream`` -- memory over a 10^6-sample stream with node limits;
 * ``targets`` -- each target of the Performance issue, its figure and whether it is met.
@@ -180,6 +181,11 @@ def main(argv=None) -> dict:
     # cost per node x dimension: flat if the step is linear in nodes x dimension
     out["olarfdssom_ns_per_node_dim"] = {k: v * 1e3 / (int(k.split("x")[0]) * int(k.split("x")[1]))
                                          for k, v in steps.items()}
+    # the cost of one more node x dimension (100 -> 1000 nodes), per dimension: the
+    # same for every dimension when the step is linear in nodes x dimension (the
+    # per-node-dim figures above also carry the step's fixed cost, large at 10 nodes)
+    out["olarfdssom_marginal_ns_per_node_dim"] = {
+        str(m): (steps[f"1000x{m}"] - steps[f"100x{m}"]) * 1e3 / (900 * m) for m in (18, 128, 1024)}
 
     sem_steps = {}
     for k in (100, 10_000, 100_000):
@@ -225,15 +231,15 @@ def main(argv=None) -> dict:
 
 def targets(out: dict) -> dict:
     """Each target of the Performance issue with the figure it is judged on."""
-    per_node_dim = [v for k, v in out["olarfdssom_ns_per_node_dim"].items() if not k.startswith("10x")]
-    spread = max(per_node_dim) / min(per_node_dim)  # flat (within 2x) when linear in nodes x dimension
+    marginal = list(out["olarfdssom_marginal_ns_per_node_dim"].values())
+    spread = max(marginal) / min(marginal)  # flat (within 2x) when linear in nodes x dimension
     growth = out["stream"]["traced_mb_at_end"] / out["stream"]["traced_mb_after_first_chunk"]
     rows = {
         "pipeline_samples_per_s >= 1e7": (out["pipeline_samples_per_s"], out["pipeline_samples_per_s"] >= 1e7),
         "all_data_seconds <= 1": (out["all_data_seconds"], out["all_data_seconds"] <= 1.0),
         "semmap_step_ratio_1e5_vs_100 <= 3": (out["semmap_step_ratio_1e5_vs_100"],
                                               out["semmap_step_ratio_1e5_vs_100"] <= 3.0),
-        "olarfdssom ns per node x dim, max/min from 100 nodes <= 2": (spread, spread <= 2.0),
+        "olarfdssom marginal ns per node x dim, max/min over dimensions <= 2": (spread, spread <= 2.0),
         "stream memory end / first chunk <= 1.5": (growth, growth <= 1.5),
     }
     return {k: {"value": v, "met": bool(ok)} for k, (v, ok) in rows.items()}

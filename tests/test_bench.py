@@ -21,6 +21,7 @@ def test_bench_quick_run_reports_all_figures(cold_dir):
                 "olarfdssom_predict_per_s", "observe_one_us", "all_data_seconds"):
         assert out[key] > 0, key
     assert set(out["olarfdssom_step_us"]) == {f"{k}x{m}" for k in (10, 100, 1000) for m in (18, 128, 1024)}
+    assert set(out["olarfdssom_marginal_ns_per_node_dim"]) == {"18", "128", "1024"}
     assert set(out["semmap_step_ns"]) == {"100", "10000", "100000"}
     assert out["stream"]["samples"] == 200_000 and out["stream"]["map_nodes"] == 2000
     assert len(out["targets"]) == 5
@@ -32,10 +33,10 @@ def test_targets_are_judged_on_the_figures():
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     fig = {"pipeline_samples_per_s": 9.9e6, "all_data_seconds": 0.5, "semmap_step_ratio_1e5_vs_100": 3.5,
-           "olarfdssom_ns_per_node_dim": {"10x18": 9.0, "100x18": 1.0, "1000x18": 1.9},
+           "olarfdssom_marginal_ns_per_node_dim": {"18": 0.9, "128": 0.6, "1024": 1.1},
            "stream": {"traced_mb_at_end": 1.2, "traced_mb_after_first_chunk": 1.0}}
     met = {k: v["met"] for k, v in bench.targets(fig).items()}
     assert met == {"pipeline_samples_per_s >= 1e7": False, "all_data_seconds <= 1": True,
                    "semmap_step_ratio_1e5_vs_100 <= 3": False,
-                   "olarfdssom ns per node x dim, max/min from 100 nodes <= 2": True,
+                   "olarfdssom marginal ns per node x dim, max/min over dimensions <= 2": True,
                    "stream memory end / first chunk <= 1.5": True}
