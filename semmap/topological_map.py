@@ -411,6 +411,11 @@ def has_room(arrays, prm):
     return grid == GRID_OFF or 2 * (state[S_SLOTS] + 2) <= slot_head.shape[0]
 
 
+#: :func:`has_room` as plain Python: the estimator's growth check asks the kernels'
+#: own question without the cost of a compiled call.
+_has_room_py = getattr(has_room, "py_func", has_room)
+
+
 @njit
 def semmap_run(P, R, start, arrays, prm, emits, n_emitted, emit):
     """Feed samples ``start..`` of (P, R) until done or out of room; returns the
@@ -586,14 +591,10 @@ class TopologicalMap(Lockable):
 
     def _ensure_room(self) -> None:
         """Grow the arrays (doubling) so that one more step fits."""
-        arrays = self._arrays
-        state = arrays[-1]
-        n_nodes, n_edges, _, grid, n_slots = state[:S_SLOTS + 1].tolist()
-        if n_nodes < arrays[0].shape[0] and n_edges < arrays[3].shape[0] and (
-                grid == GRID_OFF or 2 * (n_slots + 2) <= arrays[9].shape[0]) and (
-                grid != GRID_LATER or n_nodes < self._prm[P_LINEAR_MAX]):
+        if _has_room_py(self._arrays, self._prm):
             return  # the common case: room for one more step
-        centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = arrays
+        centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = self._arrays
+        n_nodes, n_edges, _, grid, n_slots = state[:S_SLOTS + 1].tolist()
         if n_nodes >= centers.shape[0]:
             cap = 2 * centers.shape[0]
             centers, acc, obj, sq = (_grow_rows(a, cap) for a in (centers, acc, obj, sq))
