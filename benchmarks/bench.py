@@ -135,10 +135,6 @@ def main(argv=None) -> dict:
     t0 = time.perf_counter()
     mapper = pipeline(seqs, cfg)  # first call: numba loads its on-disk cache
     out["warmup_seconds"] = time.perf_counter() - t0
-    for s in seqs[:1]:  # warm the one-sample path too
-        m2 = SemanticMapper(cfg)
-        m2.observe(s.positions[0], s.objects[0])
-        m2.observe(s.positions[1], s.objects[1])
 
     t = median_time(lambda: pipeline(seqs, cfg), repeats)
     out["pipeline_seconds"] = t
@@ -174,7 +170,6 @@ def main(argv=None) -> dict:
         for k in (10, 100, 1000):
             som = som_with_nodes(k, m, rng)
             X = rng.random((max(50, 20000 // (k * m // 100 + 1)), m))
-            som.partial_fit(X[:2])
             t = median_time(lambda: som.partial_fit(X), repeats)
             steps[f"{k}x{m}"] = t / X.shape[0] * 1e6
     out["olarfdssom_step_us"] = steps
@@ -194,7 +189,6 @@ def main(argv=None) -> dict:
         R = np.zeros((P.shape[0], 18))
         R[rng.random(P.shape[0]) < 0.1, 3] = 0.5
         tmap = map_with_nodes(k, cfg)
-        tmap.learn_many(P[:10], R[:10])
         # the same map again and again: the walk stays inside it, so it hardly grows
         sem_steps[str(k)] = median_time(lambda: tmap.learn_many(P, R), repeats) / P.shape[0] * 1e9
     out["semmap_step_ns"] = sem_steps
