@@ -167,6 +167,13 @@ def _activation(sq, euclidean):
 
 
 @njit_inline
+def _tie_limit(d):
+    """The largest d_j that might still give a_j == a(d): activations are equal
+    only when 1 + d_j is within a few ulps of 1 + d; this margin is generous."""
+    return d + 1e-12 * (1.0 + d)
+
+
+@njit_inline
 def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, sq, state):
     """SPEC §2 step 2: s = argmax_j a_j (lowest index on ties); returns (s, a_s).
 
@@ -230,7 +237,7 @@ def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, sq, s
                     # hair farther may still tie, so look at those too
                     sq_j = _squared_distance(px, py, centers, j)
                     if s < 0 or sq_j < sq_best or (j < s and (math.sqrt(sq_j) if euclidean else sq_j)
-                                                   <= d_best + 1e-12 * (1.0 + d_best)):
+                                                   <= _tie_limit(d_best)):
                         a, d = _activation(sq_j, euclidean)
                         if s < 0 or a > best or (a == best and j < s):
                             best = a
@@ -281,8 +288,7 @@ def _scan_winner(px, py, centers, n_nodes, euclidean, sq):
         m0 = min(m0, sq[j])
         j += 1
     best, d_min = _activation(min(min(m0, m1), min(m2, m3)), euclidean)
-    # a_j == best needs 1 + d_j within a few ulps of 1 + d_min: a generous bound
-    bound = d_min + 1e-12 * (1.0 + d_min)
+    bound = _tie_limit(d_min)
     if euclidean:
         bound = bound * bound * (1.0 + 1e-12)  # on the squared distance
     s = 0
