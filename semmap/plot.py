@@ -28,6 +28,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
 from .exceptions import InputError
+from .palette import CATEGORY_COLORS, EXTRA_COLORS as _EXTRA_COLORS, category_color
 
 __all__ = [
     "CATEGORY_COLORS",
@@ -38,27 +39,6 @@ __all__ = [
     "plot_over_time",
 ]
 
-#: Fixed colours for the simulator's and COLD's usual place categories, so a
-#: kitchen is the same colour in every figure. Corridors, the most common
-#: place, get a quiet grey so that the rooms stand out.
-CATEGORY_COLORS: Mapping[str, str] = {
-    "corridor": "#a0a0a0",
-    "one_person_office": "#1f77b4",
-    "two_person_office": "#bcbd22",
-    "kitchen": "#d62728",
-    "bathroom": "#9467bd",
-    "printer_area": "#ff7f0e",
-    "stairs": "#8c564b",
-    "meeting_room": "#2ca02c",
-    "large_office": "#17becf",
-    "terminal_room": "#e377c2",
-    "robotics_lab": "#7f7f7f",
-}
-# Colours for names outside CATEGORY_COLORS and for unlabelled clusters.
-_EXTRA_COLORS = (
-    "#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6", "#bfef45",
-    "#469990", "#9a6324", "#800000", "#808000", "#000075", "#fabed4", "#ffd8b1", "#aaffc3",
-)
 # Different clusters given the same colour (same label) are told apart by shape.
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "<", ">", "h", "p")
 _WALL_COLOR = "#303030"
@@ -67,20 +47,6 @@ _TRAJECTORY_COLOR = "#5b8fd9"
 _EDGE_COLOR = "#606060"
 _WRONG_COLOR = "#e00000"
 _UNASSIGNED_COLOR = "#000000"
-
-
-def category_color(name: str) -> str:
-    """Colour of a category name: fixed for known names, stable for others.
-
-    >>> category_color("kitchen")
-    '#d62728'
-    >>> category_color("attic") == category_color("attic")
-    True
-    """
-    if name in CATEGORY_COLORS:
-        return CATEGORY_COLORS[name]
-    # A stable hash (Python's str hash changes between runs).
-    return _EXTRA_COLORS[sum(name.encode()) % len(_EXTRA_COLORS)]
 
 
 def _display(name: str) -> str:

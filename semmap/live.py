@@ -1,0 +1,58 @@
+"""Live outputs: views that follow a mapper while it learns (the web page of
+``semmap serve``, Foxglove's WebSocket, MCAP and ROS 2 bag recorders).
+
+An output gets ``update(mapper, stamp)`` after new samples were observed
+(``stamp``: the input's time stamp in seconds, or None) and ``close()`` at the
+end, also after Ctrl-C. Outputs throttle themselves (a page needs a few
+updates a second, not one per sample) and read the mapper only through its
+public, locked queries, so they never see a half-made state.
+"""
+from __future__ import annotations
+
+import time
+from typing import Iterable, Protocol, Sequence
+
+import numpy as np
+
+__all__ = ["LiveOutput", "feed", "close_all"]
+
+
+class LiveOutput(Protocol):
+    def update(self, mapper, stamp: float | None) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def feed(mapper, positions, objects, outputs: Sequence[LiveOutput], *, stamps=None,
+         rate: float | None = None, chunk: int = 32) -> int:
+    """Observe ``positions``/``objects`` in chunks of ``chunk`` samples, updating
+    every output after each chunk; with ``rate`` (samples per second) the
+    samples are replayed at that pace, as a robot would stream them. Returns
+    the number of transitions (as ``observe_many``)."""
+    P = np.asarray(positions)
+    R = np.asarray(objects)
+    total = 0
+    t0 = time.monotonic()
+    for start in range(0, len(P), chunk):
+        stop = min(start + chunk, len(P))
+        total += mapper.observe_many(P[start:stop], R[start:stop])
+        stamp = None if stamps is None else float(stamps[stop - 1])
+        for out in outputs:
+            out.update(mapper, stamp)
+        if rate:
+            ahead = t0 + stop / rate - time.monotonic()
+            if ahead > 0:
+                time.sleep(ahead)
+    return total
+
+
+def close_all(outputs: Iterable[LiveOutput]) -> None:
+    """Close every output, even when one of them fails (the first error is raised)."""
+    error = None
+    for out in outputs:
+        try:
+            out.close()
+        except BaseException as exc:  # noqa: BLE001 - close the others first
+            error = error or exc
+    if error is not None:
+        raise error
