@@ -1,9 +1,9 @@
 """semmap: incremental semantic mapping with unsupervised on-line learning.
 
-* :class:`TopologicalMap` -- SEMMAP, the topological map with object memory (SPEC §2);
-* :class:`OLARFDSSOM` -- the on-line subspace-clustering SOM of place categories (SPEC §3);
-* :class:`SemanticMapper` -- the pipeline joining them, with persistence (SPEC §1);
-* :data:`CONFIGS` / :func:`get_config` -- the published configurations A and B (SPEC §6).
+* :class:`TopologicalMap` -- SEMMAP, the topological map with object memory (docs/method.md, eqs. (1)-(7));
+* :class:`OLARFDSSOM` -- the on-line subspace-clustering SOM of place categories (eqs. (8)-(17));
+* :class:`SemanticMapper` -- the pipeline joining them, with persistence (docs/method.md, section 1);
+* :data:`CONFIGS` / :func:`get_config` -- the published configurations A and B (docs/method.md, section 6).
 """
 from ._version import __version__
 from .config import CONFIGS, Config, get_config

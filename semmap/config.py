@@ -1,7 +1,7 @@
-"""Named parameter configurations and the parameter-search ranges (SPEC §6).
+"""Named parameter configurations and the parameter-search ranges (docs/method.md, section 6).
 
-A configuration has two parts, ``semmap`` (the topological map, SPEC §2) and
-``olarfdssom`` (the place clustering, SPEC §3)::
+A configuration has two parts, ``semmap`` (the topological map, equations (1)-(7) of docs/method.md) and
+``olarfdssom`` (the place clustering, equations (8)-(17))::
 
     >>> cfg = get_config("A")
     >>> cfg.semmap["s_t"], cfg.olarfdssom["maxcomp"]
@@ -26,7 +26,7 @@ SEMMAP_KEYS = ("a_t", "e", "s_t", "n_max", "distance")
 OLARFDSSOM_KEYS = ("a_t", "lp", "beta", "maxcomp", "e_b", "e_n", "s", "c", "n_max", "epsilon")
 
 #: SEMMAP parameters shared by both published configurations; with them the 18
-#: COLD sequences give exactly the 695 reference nodes (SPEC §5).
+#: COLD sequences give exactly the 695 reference nodes (docs/method.md, section 5).
 _SEMMAP_A_T = 0.553947076
 _SEMMAP_E = 0.013933267
 
@@ -132,7 +132,7 @@ CONFIGS: dict[str, Config] = {
     ),
 }
 
-#: Latin Hypercube ranges of SPEC §6: (min, max). ``e_n`` is sampled as a fraction
+#: Latin Hypercube ranges (docs/method.md, section 6): (min, max). ``e_n`` is sampled as a fraction
 #: of ``e_b`` (its range is [0.0001, e_b]); ``s_t`` is an integer.
 LHS_RANGES: dict[str, tuple[float, float]] = {
     "a_t": (0.8, 0.999),

@@ -1,4 +1,4 @@
-"""The COLD-semCTG data set (SPEC §5): loading and downloading.
+"""The COLD-semCTG data set (docs/method.md, section 5): loading and downloading.
 
 18 robot sequences of the COLD database (Freiburg paths 1-2, Saarbrücken paths
 1-4), each frame reduced to a position, 18 object certainties and a local place
@@ -210,7 +210,7 @@ def _all_names() -> tuple[str, ...]:
     return tuple(sorted(names))
 
 
-#: Sub-datasets of SPEC §7, by name.
+#: Sub-datasets of the experiments (docs/method.md, section 7), by name.
 SUBSETS = {
     "Freiburg": tuple(n for n in _all_names() if n.startswith("freiburg_")),
     "Saarbrucken": tuple(n for n in _all_names() if n.startswith("saarbrucken_")),

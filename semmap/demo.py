@@ -96,7 +96,7 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
         three PNGs per building (floor plan, topological map, semantic map of
         its first run). Nothing is written when None.
     config : str, mapping or path
-        Parameter configuration (SPEC §6), "A" by default.
+        Parameter configuration (docs/method.md, section 6), "A" by default.
     figures : bool
     echo : callable
         Receives the printed lines (the results table first).

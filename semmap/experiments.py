@@ -1,4 +1,4 @@
-"""The published evaluation on COLD-semCTG (SPEC §7), as reusable functions.
+"""The published evaluation on COLD-semCTG (docs/method.md, section 7), as reusable functions.
 
 * :func:`topology` -- the 18 maps: nodes, edges, edge-length outliers;
 * :func:`comparison` -- config B, train on sequence 1 then 2, score sequence 2
@@ -128,7 +128,7 @@ def _public(result: dict) -> dict:
 
 # ----------------------------------------------------------------------- topology
 def topology(cache: MapCache, cfg: Config) -> dict:
-    """Nodes and edges of every map, edge-length outliers (SPEC §4)."""
+    """Nodes and edges of every map, edge-length outliers (docs/method.md, section 4)."""
     per = {}
     for name in cache.sequences:
         built = cache.get(name, cfg.semmap)
@@ -189,7 +189,7 @@ def _stat_tests(a: np.ndarray, b: np.ndarray) -> dict:
 
 
 def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None) -> dict:
-    """The all-data experiment: every condition x ``repetitions`` (SPEC §7)."""
+    """The all-data experiment: every condition x ``repetitions`` (docs/method.md, section 7)."""
     out = {}
     raw = {}
     for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
@@ -222,7 +222,7 @@ def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0,
 
 # ----------------------------------------------------------------------- over time
 def over_time(cache: MapCache, cfg: Config, seed: int = 0) -> dict:
-    """Score each sequence right after its training and after all 18 (SPEC §7)."""
+    """Score each sequence right after its training and after all 18 (docs/method.md, section 7)."""
     names = list(sequence_names("Both"))
     order = [names[i] for i in _rep_rng(seed, 99).permutation(len(names))]
     som = OLARFDSSOM.from_config(cfg.olarfdssom)

@@ -1,4 +1,4 @@
-"""The on-line semantic mapping pipeline (SPEC §1): SEMMAP feeding OLARFDSSOM.
+"""The on-line semantic mapping pipeline (docs/method.md, section 1): SEMMAP feeding OLARFDSSOM.
 
 One :class:`~semmap.place_clustering.OLARFDSSOM` (the place model) is shared by
 every environment; each environment (building) has its own
@@ -30,7 +30,7 @@ __all__ = ["SemanticMapper", "observe_run"]
 @njit
 def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit, max_transitions):
     """Stream samples ``start..`` of (P, R) through SEMMAP, training OLARFDSSOM on
-    every emitted vector; stops early when either needs more room or after
+    every emitted vector (docs/method.md, section 1); stops early when either needs more room or after
     ``max_transitions`` transitions (so that an auto-save can run). Returns
     (index of the first sample not processed, transitions); ``emit`` is scratch."""
     som_capacity = som_arrays[0].shape[0]
@@ -59,7 +59,7 @@ class SemanticMapper(Lockable):
     Parameters
     ----------
     config : str, mapping, Config or path
-        ``"A"`` or ``"B"`` (SPEC §6), a parameter mapping, or a JSON file.
+        ``"A"`` or ``"B"`` (docs/method.md, section 6), a parameter mapping, or a JSON file.
     object_names : sequence of str, optional
         Names of the n objects of the recognizer (for reports and checks).
     autosave : path, optional

@@ -1,4 +1,4 @@
-"""Evaluation measures of SPEC §4: accuracy, clustering error (CE), cluster count
+"""Evaluation measures (docs/method.md, section 4): accuracy, 1 - clustering error (CE), cluster count
 and topology statistics of a map.
 
 All functions take plain arrays: ``true`` holds the ground-truth category of each
@@ -81,8 +81,8 @@ def _contingency(true, pred, noise_label=None):
 def accuracy(true, pred, *, noise_label=None) -> float:
     """Share of items whose cluster's majority category equals their own category.
 
-    Each found cluster is labelled with the most frequent true category among its
-    members; an item is correct when that label is its category. Accuracy rewards
+    Equation (18) of docs/method.md. Each found cluster is labelled with the most
+    frequent true category among its members; an item is correct when that label is its category. Accuracy rewards
     pure clusters whatever their number: one cluster per item scores 1.0.
 
     Parameters
@@ -179,7 +179,8 @@ def clustering_error(
     A cluster is a set of micro-objects (item, dimension) over its relevant
     dimensions. ``D_max`` is the largest total intersection of a one-to-one
     matching between found and true clusters (Hungarian method), ``U`` the union of
-    all micro-objects of both clusterings, and ``CE = (|U| - D_max) / |U|``. The
+    all micro-objects of both clusterings, and ``CE = (|U| - D_max) / |U|``
+    (equations (19) and (20) of docs/method.md). The
     score ``1 - CE`` is 1.0 for a perfect clustering and lower otherwise; unlike
     accuracy it penalizes found clusters beyond the true ones, since only one
     found cluster can be matched with each true cluster.

@@ -1,7 +1,8 @@
-"""OLARFDSSOM: on-line subspace clustering SOM of time-varying structure (SPEC §3).
+"""OLARFDSSOM: on-line subspace clustering SOM of time-varying structure (equations (8)-(17) of docs/method.md).
 
 Each node ``j`` has a center ``c_j``, a distance vector ``delta_j``, a relevance
 vector ``w_j`` (all in R^m), a win counter ``wins_j`` and a unique id never reused.
+The rules below are equations (8)-(17) of docs/method.md.
 
 * relevance-weighted distance ``D_w(x, c_j) = sqrt(sum_i w_ji (x_i - c_ji)^2)``;
 * activation ``ac_j = S_j / (S_j + D_w(x, c_j) + epsilon)``, ``S_j = sum_i w_ji``;
@@ -50,13 +51,14 @@ _PARAM_LEN = 11
 
 @njit_inline
 def _activation(s_j, d2_j, eps):
-    """ac_j = S_j / (S_j + D_w(x, c_j) + epsilon) from S_j and D_w^2."""
+    """Equation (9) of docs/method.md: ac_j = S_j / (S_j + D_w(x, c_j) + epsilon), from S_j and D_w^2."""
     return s_j / (s_j + math.sqrt(d2_j) + eps)
 
 
 @njit_inline
 def _activation_pair(x, centers, w, j, k, eps):
-    """(ac_j, ac_k): S_j = sum_i w_ji and D_w(x, c_j)^2 = sum_i w_ji (x_i - c_ji)^2.
+    """(ac_j, ac_k) by equations (8) and (9) of docs/method.md: S_j = sum_i w_ji and
+    D_w(x, c_j)^2 = sum_i w_ji (x_i - c_ji)^2.
 
     Two nodes per loop: each node's sums run left to right (the same bits as
     one node at a time), and the processor gets two independent chains of
@@ -78,7 +80,7 @@ def _activation_pair(x, centers, w, j, k, eps):
 
 @njit_inline
 def _winner(x, centers, w, n_nodes, eps):
-    """s = argmax_j ac_j (the lowest index on ties) and ac_s; nodes are
+    """Equation (10) of docs/method.md: s = argmax_j ac_j (the lowest index on ties) and ac_s; nodes are
     evaluated two at a time, compared in index order."""
     best = -1.0
     s = -1
@@ -102,7 +104,7 @@ def _winner(x, centers, w, n_nodes, eps):
 
 @njit_inline
 def _neighbours(w, i, j, threshold):
-    """The connection rule: ||w_i - w_j|| < c sqrt(m)."""
+    """The connection rule, equation (11) of docs/method.md: ||w_i - w_j|| < c sqrt(m)."""
     d2 = 0.0
     for k in range(w.shape[1]):
         diff = w[i, k] - w[j, k]
@@ -112,7 +114,8 @@ def _neighbours(w, i, j, threshold):
 
 @njit_inline
 def _adapt(x, centers, delta, w, j, e, beta, s):
-    """Move node j toward x with rate e: delta, then relevances, then center."""
+    """Move node j toward x with rate e: delta, then relevances, then center
+    (equations (12), (13), (14) of docs/method.md)."""
     m = x.shape[0]
     eb = e * beta
     keep = 1.0 - eb
@@ -166,7 +169,8 @@ def _init_node(x, centers, delta, w, wins, ids, istate, j, n_wins):
 
 @njit_inline
 def _remove_losers(centers, delta, w, wins, ids, adj, istate, prm):
-    """Remove every node with wins < lp*maxcomp (never the last), then reconnect all."""
+    """The removal step, equation (16) of docs/method.md: remove every node with
+    wins < lp*maxcomp (never the last), then reconnect all."""
     n = istate[I_NODES]
     limit = prm[Q_LP] * prm[Q_MAXCOMP]
     kept = 0
@@ -202,7 +206,7 @@ def _remove_losers(centers, delta, w, wins, ids, adj, istate, prm):
 
 @njit_inline
 def som_learn_step(x, arrays, prm):
-    """Train on one pattern (SPEC §3). Returns the index of the node that won or
+    """Train on one pattern: equations (10), (15) and (16) of docs/method.md. Returns the index of the node that won or
     was inserted, before any removal. The caller guarantees room for one node."""
     centers, delta, w, wins, ids, adj, istate = arrays
     n = istate[I_NODES]
@@ -252,7 +256,8 @@ def som_learn_run(X, start, arrays, prm):
 
 @njit
 def som_predict(X, arrays, prm, out):
-    """Cluster ids of the rows of X (the winner's id); nothing adapts."""
+    """Cluster ids of the rows of X (the winner's id, equation (17) of docs/method.md);
+    nothing adapts."""
     centers, delta, w, wins, ids, adj, istate = arrays
     for t in range(X.shape[0]):
         s, _ = _winner(X[t], centers, w, istate[I_NODES], prm[Q_EPS])
@@ -290,7 +295,7 @@ def _grow(a: np.ndarray, rows: int) -> np.ndarray:
 
 
 class OLARFDSSOM(Lockable):
-    """On-line Local Adaptive Receptive Field Dimension Selective SOM (SPEC §3).
+    """On-line Local Adaptive Receptive Field Dimension Selective SOM (equations (8)-(17) of docs/method.md).
 
     A streaming subspace-clustering estimator: ``learn_one`` / ``partial_fit``
     train, ``predict_one`` / ``predict`` cluster without adapting. Predictions

@@ -334,7 +334,7 @@ def plot_semantic_map(
     the found categories agree with the true ones both panels look alike.
     Several clusters standing for the same category share the colour and
     differ in marker. A node agrees when its cluster stands for its true
-    category; the share of agreeing nodes is the accuracy of SPEC §4.
+    category; the share of agreeing nodes is the accuracy of equation (18) of docs/method.md.
 
     >>> fig = plot_semantic_map([[0, 0], [1, 0]], [[0, 1]], found=[0, 1])
     >>> len(fig.axes)
@@ -356,7 +356,7 @@ def plot_semantic_map(
     traj = _points(trajectory, "trajectory") if trajectory is not None else None
 
     # What each cluster stands for: with ground truth, the true category of
-    # most of its nodes (SPEC §4 scores accuracy this way), else its human
+    # most of its nodes (accuracy, equation (18) of docs/method.md, scores this way), else its human
     # label. Its colour is that category's colour, so that where the found
     # categories agree with the true ones the two panels look alike.
     clusters = [int(k) for k in np.unique(found[found >= 0])]

@@ -1,4 +1,4 @@
-"""Object recognition: images -> object certainties in [0, 1] (SPEC §1, module II).
+"""Object recognition: images -> object certainties in [0, 1] (docs/method.md, section 1).
 
 An *object recognizer* turns a batch of images into an ``(N, n)`` array of
 certainties, one column per object of a fixed list (:class:`ObjectRecognizer`).

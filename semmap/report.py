@@ -1,4 +1,4 @@
-"""Terminal tables and the Markdown report of ``semmap reproduce`` (SPEC §7)."""
+"""Terminal tables and the Markdown report of ``semmap reproduce`` (docs/method.md, section 7)."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,7 +1,7 @@
-"""Latin Hypercube parameter search scored by the all-data protocol (SPEC §6, §7).
+"""Latin Hypercube parameter search scored by the all-data protocol (docs/method.md, sections 6 and 7).
 
 Each sample is a configuration drawn by :func:`lhs_configs` over the ranges of
-SPEC §6 (``e_n`` as a fraction of ``e_b``, ``s_t`` an integer); its score is the
+docs/method.md, section 6 (``e_n`` as a fraction of ``e_b``, ``s_t`` an integer); its score is the
 mean CE (1 - clustering error, higher is better) over the six all-data
 conditions, each repeated ``repetitions`` times. Samples run in local worker
 processes, or on a Dask distributed cluster (``--scheduler ADDRESS``; the
@@ -32,7 +32,7 @@ PARAMETERS = ("a_t", "lp", "beta", "maxcomp", "e_b", "e_n", "s", "c", "s_t")
 
 
 def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Config]:
-    """``n`` configurations from a Latin Hypercube over SPEC §6's ranges.
+    """``n`` configurations from a Latin Hypercube over the ranges of docs/method.md, section 6.
 
     >>> cfgs = lhs_configs(3, seed=1)
     >>> [0.8 <= c.olarfdssom["a_t"] <= 0.999 for c in cfgs]

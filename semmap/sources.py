@@ -1,4 +1,4 @@
-"""Streams of robot observations: where the robot was and what it saw (SPEC §1, I and II).
+"""Streams of robot observations: where the robot was and what it saw (positions and recognizer, docs/method.md, section 1).
 
 A *source* is an iterable of :class:`Frame` records, in time order, each holding a
 timestamp, a position ``(x, y)`` and either an image (to be passed through an object

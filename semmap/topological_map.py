@@ -1,9 +1,9 @@
-"""SEMMAP: the incremental topological map with object memory (SPEC §2).
+"""SEMMAP: the incremental topological map with object memory (equations (1)-(7) of docs/method.md).
 
 Each node ``j`` of the graph holds a center ``c_j`` (a position), an accumulator
 ``phi_j`` of the object certainties seen near it, clipped at the summation
 limit ``s_t``, and an object vector ``o_j = log_{1+s_t}(1 + phi_j)`` in [0, 1].
-For every sample ``(p, r)``:
+For every sample ``(p, r)`` (steps 1-4 are equations (1)-(7) of docs/method.md):
 
 1. activation ``a_j = 1 / (1 + d_j)``, ``d_j = ||p - c_j||^2`` (``distance="euclidean"``
    uses the plain distance printed in the paper);
@@ -160,7 +160,7 @@ def _squared_distance(px, py, centers, j):
 
 @njit_inline
 def _activation(sq, euclidean):
-    """SPEC §2 step 1: a_j = 1 / (1 + d_j), d_j = ||p - c_j||^2 (or its root);
+    """Equation (1) of docs/method.md: a_j = 1 / (1 + d_j), d_j = ||p - c_j||^2 (or its root);
     returns (a_j, d_j) from the squared distance ``sq``."""
     d = math.sqrt(sq) if euclidean else sq
     return 1.0 / (1.0 + d), d
@@ -175,7 +175,7 @@ def _tie_limit(d):
 
 @njit_inline
 def _winner(px, py, centers, n_nodes, prm, cell_next, slot_key, slot_head, sq, state):
-    """SPEC §2 step 2: s = argmax_j a_j (lowest index on ties); returns (s, a_s).
+    """Equation (2) of docs/method.md: s = argmax_j a_j (lowest index on ties); returns (s, a_s).
 
     a_j is a monotone non-increasing function of the squared distance (also in
     floating point: every operation on the way is correctly rounded), so a node
@@ -331,7 +331,7 @@ def _connect(a, b, edges, links, head, state):
 
 @njit_inline
 def _object_value(phi, log_st):
-    """o = log_{1+s_t}(1 + phi), ``log_st`` = log(1 + s_t)."""
+    """Equation (5) of docs/method.md: o = log_{1+s_t}(1 + phi), ``log_st`` = log(1 + s_t)."""
     return math.log(1.0 + phi) / log_st
 
 
@@ -359,7 +359,7 @@ def _new_node(p, r, arrays, prm):
 
 @njit_inline
 def semmap_step(p, r, arrays, prm, emit):
-    """Process one sample (SPEC §2). Returns 1 and fills ``emit`` with o_u on a
+    """Process one sample: equations (1)-(7) of docs/method.md. Returns 1 and fills ``emit`` with o_u on a
     transition, else 0. The caller guarantees room for one node and one edge."""
     centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = arrays
     n_nodes = state[S_NODES]
@@ -514,7 +514,7 @@ def _grow_rows(a: np.ndarray, rows: int, fill=0) -> np.ndarray:
 
 
 class TopologicalMap(Lockable):
-    """SEMMAP topological map with object memory (SPEC §2).
+    """SEMMAP topological map with object memory (equations (1)-(7) of docs/method.md).
 
     Parameters
     ----------
@@ -723,7 +723,7 @@ class TopologicalMap(Lockable):
             return emits[: n_emitted[0]].copy()
 
     def nearest_node(self, position) -> int:
-        """The winner node for ``position`` (SPEC §2 step 2), without learning."""
+        """The winner node for ``position`` (equation (2) of docs/method.md), without learning."""
         p = as_position(position)
         with self._lock_obj():
             if self.n_nodes == 0:

@@ -21,7 +21,7 @@ __all__ = [
 ]
 
 #: Largest magnitude accepted for a coordinate or feature. Beyond it the squared
-#: distances of SPEC §2/§3 would overflow to inf and poison the model with NaN.
+#: distances of equations (1) and (8) of docs/method.md would overflow to inf and poison the model with NaN.
 MAX_ABS_VALUE = 1e100
 
 

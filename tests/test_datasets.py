@@ -38,7 +38,7 @@ CANONICAL_NAMES = (
     "saarbrucken_3_cloudy_1", "saarbrucken_3_cloudy_2", "saarbrucken_3_cloudy_3",
     "saarbrucken_4_cloudy_1", "saarbrucken_4_cloudy_2", "saarbrucken_4_cloudy_3",
 )
-SPEC_OBJECTS = (
+PUBLISHED_OBJECTS = (
     "window_shade bookcase eletric_fan studio_couch washbasin soap_dispenser toilet_seat "
     "photocopier monitor desktop_computer desk dining_table barber_chair bannister "
     "microwave stove dishwasher toaster"
@@ -106,8 +106,8 @@ def test_eighteen_sequences_in_canonical_order(sequences):
     assert {s.site for s in sequences[6:]} == {"saarbrucken"}
 
 
-def test_object_names_match_spec(sequences):
-    assert list(OBJECT_NAMES) == SPEC_OBJECTS
+def test_object_names_match_the_published_list(sequences):
+    assert list(OBJECT_NAMES) == PUBLISHED_OBJECTS
     assert all(s.object_names == OBJECT_NAMES for s in sequences)
 
 

@@ -1,4 +1,4 @@
-"""The published experiments (SPEC §7) on the real COLD data, and `semmap reproduce`."""
+"""The published experiments (docs/method.md, section 7) on the real COLD data, and `semmap reproduce`."""
 from __future__ import annotations
 
 import json
@@ -36,7 +36,7 @@ def test_map_cache_builds_each_map_once(cache):
 
 
 def test_replaying_cached_transitions_equals_streaming_through_the_mapper(cache):
-    """The experiments' shortcut must be exactly the pipeline of SPEC §1."""
+    """The experiments' shortcut must be exactly the pipeline of docs/method.md, section 1."""
     cfg = get_config("A")
     condition, repetition, seed = 3, 1, 5  # Both/Saarbrucken
     som = ex.train_condition(cache, cfg, condition, repetition, seed)

@@ -1,4 +1,4 @@
-"""The compiled (numba) and the pure-Python paths give bit-identical models (SPEC §3,
+"""The compiled (numba) and the pure-Python paths give bit-identical models (docs/method.md, section 3,
 note on numerics). Each path runs in its own interpreter, because the choice is
 made when semmap is imported."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""SemanticMapper, the SEMMAP -> OLARFDSSOM pipeline (SPEC §1)."""
+"""SemanticMapper, the SEMMAP -> OLARFDSSOM pipeline (docs/method.md, section 1)."""
 from __future__ import annotations
 
 import time
@@ -43,7 +43,7 @@ def snapshots_equal(a: dict, b: dict) -> bool:
 
 
 def majority_accuracy(true, pred) -> float:
-    """SPEC §4: each cluster is labelled with its majority category."""
+    """Equation (18) of docs/method.md: each cluster is labelled with its majority category."""
     true, pred = np.asarray(true), np.asarray(pred)
     correct = 0
     for c in np.unique(pred):
@@ -435,7 +435,7 @@ def test_categories_from_another_thread_while_observing(cold_sequences):
 
 
 def test_pipeline_equals_semmap_emits_fed_to_olarfdssom(cold_sequences):
-    # SPEC §1: the place model is trained on exactly the vectors SEMMAP emits on
+    # docs/method.md, section 1: the place model is trained on exactly the vectors SEMMAP emits on
     # transitions, in order, across environments
     from semmap import OLARFDSSOM, TopologicalMap
 

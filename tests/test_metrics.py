@@ -1,4 +1,4 @@
-"""Hand-computed cases and properties of semmap.metrics (SPEC §4)."""
+"""Hand-computed cases and properties of semmap.metrics (docs/method.md, section 4)."""
 import math
 
 import numpy as np

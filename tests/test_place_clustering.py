@@ -1,4 +1,4 @@
-"""OLARFDSSOM, the on-line subspace-clustering SOM (SPEC §3).
+"""OLARFDSSOM, the on-line subspace-clustering SOM (equations (8)-(17) of docs/method.md).
 
 Hand-computed cases for every equation (the arithmetic is in the comments),
 hypothesis invariants, concurrent predict while training, input validation.
@@ -56,7 +56,7 @@ def with_state(model, centers, relevances, wins, ids, neighbors=None, distances=
 
 
 def ref_adapt(c, delta, x, e, beta, s):
-    """SPEC §3 adaptation, written from the formulas (numpy, independent of the kernel)."""
+    """The adaptation (12)-(14) of docs/method.md, written from the formulas (numpy, independent of the kernel)."""
     c, delta, x = (np.asarray(v, dtype=np.float64) for v in (c, delta, x))
     delta = (1 - e * beta) * delta + e * beta * np.abs(x - c)
     if delta.max() == delta.min():

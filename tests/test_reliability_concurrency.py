@@ -1,6 +1,6 @@
 """Reliability, part 3: one thread trains while others query and save.
 
-SPEC §1: "a category can be asked for at any moment, from another thread,
+docs/method.md, section 1: "a category can be asked for at any moment, from another thread,
 while training goes on". Promises proved here (docs/reliability.md):
 
 * a stress run -- one training thread (observe, observe_many, new and switched

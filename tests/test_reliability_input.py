@@ -316,7 +316,7 @@ def check_som(som: OLARFDSSOM) -> None:
 
 
 def brute_winner_map(m: TopologicalMap, p: np.ndarray) -> int:
-    """SPEC §2 step 2 computed independently: argmax of 1/(1+d), lowest index on ties."""
+    """Equation (2) of docs/method.md computed independently: argmax of 1/(1+d), lowest index on ties."""
     C = m.centers_
     dx, dy = p[0] - C[:, 0], p[1] - C[:, 1]
     sq = dx * dx + dy * dy
@@ -325,7 +325,7 @@ def brute_winner_map(m: TopologicalMap, p: np.ndarray) -> int:
 
 
 def brute_winner_som(som: OLARFDSSOM, x: np.ndarray) -> int:
-    """SPEC §3 clustering computed independently, same operation order (Python floats)."""
+    """Clustering, equation (17) of docs/method.md, computed independently, same operation order (Python floats)."""
     C, W, ids = som.centers_, som.relevances_, som.cluster_ids_
     eps = 1e-7 if som.epsilon is None else float(som.epsilon)
     best, s = -1.0, -1

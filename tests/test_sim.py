@@ -533,7 +533,7 @@ def test_semmap_nodes_of_default_buildings_are_categorizable(recordings):
 
 
 def test_semmap_maps_of_default_buildings_have_valid_edges(buildings, recordings):
-    """SPEC §2 maps with the SPEC parameters: ~1 m node spacing, edges through doors only."""
+    """SEMMAP maps (docs/method.md, section 2) with the published parameters: ~1 m node spacing, edges through doors only."""
     topological_map = pytest.importorskip("semmap.topological_map")
     for rec in recordings:
         tm = topological_map.TopologicalMap(a_t=0.553947076, e=0.013933267, s_t=5)

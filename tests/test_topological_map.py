@@ -1,6 +1,6 @@
-"""SEMMAP, the topological map with object memory (SPEC §2).
+"""SEMMAP, the topological map with object memory (equations (1)-(7) of docs/method.md).
 
-Real-data fidelity (SPEC §5), hand-computed cases for every equation of §2,
+Real-data fidelity (docs/method.md, section 5), hand-computed cases for every equation of section 2,
 exactness of the grid winner search against a brute-force argmax, invariants on
 random streams, and input validation (a rejected call changes nothing).
 """
@@ -73,7 +73,7 @@ def map_with_centers(centers, a_t=0.5, distance="squared", n_objects=2):
     return m
 
 
-# ------------------------------------------------------------ real data (SPEC §5)
+# ------------------------------------------------------------ real data (docs/method.md, section 5)
 
 
 def _build_all(seqs, s_t):
@@ -108,7 +108,7 @@ def test_cold_fidelity_and_grid_modes(cold_sequences, s_t, monkeypatch):
 
 
 def test_cold_without_square_gives_786_nodes(cold_sequences):
-    # SPEC §2: the plain Euclidean distance printed in the paper gives 786 nodes.
+    # Equation (1) of docs/method.md: the plain Euclidean distance printed in the paper gives 786 nodes.
     total = 0
     for s in cold_sequences:
         m = TopologicalMap(a_t=A_T, e=E, s_t=5, distance="euclidean")
@@ -118,7 +118,7 @@ def test_cold_without_square_gives_786_nodes(cold_sequences):
 
 
 def test_cold_edges_are_short(cold_sequences):
-    # SPEC §4: an edge joins physically adjacent places; nodes are created about
+    # docs/method.md, section 4: an edge joins physically adjacent places; nodes are created about
     # sqrt(1/a_t - 1) = 0.897 apart, so no edge should be far longer than that.
     for s in cold_sequences[:6]:
         m = TopologicalMap(a_t=A_T, e=E, s_t=5)

@@ -1,6 +1,6 @@
 """A simulator of office buildings, a robot driving through them and its object recognizer.
 
-It produces what the real pipeline consumes (SPEC §1): a stream of positions
+It produces what the real pipeline consumes (docs/method.md, section 1): a stream of positions
 and object-certainty vectors, here with the ground truth attached (the room
 and place category of every sample), so that maps and categorizations can be
 scored without the COLD data.

@@ -1,6 +1,6 @@
 """Objects and place categories of the simulated office buildings.
 
-The default object list is the one of the COLD-semCTG data set (SPEC §5), in
+The default object list is the one of the COLD-semCTG data set (docs/method.md, section 5), in
 the data set's order and spelling ("eletric_fan", "bannister"). Each place
 category says how many instances of each object a room of that category holds
 on average, how wide such a room is along its corridor, and how wide its door is.

@@ -1,4 +1,4 @@
-"""The simulated object recognizer (module II of SPEC §1).
+"""The simulated object recognizer (the recognizer of docs/method.md, section 1).
 
 At each sample the robot looks along its heading. An object is *visible* when
 it is within ``range_m``, inside the horizontal field of view and in line of

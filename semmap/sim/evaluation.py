@@ -2,7 +2,7 @@
 
 * :func:`edge_validity` - share of map edges that a robot could drive along
   in a straight line (the segment between the two node centers crosses no
-  wall; crossing through a door gap is fine). SPEC §4 asks that every edge
+  wall; crossing through a door gap is fine). docs/method.md (section 4) asks that every edge
   join physically adjacent places; this is the measurable form of it.
 * :func:`node_categories` - the true place category of each map node: the
   category of the room that contains the node's center (of the nearest room
