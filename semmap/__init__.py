@@ -7,7 +7,7 @@
 """
 from ._version import __version__
 from .config import CONFIGS, Config, get_config
-from .exceptions import InputError, ModelFileError, NotFittedError
+from .exceptions import InputError, ModelFileError, ModelLockedError, NotFittedError
 from .mapper import SemanticMapper
 from .place_clustering import OLARFDSSOM
 from .topological_map import TopologicalMap
@@ -15,6 +15,7 @@ from .recognition import COLD_OBJECTS, ImageNetRecognizer  # torch is imported o
 from .sources import Frame, open_source
 
 __all__ = [
-    "__version__", "CONFIGS", "Config", "get_config", "InputError", "ModelFileError", "NotFittedError",
+    "__version__", "CONFIGS", "Config", "get_config", "InputError", "ModelFileError", "ModelLockedError",
+    "NotFittedError",
     "SemanticMapper", "OLARFDSSOM", "TopologicalMap", "COLD_OBJECTS", "ImageNetRecognizer", "Frame", "open_source",
 ]

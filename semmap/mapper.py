@@ -9,6 +9,7 @@ forgetting; the category of any node of any map can be asked for at any time.
 """
 from __future__ import annotations
 
+import os
 import time
 import warnings
 from pathlib import Path
@@ -18,8 +19,9 @@ import numpy as np
 from ._locking import Lockable
 from ._jit import njit
 from .config import Config, get_config
-from .exceptions import InputError, NotFittedError
-from .persistence import read_archive, write_archive
+from .exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
+from .naming import LabelBook, characteristic_objects, shortest_to, weighted_graph
+from .persistence import holds_lock, model_lock, read_archive, saved_checksum, write_archive
 from .place_clustering import I_NODES, OLARFDSSOM, Q_NMAX, som_learn_step
 from .topological_map import TopologicalMap, has_room, semmap_step
 from .validation import as_certainties, as_certainty_matrix, as_position, as_positions
@@ -51,6 +53,8 @@ def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit, max
 
 #: Samples per compiled call when auto-saving every T seconds (time is checked between calls).
 _TIMED_CHUNK = 4096
+#: Seconds a save waits for another holder of the model file's lock (a short command) to finish.
+SAVE_WAIT = 1.0
 
 
 class SemanticMapper(Lockable):
@@ -71,7 +75,8 @@ class SemanticMapper(Lockable):
     model_ : OLARFDSSOM, the shared place model
     maps_ : dict of str -> TopologicalMap, one map per environment, in creation order
     environment_ : str, the environment being observed
-    labels_ : dict of int -> str, human names of clusters
+    labels_ : dict of int -> str, the name of each named cluster now (same as ``names()``)
+    label_book_ : the labels people gave (see :meth:`labels`; :mod:`semmap.naming`)
     config_ : Config
     n_transitions_ : int, vectors handed to the place model so far
 
@@ -86,9 +91,12 @@ class SemanticMapper(Lockable):
     (5, 4)
     >>> sm.categories("lab").tolist()
     [0, 0, 0, 1, 1]
-    >>> sm.label(1, "kitchen")
-    >>> sm.name_of(sm.category_of("lab", 4))
-    'kitchen'
+    >>> sm.label(1, "kitchen")["cluster"]
+    1
+    >>> sm.name_of(sm.category_of("lab", 4)), sm.name_at("lab", 3)
+    ('kitchen', 'kitchen')
+    >>> sm.path("lab", 0, "kitchen")
+    ([0, 1, 2, 3], 6.0)
     """
 
     def __init__(self, config="A", object_names=None, autosave=None, autosave_every=None,
@@ -117,7 +125,8 @@ class SemanticMapper(Lockable):
             self.model_ = OLARFDSSOM.from_config(cfg.olarfdssom)
             self.maps_: dict[str, TopologicalMap] = {}
             self.environment_: str | None = None
-            self.labels_: dict[int, str] = {}
+            self.label_book_ = LabelBook()
+            self._bases: dict[str, str] = {}  # model file -> checksum of the save this mapper last read or wrote
             self.n_transitions_ = 0
             self.autosave_error_: Exception | None = None
             self._last_autosave = (0, time.monotonic())
@@ -257,7 +266,7 @@ class SemanticMapper(Lockable):
         if due:
             try:
                 self.save(self.autosave)
-            except OSError as exc:
+            except (OSError, ModelLockedError) as exc:
                 # the sample is learned; failing here would make a retry learn it twice.
                 # The save stays due and is tried again at the next transition.
                 self.autosave_error_ = exc
@@ -288,30 +297,184 @@ class SemanticMapper(Lockable):
                 raise NotFittedError("no place categories learned yet (no transition so far)")
             return self.model_.predict_one(m._arrays[2][int(node)])
 
-    def label(self, cluster_id: int, text: str) -> None:
-        """Attach a human name to a cluster (saved with the model)."""
+    # -- names ------------------------------------------------------------------------
+    # A label is kept as (anchor, text, time); the cluster it names is the one that
+    # predicts its anchor now, and a cluster's name is the vote of the labels naming
+    # it (semmap.naming). No cluster id is stored, so no further learning can lose it.
+    def _cluster_index(self, cluster_id) -> int:
+        """Row of a current cluster id in the place model; InputError otherwise."""
+        ids = self.model_.cluster_ids_.tolist() if self.model_.n_clusters_ else []
+        if isinstance(cluster_id, bool) or not isinstance(cluster_id, (int, np.integer)) or int(cluster_id) not in ids:
+            raise InputError(f"cluster {cluster_id!r}: not a current cluster id ({sorted(ids)})")
+        return ids.index(int(cluster_id))
+
+    def _record(self, index: int) -> dict:
+        return next(r for r in self.label_book_.records(self.model_) if r["index"] == index)
+
+    def label(self, cluster_id: int, text: str) -> dict:
+        """Name a cluster: a label anchored at the cluster's center now (saved with
+        the model). Returns the label as :meth:`labels` lists it."""
         with self._lock_obj():
             self._ensure_state()
-            if not isinstance(text, str) or not text.strip():
-                raise InputError(f"label: expected a non-empty string, got {text!r}")
-            ids = self.model_.cluster_ids_ if self.model_.n_clusters_ else np.zeros(0, dtype=np.int64)
-            if isinstance(cluster_id, bool) or not isinstance(cluster_id, (int, np.integer)) or int(cluster_id) not in set(ids.tolist()):
-                raise InputError(f"cluster {cluster_id!r}: not a current cluster id ({sorted(ids.tolist())})")
-            self.labels_[int(cluster_id)] = text.strip()
+            row = self._cluster_index(cluster_id)
+            lab = self.label_book_.add(text, self.model_.centers_[row], "cluster", int(cluster_id))
+            return self._record(lab.index)
+
+    def label_place(self, environment: str, node: int, text: str) -> dict:
+        """"This place is a kitchen": a label anchored at the object vector of
+        ``node`` of ``environment`` now. Returns the label as :meth:`labels` lists it."""
+        with self._lock_obj():
+            m = self._map(environment)
+            node = self._node(environment, m, node)
+            if self.model_.n_clusters_ == 0:
+                raise NotFittedError("no place categories learned yet: label a place once the robot has left it")
+            anchor = m._arrays[2][node]
+            lab = self.label_book_.add(text, anchor, "place", self.model_.predict_one(anchor),
+                                       environment=environment, node=node)
+            return self._record(lab.index)
+
+    def unlabel(self, index: int) -> dict:
+        """Remove the label number ``index`` (see :meth:`labels`); returns it as it was listed."""
+        with self._lock_obj():
+            self._ensure_state()
+            record = next((r for r in self.label_book_.records(self.model_) if r["index"] == index
+                           and not isinstance(index, bool)), None)
+            self.label_book_.remove(index)
+            return record
+
+    def labels(self) -> list[dict]:
+        """Every label, oldest first: ``index`` (its number, never reused), ``text``,
+        ``kind`` (``"cluster"`` or ``"place"``), ``environment`` and ``node`` (of a
+        place label), ``time`` (unix s), ``cluster`` (the cluster it names now),
+        ``status`` (``"names"``: its text is that cluster's name; ``"outvoted"``: the
+        cluster carries another name), and ``given_to`` (the cluster it named when
+        given; a cluster id not in ``clusters()`` any more means that cluster is gone).
+        A label read from an old file whose cluster was already gone there has
+        ``cluster`` None and status ``"unanchored"``."""
+        with self._lock_obj():
+            self._ensure_state()
+            return self.label_book_.records(self.model_)
+
+    def names(self) -> dict[int, str]:
+        """Current cluster id -> name: the text of most of the labels naming it (ties:
+        the most recent)."""
+        with self._lock_obj():
+            self._ensure_state()
+            return self.label_book_.names(self.model_)
+
+    @property
+    def labels_(self) -> dict[int, str]:
+        return self.names()
 
     def name_of(self, cluster_id: int) -> str | None:
-        """The human name of a cluster, or None."""
-        self._ensure_state()
+        """The name of a cluster now, or None."""
         if isinstance(cluster_id, bool) or not isinstance(cluster_id, (int, np.integer)):
             raise InputError(f"cluster id: expected an integer, got {cluster_id!r}")
-        return self.labels_.get(int(cluster_id))
+        return self.names().get(int(cluster_id))
+
+    def name_at(self, environment: str, node: int) -> str | None:
+        """The name of the category of ``node`` of ``environment`` now, or None."""
+        with self._lock_obj():
+            return self.names().get(self.category_of(environment, node))
+
+    # -- questions a map can answer -------------------------------------------------------
+    def _node(self, env, m: TopologicalMap, node) -> int:
+        if isinstance(node, bool) or not isinstance(node, (int, np.integer)) or not 0 <= node < m.n_nodes:
+            raise InputError(f"node {node!r}: environment {env or self.environment_!r} has "
+                             + (f"nodes 0..{m.n_nodes - 1}" if m.n_nodes else "no nodes yet"))
+        return int(node)
+
+    def clusters(self, environment: str | None = None) -> list[dict]:
+        """The place categories now, in the place model's order: ``id``, ``name``
+        (None if unnamed), ``nodes`` (how many nodes of ``environment``, or of all
+        maps, it holds) and ``objects`` (its characteristic objects, ``[[object name,
+        center value], ...]`` largest first, see :func:`semmap.naming.characteristic_objects`)."""
+        with self._lock_obj():
+            self._ensure_state()
+            if self.model_.n_clusters_ == 0:
+                return []
+            maps = [self._map(environment)] if environment is not None else list(self.maps_.values())
+            counts: dict[int, int] = {}
+            for m in maps:
+                if m.n_nodes:
+                    for c in self.model_.predict(m.objects_).tolist():
+                        counts[c] = counts.get(c, 0) + 1
+            names = self.names()
+            object_names = self.object_names
+            return [{"id": cid, "name": names.get(cid), "nodes": counts.get(cid, 0),
+                     "objects": characteristic_objects(center, object_names)}
+                    for cid, center in zip(self.model_.cluster_ids_.tolist(), self.model_.centers_)]
+
+    def _targets(self, target) -> tuple[set[int], str]:
+        """The cluster ids a query target (a name or a cluster id) stands for, and words for errors."""
+        if isinstance(target, str):
+            text = target.strip()
+            named = {c for c, n in self.names().items() if n == text}
+            if not named:
+                known = sorted(set(self.names().values()))
+                raise InputError(f"no category is named {target!r} (names: "
+                                 + (", ".join(map(repr, known)) if known else "none yet; see label()") + ")")
+            return named, f"named {text!r}"
+        self._cluster_index(target)
+        return {int(target)}, f"of category {int(target)}"
+
+    def places(self, target, environment: str | None = None) -> list[int]:
+        """The nodes of ``environment`` (default: the current one) whose category is
+        ``target``: a name or a cluster id."""
+        with self._lock_obj():
+            m = self._map(environment)
+            if self.model_.n_clusters_ == 0:
+                raise NotFittedError("no place categories learned yet (no transition so far)")
+            clusters, _ = self._targets(target)
+            if not m.n_nodes:
+                return []
+            return [j for j, c in enumerate(self.model_.predict(m.objects_).tolist()) if c in clusters]
+
+    def path(self, environment: str, start_node: int, target) -> tuple[list[int], float]:
+        """The shortest path over the map's edges from ``start_node`` to the nearest
+        place whose category is ``target`` (a name or a cluster id): (nodes from
+        ``start_node`` to that place, length), the length summed over the distances
+        between consecutive node centers (metres, if positions are)."""
+        with self._lock_obj():
+            m = self._map(environment)
+            if not m.n_nodes:
+                raise InputError(f"environment {environment!r} has no nodes yet")
+            start = self._node(environment, m, start_node)
+            return self._path(environment, m, start, target)
+
+    def _path(self, environment, m: TopologicalMap, start: int, target) -> tuple[list[int], float]:
+        targets = self.places(target, environment)
+        _, words = self._targets(target)
+        return shortest_to(weighted_graph(m.centers_, m.edges_), start, targets,
+                           f"{words} in environment {environment!r}")
+
+    def nearest(self, environment: str, position, target) -> tuple[int, float]:
+        """The nearest place of category ``target`` (a name or a cluster id) from
+        ``position``: (node, length), the length from ``position`` to the center of
+        the node it falls in, then along the map's edges (see :meth:`path`)."""
+        with self._lock_obj():
+            m = self._map(environment)
+            p = as_position(position)
+            if not m.n_nodes:
+                raise InputError(f"environment {environment!r} has no nodes yet")
+            start = m.nearest_node(p)
+            nodes, length = self._path(environment, m, start, target)
+            return nodes[-1], float(np.hypot(*(p - m.centers_[start]))) + length
 
     # -- persistence -------------------------------------------------------------------
     def save(self, path) -> Path:
-        """Save everything to ``path`` atomically (a crash never loses the previous save)."""
+        """Save everything to ``path`` atomically (a crash never loses the previous save).
+
+        The save holds the file's lock (:func:`semmap.persistence.model_lock`; it waits
+        up to ``SAVE_WAIT`` s for another holder) unless this process holds it already,
+        and refuses, with :class:`~semmap.StaleModelError`, to overwrite a file that
+        another process saved since this mapper loaded or last saved it: that work
+        would be lost. The mapper is unchanged either way."""
         with self._lock_obj():
             self._ensure_state()
+            records, label_arrays = self.label_book_.to_file(self.n_objects)
             arrays = {f"model/{k}": v for k, v in self.model_.get_state().items()}
+            arrays.update(label_arrays)
             envs = list(self.maps_)
             for i, name in enumerate(envs):
                 arrays.update({f"env{i}/{k}": v for k, v in self.maps_[name].get_state().items()})
@@ -321,12 +484,32 @@ class SemanticMapper(Lockable):
                 "object_names": None if self.object_names is None else [str(n) for n in self.object_names],
                 "environments": envs,
                 "current_environment": self.environment_,
-                "labels": {str(k): v for k, v in self.labels_.items()},
+                "labels": {str(k): v for k, v in self.names().items()},  # what older semmap versions read
+                "label_records": records,
+                "next_label_index": self.label_book_.next_index,
                 "n_transitions": self.n_transitions_,
             }
-            out = write_archive(path, meta, arrays)
+            if holds_lock(path):
+                out = self._write(path, meta, arrays)
+            else:
+                with model_lock(path, owner="SemanticMapper.save", timeout=SAVE_WAIT):
+                    out = self._write(path, meta, arrays)
             self._last_autosave = (self.n_transitions_, time.monotonic())
             return out
+
+    def _write(self, path, meta: dict, arrays: dict) -> Path:
+        """Write under the file's lock, unless another process saved there since our base."""
+        key = os.path.realpath(path)
+        base = self._bases.get(key)
+        now = saved_checksum(path) if base is not None else None
+        if now is not None and now != base:
+            raise StaleModelError(
+                f"model file {path} was saved by another process after this model read it; not "
+                "overwritten (that work would be lost). This model is unchanged: save it to another "
+                "file, or load the file again and redo the change")
+        out = write_archive(path, meta, arrays)
+        self._bases[key] = saved_checksum(out)
+        return out
 
     @classmethod
     def load(cls, path, **kwargs) -> "SemanticMapper":
@@ -360,9 +543,22 @@ class SemanticMapper(Lockable):
             if not isinstance(meta["labels"], dict):
                 raise ModelFileError(f"model file {path}: inconsistent content (labels must be a mapping, "
                                      f"got {meta['labels']!r})")
-            sm.labels_ = {int(k): str(v) for k, v in meta["labels"].items()}
+            old_labels = {int(k): str(v) for k, v in meta["labels"].items()}
+            if "label_records" in meta:
+                sm.label_book_ = LabelBook.from_file(path, meta["label_records"], meta.get("next_label_index"),
+                                                     arrays, sm.model_.n_features_in_)
+            else:  # written before labels had anchors
+                sm.label_book_ = LabelBook.from_old_labels(old_labels, sm.model_, os.path.getmtime(path))
+                lost = [f"{cid}: {text!r}" for cid, text in sorted(old_labels.items())
+                        if cid not in set(sm.model_.cluster_ids_.tolist() if sm.model_.n_clusters_ else [])]
+                if lost:
+                    warnings.warn(f"semmap: model file {path} names clusters that it does not hold any more "
+                                  f"({', '.join(lost)}); these labels are kept, marked \"unanchored\", and name "
+                                  "nothing: give them again with label_place() or remove them with unlabel()",
+                                  RuntimeWarning, stacklevel=2)
             sm.n_transitions_ = int(meta["n_transitions"])
             sm._last_autosave = (sm.n_transitions_, time.monotonic())
+            sm._bases[os.path.realpath(path)] = meta["checksum"]
         except ModelFileError:
             raise
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:

@@ -18,21 +18,26 @@ a crash at any moment leaves either the previous save or the new one.
 """
 from __future__ import annotations
 
+import contextlib
 import glob
 import hashlib
 import io
 import json
 import os
+import sys
 import tempfile
+import threading
+import time
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from ._version import __version__
-from .exceptions import ModelFileError
+from .exceptions import ModelFileError, ModelLockedError
 
-__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "write_archive", "read_archive", "checksum"]
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "write_archive", "read_archive", "checksum", "model_lock",
+           "holds_lock", "lock_path", "saved_checksum"]
 
 FORMAT_NAME = "semmap-model"
 FORMAT_VERSION = 1
@@ -149,3 +154,113 @@ def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
     if checksum(arrays, meta) != meta.get("checksum"):
         raise ModelFileError(f"model file {path}: checksum mismatch (the file is corrupted)")
     return meta, arrays
+
+
+# ------------------------------------------------------------------------ one writer
+#: Paths (resolved) this process holds with :func:`model_lock`, and their holders.
+_HELD: dict[str, dict] = {}
+_HELD_GUARD = threading.Lock()
+
+
+def _key(path) -> str:
+    return os.path.realpath(os.fspath(path))
+
+
+def lock_path(path) -> Path:
+    """The lock file of a model file: ``<path>.lock`` (left in place after use)."""
+    return Path(os.fspath(path) + ".lock")
+
+
+def holds_lock(path) -> bool:
+    """Whether this process holds ``path`` with :func:`model_lock` right now."""
+    with _HELD_GUARD:
+        return _key(path) in _HELD
+
+
+def _describe(holder: dict | None) -> str:
+    if not holder:
+        return "another process"
+    since = time.strftime("%H:%M:%S", time.localtime(holder.get("since", 0)))
+    who = f"{holder.get('owner', '?')} (pid {holder.get('pid', '?')}"
+    if holder.get("command"):
+        who += f": {holder['command']}"
+    return who + f") since {since}"
+
+
+def _read_holder(lock_file: Path) -> dict | None:
+    try:
+        holder = json.loads(lock_file.read_text())
+    except (OSError, ValueError):  # gone, unreadable, or being written this instant
+        return None
+    return holder if isinstance(holder, dict) else None
+
+
+@contextlib.contextmanager
+def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
+    """Hold the model file ``path`` exclusively while changing it.
+
+    Every semmap writer takes it (``semmap map --model``, ``semmap label``,
+    :meth:`SemanticMapper.save <semmap.SemanticMapper.save>` and auto-saves, the
+    web app), so no process can overwrite a save another made in between. The
+    lock is an OS lock on ``<path>.lock`` (the ``filelock`` library), released
+    when the block ends or the process dies; the lock file names the holder. A
+    second holder, in this or another process, waits up to ``timeout`` seconds,
+    then gets :class:`~semmap.ModelLockedError` naming the holder (owner, pid,
+    command line, since when).
+
+    >>> import tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
+    >>> with model_lock(path, owner="my robot"):
+    ...     holds_lock(path)
+    True
+    """
+    from filelock import FileLock, Timeout
+
+    key = _key(path)
+    lock_file = lock_path(key)
+    with _HELD_GUARD:
+        inside = _HELD.get(key)
+    if inside is not None:  # flock would not stop a second holder in this process before it waits
+        raise ModelLockedError(f"model file {path} is in use by {_describe(inside)}")
+    lock_file.parent.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(str(lock_file))
+    try:
+        lock.acquire(timeout=max(float(timeout), 0.0))
+    except Timeout:
+        raise ModelLockedError(f"model file {path} is in use by {_describe(_read_holder(lock_file))}; "
+                               "try again when it has finished") from None
+    holder = {"owner": str(owner), "pid": os.getpid(), "command": " ".join(sys.argv)[:300],
+              "since": time.time()}
+    try:
+        with _HELD_GUARD:
+            if key in _HELD:  # another thread of this process got here first
+                raise ModelLockedError(f"model file {path} is in use by {_describe(_HELD[key])}")
+            _HELD[key] = holder
+        try:
+            try:
+                lock_file.write_text(json.dumps(holder))
+            except OSError:
+                pass  # the lock holds without the note; a waiter then says "another process"
+            yield lock_file
+        finally:
+            with _HELD_GUARD:
+                _HELD.pop(key, None)
+            try:
+                lock_file.write_text("")
+            except OSError:
+                pass
+    finally:
+        lock.release()
+
+
+def saved_checksum(path) -> str | None:
+    """The checksum recorded in the model file at ``path`` (None: no readable model
+    file there). Reads only the file's meta data."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            meta = json.loads(zf.read("meta.json"))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile, EOFError,
+            NotImplementedError, RuntimeError):
+        return None
+    value = meta.get("checksum") if isinstance(meta, dict) else None
+    return value if isinstance(value, str) else None

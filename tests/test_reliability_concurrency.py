@@ -209,7 +209,8 @@ def test_training_thread_and_querying_threads_never_see_a_torn_state(tmp_path):
                 except InputError:
                     pass  # the cluster was removed in between: refused, as documented
                 name = sm.name_of(cid)
-                assert name in (None, f"place {cid}")
+                # a label names the cluster that predicts its anchor now, which learning may change
+                assert name is None or name.startswith("place ")
                 note(done[0], ("label",), None)
             time.sleep(0.001)
 
@@ -222,7 +223,8 @@ def test_training_thread_and_querying_threads_never_see_a_torn_state(tmp_path):
             sm.save(path)
             last = done[0]
             loaded = SemanticMapper.load(path)
-            assert all(text == f"place {cid}" for cid, text in loaded.labels_.items())
+            assert all(text.startswith("place ") for text in loaded.labels_.values())
+            assert set(loaded.labels_) <= set(loaded.model_.cluster_ids_.tolist())
             with lock:
                 observations.append((first, last, ("learned",), learned_digest(loaded)))
                 counts["save"] = counts.get("save", 0) + 1
