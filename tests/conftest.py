@@ -1,7 +1,14 @@
-"""Shared fixtures. The real COLD-semCTG data is read in place (never copied):
-from ``$SEMMAP_DATA`` if set, else ``../shared/data/cold-semctg`` beside the repo."""
+"""Shared fixtures. The real COLD-semCTG data is read in place (never copied),
+from the first of these that holds it (the README's order):
+
+1. ``$SEMMAP_DATA``;
+2. ``../shared/data/cold-semctg`` beside the repository;
+3. the user cache that ``semmap data download cold`` fills
+   (:func:`semmap.datasets.default_cache_dir`).
+"""
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -18,18 +25,46 @@ if os.environ.get("CI"):
     settings.load_profile("ci")
 
 
+def cold_data_candidates() -> list[Path]:
+    """Where the tests look for the data, in order."""
+    from semmap.datasets import DATA_ENV, default_cache_dir
+
+    candidates = []
+    if os.environ.get(DATA_ENV):
+        candidates.append(Path(os.environ[DATA_ENV]).expanduser())
+    candidates.append(REPO.parent / "shared" / "data" / "cold-semctg")
+    candidates.append(default_cache_dir())
+    return candidates
+
+
+@functools.lru_cache(maxsize=1)
 def cold_data_dir() -> Path | None:
-    env = os.environ.get("SEMMAP_DATA")
-    path = Path(env) if env else REPO.parent / "shared" / "data" / "cold-semctg"
-    return path if (path / "paths").is_dir() else None
+    """The first candidate folder holding ``paths/`` and ``vertices/``, or None.
+
+    Looked up once per session, before any test changes the environment."""
+    for path in cold_data_candidates():
+        if (path / "paths").is_dir() and (path / "vertices").is_dir():
+            return path
+    return None
+
+
+def require_cold_data() -> Path:
+    """The data folder, or skip the calling test saying where it was looked for."""
+    path = cold_data_dir()
+    if path is None:
+        where = ", ".join(str(p) for p in cold_data_candidates())
+        pytest.skip(f"COLD-semCTG data not found (looked in {where}); "
+                    "set SEMMAP_DATA or run `semmap data download cold`")
+    return path
+
+
+def pytest_configure(config):
+    cold_data_dir()  # before any test patches the environment or the user cache
 
 
 @pytest.fixture(scope="session")
 def cold_dir() -> Path:
-    path = cold_data_dir()
-    if path is None:
-        pytest.skip("COLD-semCTG data not found (set SEMMAP_DATA or put ../shared beside the repo)")
-    return path
+    return require_cold_data()
 
 
 @pytest.fixture(scope="session")

@@ -2,7 +2,6 @@
 local HTTP server (127.0.0.1 only; no other network address is contacted)."""
 import functools
 import hashlib
-import os
 import shutil
 import socket
 import threading
@@ -29,7 +28,6 @@ from semmap.datasets import (
 )
 from semmap.exceptions import InputError
 
-REPO = Path(__file__).resolve().parents[1]
 CANONICAL_NAMES = (
     "freiburg_1_cloudy_1", "freiburg_1_night_1", "freiburg_1_night_3",
     "freiburg_2_cloudy_1", "freiburg_2_cloudy_2", "freiburg_2_cloudy_3",
@@ -46,24 +44,14 @@ SPEC_OBJECTS = (
 
 
 @pytest.fixture(scope="module")
-def cold_dir():
-    """The shared, read-only COLD-semCTG folder ($SEMMAP_DATA or <repo>/../shared/data/cold-semctg)."""
-    folder = Path(os.environ.get("SEMMAP_DATA") or REPO.parent / "shared" / "data" / "cold-semctg")
-    if not (folder / "SHA256SUMS").is_file():
-        pytest.skip(f"COLD-semCTG data not found at {folder} (set SEMMAP_DATA to the folder holding paths/, vertices/, SHA256SUMS)")
-    return folder
-
-
-@pytest.fixture(scope="module")
 def sequences(cold_dir):
     return load_cold(cold_dir)
 
 
 @pytest.fixture(scope="module")
-def checksums(cold_dir):
-    """Local path -> SHA-256, from the shared SHA256SUMS."""
-    lines = (cold_dir / "SHA256SUMS").read_text().split("\n")
-    return {fname: digest for digest, fname in (line.split() for line in lines if line.strip())}
+def checksums():
+    """Local path -> SHA-256, from the registry shipped in the package."""
+    return datasets._registry()
 
 
 @pytest.fixture(autouse=True)
@@ -285,9 +273,10 @@ def server(cold_dir, checksums, tmp_path):
     srv.close()
 
 
-def test_registry_matches_sha256sums(checksums):
-    assert datasets._registry() == checksums
+def test_registry_matches_the_data_files(cold_dir, checksums):
     assert len(checksums) == 54
+    for fname, digest in checksums.items():
+        assert _sha256(cold_dir / fname) == digest, fname
 
 
 def test_download_fetches_and_verifies_every_file(server, checksums, tmp_path):

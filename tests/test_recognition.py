@@ -29,6 +29,12 @@ from semmap.sources import Frame  # noqa: E402
 
 CATEGORIES = Inception_V3_Weights.IMAGENET1K_V1.meta["categories"]
 
+#: Tolerance on the network's float32 output (softmax certainties of about 1e-3 here).
+#: Its last bits differ between CPUs (instruction sets, thread counts, batch sizes:
+#: 3e-6 relative measured between 1 and 2 threads), so exact or 1e-6 comparisons fail
+#: on other machines; different images differ by 10 % and more, far above this.
+NETWORK_TOLERANCE = {"rtol": 1e-4, "atol": 1e-6}
+
 
 def random_images(n: int, seed: int = 0, shape=(48, 64, 3)) -> list[np.ndarray]:
     rng = np.random.default_rng(seed)
@@ -125,7 +131,7 @@ def test_column_k_is_the_softmax_of_class_k(constant_recognizer, known_bias):
     assert out.shape == (3, 18) and out.dtype == np.float64
     expected = probabilities[list(COLD_OBJECTS.values())]
     for row in out:
-        np.testing.assert_allclose(row, expected, rtol=1e-5)
+        np.testing.assert_allclose(row, expected, **NETWORK_TOLERANCE)
 
 
 def test_custom_objects_by_name_index_and_mapping(constant_weights, known_bias):
@@ -135,7 +141,7 @@ def test_custom_objects_by_name_index_and_mapping(constant_weights, known_bias):
     assert recognizer.object_names == ("Toaster", "window_shade", "eletric_fan", "golden retriever", "tench")
     assert recognizer.class_indices == (859, 905, 545, 207, 0)
     [row] = recognizer([random_images(1)[0]])
-    np.testing.assert_allclose(row, probabilities[[859, 905, 545, 207, 0]], rtol=1e-5)
+    np.testing.assert_allclose(row, probabilities[[859, 905, 545, 207, 0]], **NETWORK_TOLERANCE)
 
     renamed = ImageNetRecognizer(objects={"kettle": "teapot", "fridge": 760}, weights=constant_weights)
     assert renamed.object_names == ("kettle", "fridge")
@@ -167,7 +173,7 @@ def test_output_shape_range_and_batching(random_recognizer):
     assert np.all(out >= 0.0) and np.all(out <= 1.0)
     assert np.all(out.sum(axis=1) < 1.0)  # 18 of 1000 probabilities
     assert not np.allclose(out[0], out[1])  # the image matters with random weights
-    np.testing.assert_allclose(random_recognizer(images[3:4])[0], out[3], rtol=1e-4, atol=1e-9)
+    np.testing.assert_allclose(random_recognizer(images[3:4])[0], out[3], **NETWORK_TOLERANCE)
     assert random_recognizer([]).shape == (0, 18)
 
 
@@ -185,7 +191,7 @@ def test_preprocessing_is_the_models_own(random_recognizer, random_weights):
     tensor = torchvision.transforms.functional.normalize(tensor, [0.485, 0.456, 0.406], [0.229, 0.224, 0.225])
     with torch.no_grad():
         expected = torch.softmax(reference(tensor[None]), dim=1)[0, list(COLD_OBJECTS.values())]
-    np.testing.assert_allclose(random_recognizer([image])[0], expected.numpy(), rtol=1e-4, atol=1e-9)
+    np.testing.assert_allclose(random_recognizer([image])[0], expected.numpy(), **NETWORK_TOLERANCE)
 
 
 def test_image_kinds(random_recognizer):
@@ -193,12 +199,12 @@ def test_image_kinds(random_recognizer):
 
     rgb = random_images(1, seed=11)[0]
     out = random_recognizer([rgb, Image.fromarray(rgb), np.dstack([rgb, np.full(rgb.shape[:2], 255, np.uint8)])])
-    np.testing.assert_allclose(out[1], out[0], rtol=1e-6)
-    np.testing.assert_allclose(out[2], out[0], rtol=1e-6)
+    np.testing.assert_allclose(out[1], out[0], **NETWORK_TOLERANCE)
+    np.testing.assert_allclose(out[2], out[0], **NETWORK_TOLERANCE)
     gray = rgb[:, :, 0]
     out = random_recognizer([gray, Image.fromarray(gray), np.repeat(gray[:, :, None], 3, axis=2)])
-    np.testing.assert_allclose(out[0], out[2], rtol=1e-6)
-    np.testing.assert_allclose(out[1], out[2], rtol=1e-6)
+    np.testing.assert_allclose(out[0], out[2], **NETWORK_TOLERANCE)
+    np.testing.assert_allclose(out[1], out[2], **NETWORK_TOLERANCE)
     assert random_recognizer(np.stack(random_images(2))).shape == (2, 18)  # (N, H, W, 3) array
 
 
@@ -220,7 +226,7 @@ def test_recognize_frames(random_recognizer):
     out = list(recognize_frames(frames, random_recognizer, batch_size=2))
     assert [f.timestamp for f in out] == [0.0, 9.0, 1.0, 2.0]
     np.testing.assert_allclose(np.stack([out[0].objects, out[2].objects, out[3].objects]),
-                               random_recognizer(images), rtol=1e-4, atol=1e-9)
+                               random_recognizer(images), **NETWORK_TOLERANCE)
     assert out[0].image is None and out[1].objects[0] == 0.5
     with pytest.raises(InputError, match="neither an image nor objects"):
         list(recognize_frames([Frame(0.0, np.zeros(2))], random_recognizer))
@@ -236,7 +242,7 @@ def test_state_dict_without_aux_branch_and_dataparallel_prefix(tmp_path, random_
     torch.save(state, path)
     recognizer = ImageNetRecognizer(weights=path)
     images = random_images(1, seed=2)
-    np.testing.assert_allclose(recognizer(images), random_recognizer(images), rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(recognizer(images), random_recognizer(images), **NETWORK_TOLERANCE)
 
 
 def test_missing_corrupt_and_truncated_weights(tmp_path, random_weights):

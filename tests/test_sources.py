@@ -624,12 +624,8 @@ def test_bad_vector_csv(tmp_path, text, message):
         ObjectVectorSource(path)
 
 
-COLD = Path(__file__).resolve().parents[2] / "shared" / "data" / "cold-semctg" / "paths"
-
-
-@pytest.mark.skipif(not COLD.is_dir(), reason="COLD-semCTG data not present")
-def test_cold_semctg_path_file():
-    path = COLD / "path_cold_freiburg_1_cloudy_1_20_semCTG.arff"
+def test_cold_semctg_path_file(cold_dir):
+    path = cold_dir / "paths" / "path_cold_freiburg_1_cloudy_1_20_semCTG.arff"
     source = ObjectVectorSource(path)
     assert source.object_names[0] == "window_shade" and source.object_names[-1] == "toaster"
     assert len(source.object_names) == 18
