@@ -9,7 +9,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -30,6 +32,35 @@ def _print(text: str = "") -> None:
     print(text, flush=True)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with every usage error on one line: ``semmap: error: ...`` (exit status 2)."""
+
+    def error(self, message):
+        message = message.removeprefix("argument ")
+        self.exit(2, f"semmap: error: {message} (see `{self.prog} --help`)\n")
+
+
+def _at_least_one(text: str) -> int:
+    """argparse type of counts (runs, samples, batch size, ...): an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
 # ----------------------------------------------------------------------- reproduce
 def cmd_reproduce(args) -> int:
     from . import experiments as ex
@@ -39,11 +70,11 @@ def cmd_reproduce(args) -> int:
 
     wanted = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
     if args.repetitions < 1:
-        raise InputError("--repetitions: must be at least 1")
+        raise InputError(f"--repetitions: must be at least 1, got {args.repetitions}")
     cfg = get_config(args.config or "A")
     cmp_cfg = get_config(args.config or "B")
     data_dir = cold_data_dir(args.data)
-    sequences = {s.name: s for s in load_cold(data_dir)}
+    sequences = {s.name: s for s in load_cold(data_dir, origin="--data")}
     cache = ex.MapCache(sequences)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -125,9 +156,9 @@ def cmd_demo(args) -> int:
     from .demo import run_demo
 
     if args.buildings < 1:
-        raise InputError("--buildings: must be at least 1")
+        raise InputError(f"--buildings: must be at least 1, got {args.buildings}")
     if args.runs < 1:
-        raise InputError("--runs: must be at least 1")
+        raise InputError(f"--runs: must be at least 1, got {args.runs}")
     run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
              figures=not args.no_figures, echo=_print)
     return 0
@@ -161,6 +192,8 @@ def cmd_map(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     model_path = Path(args.model) if args.model else out / "model.semmap"
+    if model_path.is_dir():
+        raise InputError(f"--model {model_path}: is a folder, expected a model file (created when missing)")
     if model_path.exists():
         mapper = SemanticMapper.load(model_path)
         known = mapper.object_names
@@ -179,7 +212,9 @@ def cmd_map(args) -> int:
         mapper = SemanticMapper(args.config, object_names=list(object_names) if object_names else None)
     env = args.environment or Path(str(args.bag or args.images or args.vectors)).stem
     if env in getattr(mapper, "maps_", {}):
+        # a second tour of the same place: its map grows on (use another --environment for a new map)
         mapper.switch_environment(env)
+        _print(f"continuing environment {env} ({mapper.maps_[env].n_nodes} nodes)")
     else:
         mapper.new_environment(env)
     rejected = 0
@@ -226,33 +261,45 @@ def cmd_search(args) -> int:
 def cmd_data(args) -> int:
     from .datasets import download_cold
 
-    path = download_cold(dest=args.dest, base_url=args.url, progress=not args.quiet)
-    _print(f"COLD-semCTG is in {path}")
+    import os
+
+    from .datasets import DATA_ENV
+
+    path = download_cold(dest=args.dest, base_url=args.url, progress=not args.quiet, echo=_print)
+    _print(f"COLD-semCTG is in {path} (every file's SHA-256 checked)")
+    data_env = os.environ.get(DATA_ENV)
+    if data_env and Path(data_env).expanduser().resolve() != path.resolve():
+        _print(f"note: ${DATA_ENV} is set to {data_env}, which semmap reads first; "
+               f"unset it, or use --data {path}")
     return 0
 
 
 # ---------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="semmap", description="Incremental semantic mapping with unsupervised on-line learning "
                                    "(SEMMAP + OLARFDSSOM).")
     parser.add_argument("--version", action="version", version=f"semmap {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("demo", help="the full pipeline over simulated buildings (no data needed)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--buildings", type=int, default=3)
-    p.add_argument("--runs", type=int, default=3, help="robot tours per building (default 3, like COLD)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the buildings and the robot's runs (default 0)")
+    p.add_argument("--buildings", type=_at_least_one, default=3, metavar="N",
+                   help="simulated buildings, one after another (default 3)")
+    p.add_argument("--runs", type=_at_least_one, default=3, metavar="R",
+                   help="robot tours per building (default 3, like COLD)")
     p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
     _add_config(p)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
-    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all",))
+    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all",),
+                   help="which experiment (default: all)")
     p.add_argument("--data", metavar="DIR", help="COLD-semCTG folder (default: $SEMMAP_DATA, then the user cache)")
-    p.add_argument("--repetitions", type=int, default=30, help="repetitions of the all-data experiment (default 30)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--repetitions", type=_at_least_one, default=30, metavar="R",
+                   help="repetitions of the all-data experiment (default 30)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the training orders (default 0)")
     _add_config(p, default=None)
     p.epilog = "Without --config: A for topology, all-data and over-time, B for the comparison (as published)."
     p.add_argument("--out", default="out/reproduce", metavar="DIR", help="output folder (default out/reproduce)")
@@ -264,60 +311,117 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--bag", metavar="FILE", help="ROS 1 (.bag) or ROS 2 bag")
     src.add_argument("--images", metavar="DIR", help="folder of images (with --poses)")
     src.add_argument("--vectors", metavar="FILE", help="ARFF/CSV of x, y and object certainties")
-    p.add_argument("--image-topic", metavar="T")
-    p.add_argument("--pose-topic", metavar="T")
+    p.add_argument("--image-topic", metavar="T", help="image topic of the bag (default: detected when there is one)")
+    p.add_argument("--pose-topic", metavar="T", help="pose topic of the bag (default: detected when there is one)")
     p.add_argument("--poses", metavar="FILE", help="pose table CSV: timestamp or file, x, y")
     p.add_argument("--pair-by", default="auto", choices=["auto", "file", "timestamp", "order"],
                    help="how images meet their poses (image folders)")
-    p.add_argument("--max-gap", type=float, default=None, metavar="S",
+    p.add_argument("--max-gap", type=_positive_float, default=None, metavar="S",
                    help="longest pose gap (s) to interpolate over (default 1)")
     p.add_argument("--objects", metavar="LIST",
                    help="comma-separated ImageNet classes to recognize (default: the 18 of the paper)")
-    p.add_argument("--recognizer", default="inception_v3", help="torchvision classifier (default inception_v3)")
+    p.add_argument("--recognizer", default="inception_v3", metavar="MODEL",
+                   help="torchvision classifier (default inception_v3)")
     p.add_argument("--weights", metavar="FILE", help="local weights file (default: torchvision's pretrained)")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--device", default="cpu", help="torch device of the recognizer: cpu, cuda, cuda:1, ... (default cpu)")
+    p.add_argument("--batch-size", type=_at_least_one, default=32, metavar="N",
+                   help="images per forward pass of the recognizer (default 32)")
     _add_config(p)
     p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap)")
-    p.add_argument("--environment", metavar="NAME", help="environment name (default: the input's name)")
-    p.add_argument("--out", default="out/map", metavar="DIR")
+    p.add_argument("--environment", metavar="NAME",
+                   help="environment (map) name, default: the input's name. A name the model already has "
+                        "continues that map (a second tour of the same floor); a new name starts a new map")
+    p.add_argument("--out", default="out/map", metavar="DIR", help="output folder (default out/map)")
     p.set_defaults(func=cmd_map)
 
     p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
-    p.add_argument("--samples", type=int, default=100)
-    p.add_argument("--repetitions", type=int, default=5)
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
+    p.add_argument("--samples", type=_at_least_one, default=100, metavar="N",
+                   help="configurations drawn by the Latin Hypercube (default 100)")
+    p.add_argument("--repetitions", type=_at_least_one, default=5, metavar="R",
+                   help="repetitions of each all-data condition per configuration (default 5)")
+    p.add_argument("--workers", type=_at_least_one, default=None, metavar="W",
+                   help="local worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster at ADDRESS")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--data", metavar="DIR")
-    p.add_argument("--out", default="out/search", metavar="DIR")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Latin Hypercube and the training orders (default 0)")
+    p.add_argument("--data", metavar="DIR", help="COLD-semCTG folder (default: $SEMMAP_DATA, then the user cache)")
+    p.add_argument("--out", default="out/search", metavar="DIR",
+                   help="output folder; a search there with the same settings is resumed (default out/search)")
     p.set_defaults(func=cmd_search)
 
     p = sub.add_parser("data", help="manage datasets")
     dsub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
-    d = dsub.add_parser("download", help="download a dataset into the user cache, verifying SHA-256")
-    d.add_argument("dataset", choices=["cold"])
-    d.add_argument("--dest", metavar="DIR", help="target folder (default: $SEMMAP_DATA, then the user cache)")
-    d.add_argument("--url", help="base URL of the dataset folder (default: the authors' repository, pinned)")
-    d.add_argument("--quiet", action="store_true")
+    d = dsub.add_parser("download", help="download a dataset into the user cache, verifying SHA-256",
+                        description="Download COLD-semCTG, checking every file against the SHA-256 shipped "
+                                    "with semmap. It is written into the user cache, or into --dest; never into "
+                                    "$SEMMAP_DATA unless you give that folder as --dest.")
+    d.add_argument("dataset", choices=["cold"], help="the dataset: cold (COLD-semCTG)")
+    d.add_argument("--dest", metavar="DIR", help="target folder (default: the user cache, where semmap reads the "
+                                                 "data when neither --data nor $SEMMAP_DATA is given)")
+    d.add_argument("--url", metavar="URL",
+                   help="a mirror laid out like the authors' dataset/ folder: URL/ARFF/path_cold_*.arff and "
+                        "URL/Vertices/vertices_cold_*.{arff,true} (default: $SEMMAP_DATA_URL, else the authors' "
+                        "repository at a pinned commit)")
+    d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=cmd_data)
     return parser
 
 
+def _new_folders(path) -> list[Path]:
+    """The folders that creating ``path`` would make (missing ones, outermost first)."""
+    path = Path(path)
+    return [p for p in (*reversed(path.parents), path) if not p.exists()]
+
+
+def _check_out(args) -> list[Path]:
+    """Refuse an --out that is a file; the folders a failed command should not leave behind."""
+    out = getattr(args, "out", None)
+    if out is None:
+        return []
+    if Path(out).exists() and not Path(out).is_dir():
+        raise InputError(f"--out {out}: is a file, expected a folder")
+    return _new_folders(out)
+
+
+def _remove_if_empty(folders: list[Path]) -> None:
+    for folder in reversed(folders):
+        with contextlib.suppress(OSError):
+            folder.rmdir()  # only removes an empty folder
+
+
+def _interrupted() -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not interrupt the goodbye
+    print("semmap: interrupted", file=sys.stderr, flush=True)
+    return 130
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
+    """Run the ``semmap`` command; returns the exit status (0, 2 on an error, 130 on Ctrl-C).
+
+    Every error a user can cause is one line ``semmap: error: ...`` on stderr, and
+    Ctrl-C at any moment (the imports of a command included) one line
+    ``semmap: interrupted``. A failed command leaves no output folder it created empty.
+    """
+    created: list[Path] = []
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 0
+        created = _check_out(args)
         return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        _remove_if_empty(created)
+        return _interrupted()
     except InputError as exc:
+        _remove_if_empty(created)
         print(f"semmap: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("semmap: interrupted", file=sys.stderr)
-        return 130
+    except OSError as exc:  # the file system refused something (permissions, a full disk, ...)
+        _remove_if_empty(created)
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"semmap: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -7,11 +7,14 @@ the authors of SEMMAP/OLARFDSSOM in their repository ygorsousa/SEMMAP-OLARFDSSOM
 (folder ``dataset/``); :func:`download_cold` fetches them at a pinned commit and
 checks each file against the SHA-256 shipped in ``semmap/registry/cold-semctg.txt``.
 
-Where the data is looked for, first match wins:
+Where the data is read from, first match wins:
 
-1. the ``data_dir`` (or ``dest``) argument;
+1. the ``data_dir`` argument (``--data`` on the command line);
 2. the ``SEMMAP_DATA`` environment variable;
 3. the user cache, ``pooch.os_cache("semmap") / "cold-semctg"``.
+
+:func:`download_cold` writes into the user cache, or into ``dest`` when given;
+never into ``$SEMMAP_DATA`` unless that folder is given as ``dest``.
 
 The folder holds ``paths/`` (one ARFF file per sequence) and ``vertices/`` (one
 ARFF and one ``.true`` file per sequence).
@@ -44,6 +47,7 @@ __all__ = [
     "DEFAULT_URL",
     "DATA_ENV",
     "URL_ENV",
+    "MIRROR_LAYOUT",
     "OBJECT_NAMES",
     "N_CATEGORIES",
     "SUBSETS",
@@ -87,7 +91,12 @@ _REMOTE_FOLDERS = {"paths": "ARFF", "vertices": "Vertices"}
 _NAME_PATTERN = re.compile(r"(freiburg|saarbrucken)_(\d+)_([a-z]+)_(\d+)")
 _DOWNLOAD_HINT = (
     "Download it with `semmap data download cold` (or semmap.datasets.download_cold()), "
-    f"or point data_dir / the {DATA_ENV} environment variable at a folder holding paths/ and vertices/."
+    f"or give a folder holding paths/ and vertices/ (--data DIR, data_dir=, or ${DATA_ENV})."
+)
+#: What a mirror given to ``--url`` / ``base_url`` must hold (the authors' ``dataset/`` folder).
+MIRROR_LAYOUT = (
+    "URL/ARFF/path_cold_<sequence>_20_semCTG.arff and "
+    "URL/Vertices/vertices_cold_<sequence>_20_semCTG.{arff,true}"
 )
 
 
@@ -263,9 +272,9 @@ def default_cache_dir() -> Path:
     return Path(pooch.os_cache("semmap")) / "cold-semctg"
 
 
-def _resolve(data_dir) -> tuple[Path, str]:
+def _resolve(data_dir, origin: str | None = None) -> tuple[Path, str]:
     if data_dir is not None:
-        return Path(data_dir).expanduser(), "the data_dir argument"
+        return Path(data_dir).expanduser(), origin or "the data_dir argument"
     from_env = os.environ.get(DATA_ENV)
     if from_env:
         return Path(from_env).expanduser(), f"the {DATA_ENV} environment variable"
@@ -425,6 +434,8 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 
 def _existing_file(root: Path, source: str, fname: str) -> Path:
+    if root.exists() and not root.is_dir():
+        raise DataError(f"COLD-semCTG data folder {root} (from {source}) is a file, expected a folder. {_DOWNLOAD_HINT}")
     if not root.is_dir():
         raise DataError(f"COLD-semCTG data not found: folder {root} (from {source}) does not exist. {_DOWNLOAD_HINT}")
     file = root / fname
@@ -433,7 +444,7 @@ def _existing_file(root: Path, source: str, fname: str) -> Path:
     return file
 
 
-def load_sequence(name: str, data_dir=None) -> Sequence:
+def load_sequence(name: str, data_dir=None, *, origin: str | None = None) -> Sequence:
     """Load one sequence: its path file, vertex file and ``.true`` file.
 
     Parameters
@@ -442,6 +453,8 @@ def load_sequence(name: str, data_dir=None) -> Sequence:
         A name of :func:`sequence_names`, e.g. ``"saarbrucken_2_cloudy_1"``.
     data_dir : path-like, optional
         Data folder; by default ``$SEMMAP_DATA``, else the user cache.
+    origin : str, optional
+        How error messages name ``data_dir`` (the command line passes ``"--data"``).
 
     Returns
     -------
@@ -462,7 +475,7 @@ def load_sequence(name: str, data_dir=None) -> Sequence:
     semmap.datasets.DataError: COLD-semCTG data not found: folder /nonexistent (from the data_dir argument) does not exist. ...
     """
     _check_name(name)
-    root, source = _resolve(data_dir)
+    root, source = _resolve(data_dir, origin)
     path_name, vertex_name, true_name = _files_of(name)
     path_file, vertex_file, true_file = (_existing_file(root, source, f) for f in (path_name, vertex_name, true_name))
 
@@ -489,7 +502,7 @@ def load_sequence(name: str, data_dir=None) -> Sequence:
     )
 
 
-def load_cold(data_dir=None, names=None) -> list[Sequence]:
+def load_cold(data_dir=None, names=None, *, origin: str | None = None) -> list[Sequence]:
     """Load several sequences (by default all 18, in canonical order).
 
     Parameters
@@ -499,6 +512,8 @@ def load_cold(data_dir=None, names=None) -> list[Sequence]:
     names : str or iterable of str, optional
         Sequence names, returned in the order given, or the name of a sub-dataset
         (``"Both"``, ``"Freiburg"``, ``"Saarbrucken"``). Default: all sequences.
+    origin : str, optional
+        How error messages name ``data_dir`` (the command line passes ``"--data"``).
 
     Returns
     -------
@@ -517,7 +532,7 @@ def load_cold(data_dir=None, names=None) -> list[Sequence]:
         names = sequence_names(names)
     else:
         names = [_check_name(n) for n in names]
-    return [load_sequence(n, data_dir) for n in names]
+    return [load_sequence(n, data_dir, origin=origin) for n in names]
 
 
 def load_subset(subset: str, data_dir=None) -> list[Sequence]:
@@ -545,25 +560,37 @@ def _quiet_pooch():
         logger.setLevel(level)
 
 
-def download_cold(dest=None, base_url: str | None = None, progress: bool = False) -> Path:
+def _remove_empty_folders(folders: list[Path]) -> None:
+    """Remove the folders of ``folders`` (created by a failed download) that are empty, innermost first."""
+    for folder in sorted(folders, key=lambda p: len(p.parts), reverse=True):
+        with contextlib.suppress(OSError):
+            folder.rmdir()  # only succeeds on an empty folder
+
+
+def download_cold(dest=None, base_url: str | None = None, progress: bool = False, echo=None) -> Path:
     """Download the COLD-semCTG files, checking each against its registered SHA-256.
 
     Files already present with the right checksum are not downloaded again, so a
     second call does no network access. A file is written only after its checksum
     matched (pooch downloads to a temporary file first); a corrupted download
-    leaves nothing behind.
+    leaves nothing behind, and a failed one no empty folder.
 
     Parameters
     ----------
     dest : path-like, optional
-        Target folder; by default ``$SEMMAP_DATA``, else the user cache, i.e.
-        where :func:`load_cold` looks. ``paths/`` and ``vertices/`` are created in it.
+        Target folder; by default the user cache (:func:`default_cache_dir`),
+        where :func:`load_cold` looks when neither ``data_dir`` nor
+        ``$SEMMAP_DATA`` is given. ``$SEMMAP_DATA`` is never written into
+        unless it is passed here. ``paths/`` and ``vertices/`` are created in it.
     base_url : str, optional
-        URL of the folder laid out like the authors' ``dataset/`` (``ARFF/``,
-        ``Vertices/``). By default ``$SEMMAP_DATA_URL``, else :data:`DEFAULT_URL`
-        (raw GitHub files at the pinned commit).
+        URL of a folder laid out like the authors' ``dataset/``: ``URL/ARFF/`` holds
+        the path files, ``URL/Vertices/`` the vertex and ``.true`` files
+        (:data:`MIRROR_LAYOUT`). By default ``$SEMMAP_DATA_URL``, else
+        :data:`DEFAULT_URL` (raw GitHub files at the pinned commit).
     progress : bool, default False
         Show a progress bar over the files.
+    echo : callable, optional
+        Receives one line saying where the files come from and go to.
 
     Returns
     -------
@@ -573,7 +600,8 @@ def download_cold(dest=None, base_url: str | None = None, progress: bool = False
     Raises
     ------
     DownloadError
-        A file could not be fetched (the message names its URL) or written.
+        A file could not be fetched (the message names its URL, and for an HTTP
+        error the layout the mirror must have) or written.
     ChecksumError
         A downloaded file does not match the registry; it was discarded.
     """
@@ -581,28 +609,43 @@ def download_cold(dest=None, base_url: str | None = None, progress: bool = False
     import requests
     from tqdm.auto import tqdm
 
-    root, _ = _resolve(dest)
+    root = Path(dest).expanduser() if dest is not None else default_cache_dir()
+    if root.exists() and not root.is_dir():
+        raise DownloadError(f"{root}: is a file, expected a folder to download COLD-semCTG into")
     base = (base_url or os.environ.get(URL_ENV) or DEFAULT_URL).rstrip("/") + "/"
     registry = _registry()
     urls = {}
     for fname in registry:
         folder, file_name = fname.split("/", 1)
         urls[fname] = f"{base}{_REMOTE_FOLDERS[folder]}/{file_name}"
+    if echo is not None:
+        echo(f"downloading {len(registry)} COLD-semCTG files from {base} into {root}")
+    # every folder this download may create, to remove again if it fails while they are empty
+    new_folders = [p for p in (*reversed(root.parents), root, *(root / f for f in _REMOTE_FOLDERS))
+                   if not p.exists()]
     fetcher = pooch.create(path=root, base_url=base, registry=registry, urls=urls, retry_if_failed=0)
     downloader = pooch.HTTPDownloader(progressbar=False, timeout=60)
 
-    with _quiet_pooch():
-        for fname in tqdm(registry, desc="COLD-semCTG", unit="file", disable=not progress):
-            url = urls[fname]
-            try:
-                fetcher.fetch(fname, downloader=downloader)
-            except requests.exceptions.RequestException as exc:
-                raise DownloadError(f"could not download {url}: {exc}") from exc
-            except ValueError as exc:  # pooch's hash mismatch
-                raise ChecksumError(
-                    f"{url}: the downloaded file does not match its SHA-256 in semmap/{_REGISTRY_RESOURCE} "
-                    f"and was discarded ({exc})"
-                ) from exc
-            except OSError as exc:
-                raise DownloadError(f"could not save {url} into {root}: {exc}") from exc
+    try:
+        with _quiet_pooch():
+            for fname in tqdm(registry, desc="COLD-semCTG", unit="file", disable=not progress):
+                url = urls[fname]
+                try:
+                    fetcher.fetch(fname, downloader=downloader)
+                except requests.exceptions.HTTPError as exc:
+                    raise DownloadError(
+                        f"could not download {url}: {exc}. A mirror given by --url / base_url / ${URL_ENV} "
+                        f"must hold {MIRROR_LAYOUT.replace('URL/', base)}") from exc
+                except requests.exceptions.RequestException as exc:
+                    raise DownloadError(f"could not download {url}: {exc}") from exc
+                except ValueError as exc:  # pooch's hash mismatch
+                    raise ChecksumError(
+                        f"{url}: the downloaded file does not match its SHA-256 in semmap/{_REGISTRY_RESOURCE} "
+                        f"and was discarded ({exc})"
+                    ) from exc
+                except OSError as exc:
+                    raise DownloadError(f"could not save {url} into {root}: {exc}") from exc
+    except BaseException:
+        _remove_empty_folders(new_folders)
+        raise
     return root

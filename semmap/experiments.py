@@ -177,13 +177,23 @@ def all_data_run(cache: MapCache, cfg: Config, condition: int, repetition: int, 
     return _public(score(som, cache, cfg, list(sequence_names(ALL_DATA_CONDITIONS[condition][1]))))
 
 
+def _mean_std(x: np.ndarray) -> tuple[float, float]:
+    """Mean and sample standard deviation; exactly (x[0], 0) for a constant sample, whose
+    computed mean may differ from x[0] in the last bit (scipy then warns of precision loss)."""
+    if np.all(x == x[0]):
+        return float(x[0]), 0.0
+    return float(x.mean()), float(x.std(ddof=1))
+
+
 def _stat_tests(a: np.ndarray, b: np.ndarray) -> dict:
     from scipy import stats
 
     if np.all(a == a[0]) and np.all(b == b[0]):
         return {"mannwhitney_p": 1.0 if a[0] == b[0] else 0.0, "welch_t_p": 1.0 if a[0] == b[0] else 0.0}
     mw = stats.mannwhitneyu(a, b, alternative="two-sided")
-    tt = stats.ttest_ind(a, b, equal_var=False)
+    # Welch's t-test from the samples' statistics: one sample may be constant (all its
+    # repetitions scored the same), which the test allows (its variance is 0)
+    tt = stats.ttest_ind_from_stats(*_mean_std(a), a.size, *_mean_std(b), b.size, equal_var=False)
     return {"mannwhitney_u": float(mw.statistic), "mannwhitney_p": float(mw.pvalue),
             "welch_t": float(tt.statistic), "welch_t_p": float(tt.pvalue)}
 

@@ -20,7 +20,15 @@ from scipy.spatial import cKDTree
 
 from .exceptions import InputError
 
+#: The name under which every table, figure and report shows :func:`clustering_error`.
+SCORE_NAME = "1 - CE"
+#: Its definition, printed where it first appears in each output.
+SCORE_DEFINITION = ("1 - CE = 1 - clustering error (Müller et al. 2009), higher is better: 1 when the found "
+                    "categories match the true ones one to one; extra or merged categories lower it")
+
 __all__ = [
+    "SCORE_NAME",
+    "SCORE_DEFINITION",
     "accuracy",
     "clustering_error",
     "clustering_error_all_dims",

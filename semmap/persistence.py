@@ -31,6 +31,7 @@ import numpy as np
 
 from ._version import __version__
 from .exceptions import ModelFileError
+from .validation import existing_file
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "write_archive", "read_archive", "checksum"]
 
@@ -117,9 +118,7 @@ def _remove_stale_temporaries(path: Path) -> None:
 
 def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
     """Read and verify a model file; raises :class:`ModelFileError` on any problem."""
-    path = Path(path)
-    if not path.is_file():
-        raise ModelFileError(f"model file {path}: not found")
+    path = existing_file(path, "model file", ModelFileError)
     try:
         with zipfile.ZipFile(path) as zf:
             names = zf.namelist()

@@ -37,6 +37,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from .exceptions import InputError, ModelFileError
+from .validation import existing_file
 
 __all__ = [
     "COLD_OBJECTS",
@@ -386,8 +387,7 @@ class ImageNetRecognizer:
 
     @staticmethod
     def _from_file(torch, models, model: str, path: Path):
-        if not path.is_file():
-            raise ModelFileError(f"{path}: weights file not found")
+        existing_file(path, "weights file", ModelFileError)
         try:
             checkpoint = torch.load(path, map_location="cpu", weights_only=True)
         except Exception as exc:  # zip/pickle/EOF errors, depending on the damage

@@ -2,7 +2,7 @@
 
 Each sample is a configuration drawn by :func:`lhs_configs` over the ranges of
 SPEC §6 (``e_n`` as a fraction of ``e_b``, ``s_t`` an integer); its score is the
-mean CE (1 - clustering error, higher is better) over the six all-data
+mean ``1 - CE`` (1 - clustering error, higher is better) over the six all-data
 conditions, each repeated ``repetitions`` times. Samples run in local worker
 processes, or on a Dask distributed cluster (``--scheduler ADDRESS``; the
 workers must see the data folder). Every finished sample is appended at once to
@@ -24,6 +24,7 @@ import numpy as np
 
 from .config import CONFIGS, LHS_RANGES, Config, get_config
 from .exceptions import InputError
+from .metrics import SCORE_DEFINITION, SCORE_NAME
 
 __all__ = ["lhs_configs", "score_config", "run_search", "PARAMETERS"]
 
@@ -43,7 +44,7 @@ def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Confi
     from scipy.stats import qmc
 
     if n < 1:
-        raise InputError(f"samples: expected at least 1, got {n}")
+        raise InputError(f"n: must be at least 1, got {n}")
     base = base or CONFIGS["A"]
     u = qmc.LatinHypercube(d=len(PARAMETERS), seed=np.random.default_rng(seed)).random(n)
     out = []
@@ -64,14 +65,14 @@ def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Confi
 _WORKER_CACHE: dict = {}
 
 
-def _cache_for(data_dir: str):
+def _cache_for(data_dir: str, origin: str | None = None):
     """One MapCache per process and data folder (maps are reused across samples)."""
     from .datasets import load_cold
     from .experiments import MapCache
 
     cache = _WORKER_CACHE.get(data_dir)
     if cache is None:
-        cache = MapCache({s.name: s for s in load_cold(data_dir)})
+        cache = MapCache({s.name: s for s in load_cold(data_dir, origin=origin)})
         _WORKER_CACHE[data_dir] = cache
     return cache
 
@@ -116,13 +117,15 @@ def _append(path: Path, rec: dict) -> None:
 
 
 def _ranked(records: list[dict]) -> list[dict]:
-    """Best first: higher mean CE score, then accuracy, then the lower sample index."""
+    """Best first: higher mean 1 - CE, then accuracy, then the lower sample index."""
     return sorted(records, key=lambda r: (-r["score"], -r["accuracy"], r["index"]))
 
 
 def _write_results(out: Path, records: list[dict]) -> tuple[Path, Path]:
     """Write results.csv and best.json from records in rank order."""
-    cols = ["rank", "index", "score", "accuracy", "clusters", "s_t", *PARAMETERS[:-1]]
+    # parameters named with their module: SEMMAP and OLARFDSSOM both have an a_t
+    cols = ["rank", "index", SCORE_NAME, "accuracy", "clusters", "SEMMAP s_t",
+            *(f"OLARFDSSOM {k}" for k in PARAMETERS[:-1])]
     csv_path = out / "results.csv"
     with open(csv_path, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -146,9 +149,11 @@ def run_search(args) -> int:
     from .datasets import cold_data_dir
     from .report import table
 
-    if args.repetitions < 1:
-        raise InputError("--repetitions: must be at least 1")
+    for option, value in (("--samples", args.samples), ("--repetitions", args.repetitions)):
+        if value < 1:
+            raise InputError(f"{option}: must be at least 1, got {value}")
     data_dir = str(cold_data_dir(args.data))
+    _cache_for(data_dir, origin="--data")  # missing or bad data: one clear error before anything is written
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     meta = {"samples": args.samples, "repetitions": args.repetitions, "seed": args.seed}
@@ -178,7 +183,9 @@ def run_search(args) -> int:
     records = _ranked(list(done.values()))
     csv_path, best_path = _write_results(out, records)
     top = records[:10]
-    print(table(["rank", "sample", "CE (mean)", "accuracy (mean)", "clusters", "s_t", "a_t", "lp", "maxcomp"],
+    print(f"score: mean {SCORE_DEFINITION}; over the six all-data conditions x {args.repetitions} repetitions")
+    print(table(["rank", "sample", f"{SCORE_NAME} (mean)", "accuracy (mean)", "clusters", "SEMMAP s_t",
+                 "OLARFDSSOM a_t", "OLARFDSSOM lp", "OLARFDSSOM maxcomp"],
                 [[k + 1, r["index"], f"{r['score']:.4f}", f"{r['accuracy']:.4f}", f"{r['clusters']:.1f}",
                   r["config"]["semmap"]["s_t"], f"{r['config']['olarfdssom']['a_t']:.4f}",
                   f"{r['config']['olarfdssom']['lp']:.4f}", f"{r['config']['olarfdssom']['maxcomp']:.1f}"]
@@ -206,7 +213,18 @@ def _execute(jobs, workers, scheduler):
         for job in jobs:
             yield _score_sample(*job)
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts) as pool:
         futures = [pool.submit(_score_sample, *job) for job in jobs]
-        for fut in as_completed(futures):
-            yield fut.result()
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+        except BaseException:  # Ctrl-C or an error: drop the samples not started
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+
+
+def _ignore_interrupts() -> None:
+    """Worker processes leave Ctrl-C to the main process, which reports it once."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -41,6 +41,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .exceptions import InputError
+from .validation import existing_file
 
 __all__ = [
     "DEFAULT_MAX_GAP",
@@ -417,8 +418,7 @@ def _parse_number(text: str, where: str, column: str) -> float:
 
 def _read_csv(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header (stripped) and ``(line number, fields)`` rows; blank and ``#`` lines skipped."""
-    if not path.is_file():
-        raise InputError(f"{path}: file not found")
+    existing_file(path)
     try:
         text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
@@ -612,6 +612,8 @@ class ImageFolderSource(Source):
     ):
         super().__init__()
         folder = Path(images)
+        if folder.is_file():
+            raise InputError(f"{folder}: is a file, expected an image folder")
         if not folder.is_dir():
             raise InputError(f"{folder}: image folder not found")
         if poses is None:
@@ -1092,9 +1094,7 @@ class ObjectVectorSource(Source):
 
     def __init__(self, path: str | Path):
         super().__init__()
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise InputError(f"{self.path}: file not found")
+        self.path = existing_file(path)
         if self.path.suffix.lower() == ".arff":
             header, columns, lines = self._read_arff()
         else:

@@ -6,6 +6,8 @@ naming the problem and leaves the model untouched.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .exceptions import InputError
@@ -18,6 +20,7 @@ __all__ = [
     "as_positions",
     "as_certainties",
     "as_certainty_matrix",
+    "existing_file",
 ]
 
 #: Largest magnitude accepted for a coordinate or feature. Beyond it the squared
@@ -116,3 +119,20 @@ def as_certainty_matrix(R, dim: int | None = None) -> np.ndarray:
     arr = as_matrix(R, "objects", dim=dim, check_finite=False)
     _check_certainties(arr, "objects")
     return arr
+
+
+def existing_file(path, what: str = "file", error: type[InputError] = InputError) -> Path:
+    """``path`` as a Path when it is an existing file; else ``error`` saying which
+    is wrong (missing, or a folder where a file was expected).
+
+    >>> existing_file("/", "pose table")
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: /: is a folder, expected a pose table
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise error(f"{path}: is a folder, expected a {what}")
+    if not path.is_file():
+        raise error(f"{path}: {what} not found")
+    return path

@@ -298,11 +298,36 @@ def test_download_is_idempotent(server, tmp_path):
     assert len(server.requests) == before  # nothing fetched the second time
 
 
-def test_download_uses_env_url_and_data_folder(server, monkeypatch, tmp_path):
+def test_download_uses_env_url_and_never_writes_into_semmap_data(server, monkeypatch, tmp_path):
     monkeypatch.setenv("SEMMAP_DATA_URL", server.base_url)
     monkeypatch.setenv("SEMMAP_DATA", str(tmp_path / "env-data"))
-    assert download_cold() == tmp_path / "env-data"
+    lines = []
+    assert download_cold(echo=lines.append) == default_cache_dir()
+    assert lines == [f"downloading 54 COLD-semCTG files from {server.base_url} into {default_cache_dir()}"]
+    assert not (tmp_path / "env-data").exists()  # the folder $SEMMAP_DATA names is not touched
+    assert load_sequence("saarbrucken_4_cloudy_3", default_cache_dir()).n_nodes == 31
+    # given as the destination, it is filled
+    assert download_cold(tmp_path / "env-data") == tmp_path / "env-data"
     assert load_sequence("saarbrucken_4_cloudy_3").n_nodes == 31
+
+
+def test_mirror_at_the_wrong_level_says_the_layout_and_leaves_no_folder(server, tmp_path):
+    wrong = server.base_url + "ARFF/"  # one level too deep
+    dest = tmp_path / "new" / "cache"
+    with pytest.raises(DownloadError) as info:
+        download_cold(dest, base_url=wrong)
+    message = str(info.value)
+    assert "404" in message and f"must hold {wrong}ARFF/path_cold_<sequence>_20_semCTG.arff" in message
+    assert f"{wrong}Vertices/vertices_cold_<sequence>_20_semCTG.{{arff,true}}" in message
+    assert not (tmp_path / "new").exists()  # no empty folders behind
+
+
+def test_download_into_a_file_is_refused(tmp_path):
+    target = tmp_path / "a-file"
+    target.write_text("keep me")
+    with pytest.raises(DownloadError, match="a-file: is a file, expected a folder"):
+        download_cold(target, base_url="http://127.0.0.1:9/")
+    assert target.read_text() == "keep me"
 
 
 def test_download_defaults_to_user_cache(server):

@@ -39,10 +39,10 @@ def test_search_writes_sorted_results_and_a_usable_best_config(cold_dir, tmp_pat
     assert run_search(_args(tmp_path, cold_dir, workers=2)) == 0
     rows = list(csv.DictReader(open(tmp_path / "results.csv")))
     assert len(rows) == 4
-    scores = [float(r["score"]) for r in rows]
+    scores = [float(r["1 - CE"]) for r in rows]
     assert scores == sorted(scores, reverse=True)
     best = get_config(tmp_path / "best.json")
-    assert best.olarfdssom["a_t"] == pytest.approx(float(rows[0]["a_t"]), rel=1e-8)
+    assert best.olarfdssom["a_t"] == pytest.approx(float(rows[0]["OLARFDSSOM a_t"]), rel=1e-8)
     assert "rank" in capsys.readouterr().out
 
 
