@@ -6,13 +6,31 @@
 * :data:`CONFIGS` / :func:`get_config` -- the published configurations A and B (SPEC §6).
 """
 from ._version import __version__
-from .config import CONFIGS, Config, get_config
 from .exceptions import InputError, ModelFileError, NotFittedError
-from .mapper import SemanticMapper
-from .place_clustering import OLARFDSSOM
-from .topological_map import TopologicalMap
-from .recognition import COLD_OBJECTS, ImageNetRecognizer  # torch is imported only when a recognizer is built
-from .sources import Frame, open_source
+
+# The rest loads on first use (PEP 562): `import semmap`, and so the start of the
+# `semmap` command, imports no numpy, scipy or numba, and a Ctrl-C while a command
+# loads them reaches the command's handler (one line, exit 130), not a traceback.
+_LAZY = {
+    "CONFIGS": "config", "Config": "config", "get_config": "config",
+    "SemanticMapper": "mapper", "OLARFDSSOM": "place_clustering", "TopologicalMap": "topological_map",
+    "COLD_OBJECTS": "recognition", "ImageNetRecognizer": "recognition",  # torch only when a recognizer is built
+    "Frame": "sources", "open_source": "sources",
+}
+
+
+def __getattr__(name):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'semmap' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
     "__version__", "CONFIGS", "Config", "get_config", "InputError", "ModelFileError", "NotFittedError",

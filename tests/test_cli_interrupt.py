@@ -1,0 +1,91 @@
+"""Ctrl-C at any moment of a real `semmap` process -- while Python imports numpy,
+numba and the kernels, and while the command works -- gives one line
+``semmap: interrupted`` and exit status 130, never a traceback."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+# The moments, found by watching which libraries the process has loaded (Linux
+# /proc/PID/maps): while numpy loads (the command's first imports), while numba's
+# LLVM loads (the kernels), and twice during the work.
+MOMENTS = {
+    "numpy loading": ("numpy", 0.0),
+    "numba loading": ("llvmlite", 0.0),
+    "working": ("llvmlite", 0.8),
+    "working later": ("llvmlite", 2.5),
+}
+
+
+def start_demo(out: Path) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.Popen([sys.executable, "-m", "semmap.cli", "demo", "--buildings", "6", "--no-figures",
+                             "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_until_loaded(process: subprocess.Popen, library: str, timeout: float = 60.0) -> None:
+    maps = Path(f"/proc/{process.pid}/maps")
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            pytest.fail(f"semmap ended before loading {library}: {process.stderr.read()}")
+        try:
+            if library in maps.read_text():
+                return
+        except OSError:
+            pass
+        time.sleep(0.002)
+    pytest.fail(f"semmap did not load {library} within {timeout} s")
+
+
+def interrupt(process: subprocess.Popen) -> tuple[str, str]:
+    process.send_signal(signal.SIGINT)
+    try:
+        return process.communicate(timeout=60)
+    finally:
+        process.kill()
+
+
+def exit_status(process: subprocess.Popen) -> int:
+    """The status a shell reports. After a KeyboardInterrupt that passed through an
+    exec() of source text (numba and dataclasses generate code so), CPython ends the
+    process by SIGINT even when the program handled it: shells report 128 + 2 = 130."""
+    return 128 - process.returncode if process.returncode < 0 else process.returncode
+
+
+pytestmark = pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux /proc")
+
+
+@pytest.mark.parametrize("moment", list(MOMENTS))
+def test_ctrl_c_gives_one_line_and_status_130(moment, tmp_path):
+    library, delay = MOMENTS[moment]
+    out = tmp_path / "demo"
+    process = start_demo(out)
+    wait_until_loaded(process, library)
+    time.sleep(delay)
+    if process.poll() is not None:
+        pytest.fail(f"the demo ended before the interrupt: {process.stderr.read()}")
+    stdout, stderr = interrupt(process)
+    assert exit_status(process) == 130, (process.returncode, stderr)
+    assert process.returncode in (130, -signal.SIGINT)
+    assert stderr == "semmap: interrupted\n"
+    assert "Traceback" not in stdout
+    # nothing half-written: no folder at all, or one holding only complete files
+    assert not out.exists() or all(not p.name.endswith(".tmp") for p in out.iterdir())
+
+
+def test_a_second_ctrl_c_while_stopping_changes_nothing(tmp_path):
+    process = start_demo(tmp_path / "demo")
+    wait_until_loaded(process, "llvmlite")
+    time.sleep(0.8)
+    process.send_signal(signal.SIGINT)
+    _, stderr = interrupt(process)
+    assert exit_status(process) == 130 and stderr == "semmap: interrupted\n"
