@@ -2,7 +2,6 @@
 local HTTP server (127.0.0.1 only; no other network address is contacted)."""
 import functools
 import hashlib
-import os
 import shutil
 import socket
 import threading
@@ -29,7 +28,6 @@ from semmap.datasets import (
 )
 from semmap.exceptions import InputError
 
-REPO = Path(__file__).resolve().parents[1]
 CANONICAL_NAMES = (
     "freiburg_1_cloudy_1", "freiburg_1_night_1", "freiburg_1_night_3",
     "freiburg_2_cloudy_1", "freiburg_2_cloudy_2", "freiburg_2_cloudy_3",
@@ -46,24 +44,14 @@ PUBLISHED_OBJECTS = (
 
 
 @pytest.fixture(scope="module")
-def cold_dir():
-    """The shared, read-only COLD-semCTG folder ($SEMMAP_DATA or <repo>/../shared/data/cold-semctg)."""
-    folder = Path(os.environ.get("SEMMAP_DATA") or REPO.parent / "shared" / "data" / "cold-semctg")
-    if not (folder / "SHA256SUMS").is_file():
-        pytest.skip(f"COLD-semCTG data not found at {folder} (set SEMMAP_DATA to the folder holding paths/, vertices/, SHA256SUMS)")
-    return folder
-
-
-@pytest.fixture(scope="module")
 def sequences(cold_dir):
     return load_cold(cold_dir)
 
 
 @pytest.fixture(scope="module")
-def checksums(cold_dir):
-    """Local path -> SHA-256, from the shared SHA256SUMS."""
-    lines = (cold_dir / "SHA256SUMS").read_text().split("\n")
-    return {fname: digest for digest, fname in (line.split() for line in lines if line.strip())}
+def checksums():
+    """Local path -> SHA-256, from the registry shipped in the package."""
+    return datasets._registry()
 
 
 @pytest.fixture(autouse=True)
@@ -285,9 +273,10 @@ def server(cold_dir, checksums, tmp_path):
     srv.close()
 
 
-def test_registry_matches_sha256sums(checksums):
-    assert datasets._registry() == checksums
+def test_registry_matches_the_data_files(cold_dir, checksums):
     assert len(checksums) == 54
+    for fname, digest in checksums.items():
+        assert _sha256(cold_dir / fname) == digest, fname
 
 
 def test_download_fetches_and_verifies_every_file(server, checksums, tmp_path):
@@ -309,11 +298,36 @@ def test_download_is_idempotent(server, tmp_path):
     assert len(server.requests) == before  # nothing fetched the second time
 
 
-def test_download_uses_env_url_and_data_folder(server, monkeypatch, tmp_path):
+def test_download_uses_env_url_and_never_writes_into_semmap_data(server, monkeypatch, tmp_path):
     monkeypatch.setenv("SEMMAP_DATA_URL", server.base_url)
     monkeypatch.setenv("SEMMAP_DATA", str(tmp_path / "env-data"))
-    assert download_cold() == tmp_path / "env-data"
+    lines = []
+    assert download_cold(echo=lines.append) == default_cache_dir()
+    assert lines == [f"downloading 54 COLD-semCTG files from {server.base_url} into {default_cache_dir()}"]
+    assert not (tmp_path / "env-data").exists()  # the folder $SEMMAP_DATA names is not touched
+    assert load_sequence("saarbrucken_4_cloudy_3", default_cache_dir()).n_nodes == 31
+    # given as the destination, it is filled
+    assert download_cold(tmp_path / "env-data") == tmp_path / "env-data"
     assert load_sequence("saarbrucken_4_cloudy_3").n_nodes == 31
+
+
+def test_mirror_at_the_wrong_level_says_the_layout_and_leaves_no_folder(server, tmp_path):
+    wrong = server.base_url + "ARFF/"  # one level too deep
+    dest = tmp_path / "new" / "cache"
+    with pytest.raises(DownloadError) as info:
+        download_cold(dest, base_url=wrong)
+    message = str(info.value)
+    assert "404" in message and f"must hold {wrong}ARFF/path_cold_<sequence>_20_semCTG.arff" in message
+    assert f"{wrong}Vertices/vertices_cold_<sequence>_20_semCTG.{{arff,true}}" in message
+    assert not (tmp_path / "new").exists()  # no empty folders behind
+
+
+def test_download_into_a_file_is_refused(tmp_path):
+    target = tmp_path / "a-file"
+    target.write_text("keep me")
+    with pytest.raises(DownloadError, match="a-file: is a file, expected a folder"):
+        download_cold(target, base_url="http://127.0.0.1:9/")
+    assert target.read_text() == "keep me"
 
 
 def test_download_defaults_to_user_cache(server):
