@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.util
 import os
 from pathlib import Path
 
@@ -44,63 +45,137 @@ def _jit_wanted() -> bool:
     ) in ("", "0")
 
 
-try:  # pragma: no cover - exercised by the two CI paths
-    if not _jit_wanted():
-        raise ImportError("jit disabled by environment")
-    import numba as _numba
+JIT_ENABLED = _jit_wanted() and importlib.util.find_spec("numba") is not None
 
-    JIT_ENABLED = True
+# numba is imported when the first kernel is called, not at ``import semmap``:
+# importing it (with the scipy.linalg it loads) takes about 0.3 s, more than
+# everything else a short command does. Until then each kernel is a
+# :class:`_LazyKernel`; the first call of any of them compiles (or loads from
+# numba's cache) every kernel defined so far and rebinds the module globals
+# that name them, so compiled callers see real dispatchers to inline or call.
+_pending: list["_LazyKernel"] = []
+_numba = None  # the numba module once loaded
+_OPTIONS = {"cache": True, "nogil": True, "fastmath": False}
 
-    # The kernels never allocate (buffers come from Python), so they run without
-    # numba's reference-counting runtime: with it, every array passed to a
-    # helper costs two atomic operations, which dominated the per-sample step
-    # (about 400 ns of 550 ns on the COLD data).
-    _OPTIONS = {"cache": True, "nogil": True, "fastmath": False}
-    try:
-        _numba.njit(_nrt=False)(lambda: 0)()
-        _OPTIONS["_nrt"] = False
-    except Exception:  # an option of numba's own; without it only speed differs
-        pass
 
-    def _stamped_cache(fn):
-        """numba's function cache for ``fn``, its freshness stamp extended by
-        :func:`kernel_sources_stamp` (numba's caching classes are internal: if
-        they change, :func:`_compile` falls back to plain ``cache=True``)."""
-        from numba.core import caching
+def _load_numba():
+    global _numba
+    if _numba is None:
+        import numba
 
-        class _StampedLocator:
-            def __init__(self, inner):
-                self._inner = inner
-
-            def __getattr__(self, name):
-                return getattr(self._inner, name)
-
-            def get_source_stamp(self):
-                return (self._inner.get_source_stamp(),
-                        kernel_sources_stamp(os.path.dirname(os.path.abspath(fn.__code__.co_filename))))
-
-        class _Impl(caching.CompileResultCacheImpl):
-            def __init__(self, py_func):
-                super().__init__(py_func)
-                self._locator = _StampedLocator(self._locator)
-
-        class _Cache(caching.FunctionCache):
-            _impl_class = _Impl
-
-        return _Cache(fn)
-
-    def _compile(fn, **options):
-        opts = dict(_OPTIONS, **options)
+        # The kernels never allocate (buffers come from Python), so they run without
+        # numba's reference-counting runtime: with it, every array passed to a
+        # helper costs two atomic operations, which dominated the per-sample step
+        # (about 400 ns of 550 ns on the COLD data). ``_nrt`` is an option of
+        # numba's own; asked of its option table (compiling a probe took 0.15 s),
+        # and without it only speed differs.
         try:
-            disp = _numba.njit(**dict(opts, cache=False))(fn)
-            disp._cache = _stamped_cache(fn)  # what cache=True does, with the wider stamp
-            return disp
+            from numba.core.cpu import CPUTargetOptions
+
+            if hasattr(CPUTargetOptions, "_nrt"):
+                _OPTIONS["_nrt"] = False
         except Exception:  # pragma: no cover - another numba's internals
-            return _numba.njit(**opts)(fn)
+            pass
+        _numba = numba
+    return _numba
+
+
+def _stamped_cache(fn):
+    """numba's function cache for ``fn``, its freshness stamp extended by
+    :func:`kernel_sources_stamp` (numba's caching classes are internal: if
+    they change, :func:`_compile` falls back to plain ``cache=True``)."""
+    from numba.core import caching
+
+    class _StampedLocator:
+        def __init__(self, inner):
+            self._inner = inner
+
+        def __getattr__(self, name):
+            return getattr(self._inner, name)
+
+        def get_source_stamp(self):
+            return (self._inner.get_source_stamp(),
+                    kernel_sources_stamp(os.path.dirname(os.path.abspath(fn.__code__.co_filename))))
+
+    class _Impl(caching.CompileResultCacheImpl):
+        def __init__(self, py_func):
+            super().__init__(py_func)
+            self._locator = _StampedLocator(self._locator)
+
+    class _Cache(caching.FunctionCache):
+        _impl_class = _Impl
+
+    return _Cache(fn)
+
+
+def _compile(fn, options):
+    numba = _load_numba()
+    opts = dict(_OPTIONS, **options)
+    try:
+        disp = numba.njit(**dict(opts, cache=False))(fn)
+        disp._cache = _stamped_cache(fn)  # what cache=True does, with the wider stamp
+        return disp
+    except Exception:  # pragma: no cover - another numba's internals
+        return numba.njit(**opts)(fn)
+
+
+class _LazyKernel:
+    """A kernel whose numba dispatcher is made on first use (see above)."""
+
+    def __init__(self, fn, options):
+        functools.update_wrapper(self, fn)
+        self.py_func = fn
+        self._options = options
+        self._dispatcher = None
+
+    def _compiled(self):
+        if self._dispatcher is None:
+            _compile_pending()
+        return self._dispatcher
+
+    def __call__(self, *args):
+        return self._compiled()(*args)
+
+    def __getattr__(self, name):  # dispatcher attributes: stats, signatures, ...
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self._compiled(), name)
+
+    def __repr__(self):
+        return f"<lazily compiled kernel {self.__qualname__}>"
+
+
+def _compile_pending() -> None:
+    global _pending
+    try:
+        _load_numba()
+        kernels, _pending = _pending, []
+        for kernel in kernels:
+            kernel._dispatcher = _compile(kernel.py_func, kernel._options)
+    except ImportError:  # pragma: no cover - numba present but broken: run as Python
+        kernels, _pending = _pending, []
+        for kernel in kernels:
+            kernel._dispatcher = kernel.py_func
+    for kernel in kernels:
+        namespace = kernel.py_func.__globals__
+        for name, value in list(namespace.items()):
+            if type(value) is _LazyKernel and value._dispatcher is not None:
+                namespace[name] = value._dispatcher
+
+
+def _kernel(fn, **options):
+    if _numba is not None:  # numba already loaded: a module imported late
+        return _compile(fn, options)
+    kernel = _LazyKernel(fn, options)
+    _pending.append(kernel)
+    return kernel
+
+
+if JIT_ENABLED:
 
     def njit(fn):
-        """Compile ``fn`` with numba (nopython, cached, no fastmath)."""
-        return _compile(fn)
+        """Compile ``fn`` with numba (nopython, cached, no fastmath) on first use."""
+        return _kernel(fn)
 
     def njit_inline(fn):
         """Like :func:`njit`, and inlined into compiled callers at numba-IR level.
@@ -109,10 +184,9 @@ try:  # pragma: no cover - exercised by the two CI paths
         every array argument with an atomic reference-count increment and
         decrement, which would cost more than the arithmetic itself.
         """
-        return _compile(fn, inline="always")
+        return _kernel(fn, inline="always")
 
-except ImportError:  # pragma: no cover
-    JIT_ENABLED = False
+else:  # pragma: no cover
 
     def njit(fn):
         """numba is absent or disabled: run ``fn`` as plain Python."""

@@ -149,6 +149,32 @@ def test_arrays_are_read_only(sequences):
         sequences[0].name = "other"
 
 
+def test_dedicated_reader_equals_scipys_parse_on_every_published_file(cold_dir):
+    """The fast reader of the published ARFF form reads every file of the data set
+    (18 path and 18 vertex files) bit for bit as scipy's general ARFF parser does."""
+    files = sorted(cold_dir.glob("paths/*.arff")) + sorted(cold_dir.glob("vertices/*.arff"))
+    assert len(files) == 36
+    for file in files:
+        columns = (("x", "y") if file.parent.name == "paths" else ()) + OBJECT_NAMES + ("category",)
+        fast = datasets._read_simple_arff(file, columns)
+        assert fast is not None, file
+        general = datasets._read_general_arff(file, columns)
+        for a, b in zip(fast, general):
+            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), file
+
+
+def test_loading_the_data_does_not_import_scipy(cold_dir):
+    import subprocess
+    import sys
+
+    code = ("import sys, semmap; from semmap.datasets import load_cold; load_cold(sys.argv[1]); "
+            "print(sorted(m for m in ('scipy', 'numba', 'matplotlib', 'torch') if m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code, str(cold_dir)], capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, PYTHONPATH=str(Path(datasets.__file__).parents[1])))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.strip() == "[]"
+
+
 def test_load_sequence_names_and_subsets(cold_dir):
     seq = load_sequence("saarbrucken_3_cloudy_2", cold_dir)
     assert (seq.site, seq.path, seq.weather, seq.run) == ("saarbrucken", 3, "cloudy", 2)
