@@ -4,6 +4,7 @@
     semmap reproduce [EXPERIMENT]    the published evaluation on COLD-semCTG
     semmap search                    Latin Hypercube parameter search
     semmap map                       a semantic map from your robot's recordings
+    semmap recognize INPUT --out F   the recognized objects of a recording, to map many times
     semmap data download cold        fetch the COLD-semCTG files into the user cache
 """
 from __future__ import annotations
@@ -148,16 +149,8 @@ def cmd_map(args) -> int:
         extra["pair_by"] = args.pair_by
     source = open_source(bag=args.bag, image_topic=args.image_topic, pose_topic=args.pose_topic,
                          images=args.images, poses=args.poses, vectors=args.vectors, **extra)
-    frames = source
-    object_names = source.object_names
-    if source.kind == "images":
-        from .recognition import ImageNetRecognizer, recognize_frames
-
-        objects = [o.strip() for o in args.objects.split(",")] if args.objects else None
-        recognizer = ImageNetRecognizer(model=args.recognizer, objects=objects, weights=args.weights,
-                                        device=args.device, batch_size=args.batch_size)
-        object_names = recognizer.object_names
-        frames = recognize_frames(source, recognizer, batch_size=args.batch_size)
+    frames, object_names = _recognized(args, source)
+    recorded = None
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     model_path = Path(args.model) if args.model else out / "model.semmap"
@@ -182,19 +175,32 @@ def cmd_map(args) -> int:
         mapper.switch_environment(env)
     else:
         mapper.new_environment(env)
+    if source.kind == "images":  # recognize once: the certainties, to map again with --vectors
+        from .sources import VectorWriter
+
+        recorded = VectorWriter(out / "recognized.csv", object_names)
     rejected = 0
     trajectory = []
-    with tqdm(total=len(source), desc="frames", unit="frame", disable=None, file=sys.stderr) as bar:
-        for frame in frames:
-            bar.update(1)
-            try:
-                mapper.observe(frame.position, frame.objects)
-            except InputError as exc:  # reported and counted, never dropped silently
-                rejected += 1
-                if rejected <= 5:
-                    print(f"semmap: skipped frame {frame.origin}: {exc}", file=sys.stderr)
-                continue
-            trajectory.append(frame.position)
+    try:
+        with tqdm(total=len(source), desc="frames", unit="frame", disable=None, file=sys.stderr) as bar:
+            for frame in frames:
+                bar.update(1)
+                try:
+                    mapper.observe(frame.position, frame.objects)
+                except InputError as exc:  # reported and counted, never dropped silently
+                    rejected += 1
+                    if rejected <= 5:
+                        print(f"semmap: skipped frame {frame.origin}: {exc}", file=sys.stderr)
+                    continue
+                trajectory.append(frame.position)
+                if recorded is not None:
+                    recorded.write(frame)
+    except BaseException:
+        if recorded is not None:
+            recorded.discard()
+        raise
+    if recorded is not None:
+        recorded.close()
     mapper.save(model_path)
     m = mapper.maps_[env]
     stats = source.stats
@@ -202,6 +208,9 @@ def cmd_map(args) -> int:
            + (f" ({dict(stats.skipped)})" if stats.n_skipped else "")
            + f", {rejected} rejected; {m.n_nodes} nodes, {m.n_edges} edges, "
              f"{mapper.model_.n_clusters_} place categories")
+    if recorded is not None:
+        _print(f"wrote the recognized objects of {recorded.rows} frames to {recorded.path} "
+               f"(map them again with --vectors {recorded.path})")
     if m.n_nodes and mapper.model_.n_clusters_:
         fig = plot.plot_semantic_map(m.centers_, m.edges_, mapper.categories(env), labels=mapper.labels_,
                                      trajectory=np.array(trajectory) if trajectory else None,
@@ -213,6 +222,84 @@ def cmd_map(args) -> int:
     else:
         _print(f"wrote {model_path} (no place category yet: the robot never left its first place)")
     return 0
+
+
+def _recognized(args, source):
+    """The frames of ``source`` (subsampled by --every / --max-rate) with their
+    object vectors, recognized by the network of the arguments for images; and
+    the object names."""
+    from .sources import subsample
+
+    every = _every(args)
+    frames = subsample(source, every) if every else source
+    if source.kind != "images":
+        return frames, source.object_names
+    from .recognition import ImageNetRecognizer, recognize_frames
+
+    objects = [o.strip() for o in args.objects.split(",")] if args.objects else None
+    try:
+        recognizer = ImageNetRecognizer(model=args.recognizer, objects=objects, weights=args.weights,
+                                        device=args.device, batch_size=args.batch_size, runtime=args.runtime)
+    except ImportError as exc:  # torch missing: one line naming the extra
+        raise InputError(str(exc)) from None
+    return recognize_frames(frames, recognizer, batch_size=args.batch_size), recognizer.object_names
+
+
+def _every(args) -> float:
+    if args.every is not None and args.max_rate is not None:
+        raise InputError("give --every or --max-rate, not both")
+    if args.max_rate is not None:
+        if not args.max_rate > 0:
+            raise InputError(f"--max-rate: must be positive, got {args.max_rate}")
+        return 1.0 / args.max_rate
+    if args.every is not None and not args.every >= 0:
+        raise InputError(f"--every: must be zero or more seconds, got {args.every}")
+    return args.every or 0.0
+
+
+# ----------------------------------------------------------------------- recognize
+def cmd_recognize(args) -> int:
+    """Only the recognition step: a bag or an image folder -> a vector table."""
+    from tqdm import tqdm
+
+    from .sources import VectorWriter, open_source
+
+    path = Path(args.input)
+    extra = {"max_gap": args.max_gap} if args.max_gap is not None else {}
+    if path.is_dir() and not (path / "metadata.yaml").is_file():  # not a ROS 2 bag: an image folder
+        source = open_source(images=path, poses=args.poses, pair_by=args.pair_by, **extra)
+    else:
+        if args.poses is not None:
+            raise InputError("--poses goes with an image folder, not a bag")
+        source = open_source(bag=path, image_topic=args.image_topic, pose_topic=args.pose_topic, **extra)
+    if source.kind != "images":
+        raise InputError(f"{path}: holds no images to recognize")
+    frames, object_names = _recognized(args, source)
+    t0 = time.perf_counter()
+    with VectorWriter(args.out, object_names) as out, \
+            tqdm(total=len(source), desc="frames", unit="frame", disable=None, file=sys.stderr) as bar:
+        for frame in frames:
+            bar.update(1)
+            out.write(frame)
+    _print(f"wrote the objects of {out.rows} frames to {out.path} ({time.perf_counter() - t0:.1f} s); "
+           f"map them with: semmap map --vectors {out.path}")
+    return 0
+
+
+def _add_recognizer(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--objects", metavar="LIST",
+                   help="comma-separated ImageNet classes to recognize (default: the 18 of the paper)")
+    p.add_argument("--recognizer", default="inception_v3", help="torchvision classifier (default inception_v3)")
+    p.add_argument("--weights", metavar="FILE", help="local weights file (default: torchvision's pretrained)")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--runtime", default="torch", choices=["torch", "onnxruntime", "openvino"],
+                   help="what runs the network: torch (default) or its ONNX export on ONNX Runtime or "
+                        "OpenVINO, CPU only (pip install 'semmap[onnx]' / 'semmap[openvino]')")
+    rate = p.add_mutually_exclusive_group()
+    rate.add_argument("--every", type=float, metavar="S",
+                      help="keep one frame every S seconds of time stamps (recognize fewer frames)")
+    rate.add_argument("--max-rate", type=float, metavar="HZ", help="keep at most HZ frames per second")
 
 
 # -------------------------------------------------------------------------- search
@@ -271,17 +358,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="how images meet their poses (image folders)")
     p.add_argument("--max-gap", type=float, default=None, metavar="S",
                    help="longest pose gap (s) to interpolate over (default 1)")
-    p.add_argument("--objects", metavar="LIST",
-                   help="comma-separated ImageNet classes to recognize (default: the 18 of the paper)")
-    p.add_argument("--recognizer", default="inception_v3", help="torchvision classifier (default inception_v3)")
-    p.add_argument("--weights", metavar="FILE", help="local weights file (default: torchvision's pretrained)")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--batch-size", type=int, default=32)
+    _add_recognizer(p)
     _add_config(p)
     p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap)")
     p.add_argument("--environment", metavar="NAME", help="environment name (default: the input's name)")
     p.add_argument("--out", default="out/map", metavar="DIR")
     p.set_defaults(func=cmd_map)
+
+    p = sub.add_parser("recognize", help="recognize the objects of a bag or image folder once, into a "
+                                         "vector table that 'semmap map --vectors' reads")
+    p.add_argument("input", metavar="INPUT", help="ROS 1 (.bag) or ROS 2 bag, or a folder of images")
+    p.add_argument("--out", required=True, metavar="FILE", help="the vector table to write (CSV)")
+    p.add_argument("--image-topic", metavar="T")
+    p.add_argument("--pose-topic", metavar="T")
+    p.add_argument("--poses", metavar="FILE", help="pose table CSV of an image folder (default: its poses.csv)")
+    p.add_argument("--pair-by", default="auto", choices=["auto", "file", "timestamp", "order"],
+                   help="how images meet their poses (image folders)")
+    p.add_argument("--max-gap", type=float, default=None, metavar="S",
+                   help="longest pose gap (s) to interpolate over (default 1)")
+    _add_recognizer(p)
+    p.set_defaults(func=cmd_recognize)
 
     p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
     p.add_argument("--samples", type=int, default=100)

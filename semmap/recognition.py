@@ -292,6 +292,10 @@ class ImageNetRecognizer:
         ``"cpu"``, ``"cuda"``, ``"cuda:1"``, ... or ``"auto"`` (CUDA when available).
     batch_size : int
         Images per forward pass.
+    runtime : {"torch", "onnxruntime", "openvino"}
+        What runs the network: torch itself (default), or its ONNX export on ONNX
+        Runtime or OpenVINO (CPU only; certainties equal to torch's within 1e-4;
+        the export is cached, see :mod:`semmap.runtimes`).
 
     Raises
     ------
@@ -319,7 +323,12 @@ class ImageNetRecognizer:
         weights: str | os.PathLike | None = None,
         device: str = "cpu",
         batch_size: int = 32,
+        runtime: str = "torch",
     ):
+        from .runtimes import RUNTIMES
+
+        if runtime not in RUNTIMES:
+            raise InputError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
         torch, torchvision = _import_torch()
         from torchvision import models
 
@@ -356,6 +365,16 @@ class ImageNetRecognizer:
             network = self._from_file(torch, models, model, path)
         self._torch = torch
         self._model = network.to(self.device).eval()
+        self.runtime = runtime
+        self._exported = None
+        if runtime != "torch":
+            from .runtimes import open_runtime
+
+            if self.device.type != "cpu":
+                raise InputError(f"runtime {runtime!r} runs on the CPU; use device='cpu' (or runtime='torch')")
+            crop = tuple(self._transform.crop_size)
+            self._exported = open_runtime(runtime, model, self._model, self.class_indices,
+                                          crop * 2 if len(crop) == 1 else crop)
 
     # ---- construction helpers
 
@@ -459,6 +478,9 @@ class ImageNetRecognizer:
             for start in range(0, n, self.batch_size):
                 chunk = images[start:start + self.batch_size]
                 batch = torch.stack([self._as_tensor(im, start + k) for k, im in enumerate(chunk)])
+                if self._exported is not None:
+                    out[start:start + len(chunk)] = self._exported(batch.numpy())
+                    continue
                 logits = self._model(batch.to(self.device))
                 if not isinstance(logits, torch.Tensor):  # e.g. InceptionOutputs in train mode
                     logits = logits[0]
@@ -468,4 +490,4 @@ class ImageNetRecognizer:
 
     def __repr__(self) -> str:
         return (f"ImageNetRecognizer(model={self.model_name!r}, {len(self.object_names)} objects, "
-                f"weights={self.weights!r}, device={str(self.device)!r})")
+                f"weights={self.weights!r}, device={str(self.device)!r}, runtime={self.runtime!r})")

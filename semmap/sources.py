@@ -31,6 +31,7 @@ import csv
 import io
 import logging
 import math
+import os
 import re
 from collections import Counter
 from collections.abc import Iterator, Sequence
@@ -1193,6 +1194,95 @@ class ObjectVectorSource(Source):
                 category=None if self.categories is None else self.categories[i],
                 origin=f"{self.path.name}, {self._lines[i]}",
             )
+
+
+# --------------------------------------------------------------------------- recognize once
+
+
+def subsample(frames, every: float) -> Iterator[Frame]:
+    """Frames at least ``every`` time units apart (seconds for bags), by time stamp.
+
+    The first frame is kept, then each frame whose stamp is ``every`` or more after
+    the last kept one (up to 1 microsecond less, so that a 30 Hz stream
+    subsampled to ``every=0.1`` keeps every third frame despite rounding in its
+    stamps). A camera at 30 Hz sees the same objects many times a second: with
+    ``every`` given before recognition, the network runs only on the kept frames.
+
+    >>> frames = [Frame(t / 30, np.zeros(2)) for t in range(10)]
+    >>> [round(f.timestamp * 30) for f in subsample(frames, 0.1)]
+    [0, 3, 6, 9]
+    """
+    if not (every >= 0.0) or math.isinf(every):
+        raise InputError(f"every must be a non-negative number of seconds, got {every!r}")
+    last = None
+    for frame in frames:
+        if last is None or frame.timestamp >= last + every - 1e-6:
+            last = frame.timestamp
+            yield frame
+
+
+class VectorWriter:
+    """Writes recognized frames as a CSV table :class:`ObjectVectorSource` reads back.
+
+    Columns ``timestamp, x, y`` and one per object; every number is written with
+    ``repr`` (the shortest text that reads back as the same float64), so mapping
+    from the file gives the very model mapping from the images gave. The table is
+    written to ``PATH.part`` and renamed to ``path`` by :meth:`close`; after an
+    error (:meth:`discard`) an existing ``path`` is left as it was.
+
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "recognized.csv"
+    >>> with VectorWriter(path, ("desk", "stove")) as out:
+    ...     out.write(Frame(0.5, np.array([1.0, 2.0]), objects=np.array([0.25, 1 / 3])))
+    >>> print(path.read_text().strip())
+    timestamp,x,y,desk,stove
+    0.5,1.0,2.0,0.25,0.3333333333333333
+    >>> bool(ObjectVectorSource(path).objects[0, 1] == 1 / 3)
+    True
+    """
+
+    def __init__(self, path: str | Path, object_names: Sequence[str]):
+        self.path = Path(path)
+        reserved = {"x", "y", *_TIMESTAMP_COLUMNS, _CATEGORY_COLUMN}
+        clash = [n for n in object_names if n.lower() in reserved or "," in n or '"' in n]
+        if clash:
+            raise InputError(f"object names {clash} cannot be columns of a vector table")
+        self.object_names = tuple(object_names)
+        self._part = self.path.with_name(self.path.name + ".part")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self._part, "w", encoding="utf-8", newline="")
+        except OSError as exc:
+            raise InputError(f"{self.path}: cannot write ({exc})") from None
+        self._file.write(",".join(("timestamp", "x", "y") + self.object_names) + "\n")
+        self.rows = 0
+
+    def write(self, frame: Frame) -> None:
+        values = (frame.timestamp, *frame.position, *frame.objects)
+        self._file.write(",".join(repr(float(v)) for v in values) + "\n")
+        self.rows += 1
+
+    def close(self) -> Path:
+        """Finish the table: ``PATH.part`` becomes ``path``."""
+        if not self._file.closed:
+            self._file.close()
+            os.replace(self._part, self.path)
+        return self.path
+
+    def discard(self) -> None:
+        """Drop what was written; ``path`` stays as it was."""
+        if not self._file.closed:
+            self._file.close()
+            self._part.unlink(missing_ok=True)
+
+    def __enter__(self) -> "VectorWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.discard()
 
 
 # --------------------------------------------------------------------------- entry point
