@@ -29,7 +29,7 @@ import numpy as np
 
 from .config import Config
 from .datasets import Sequence, sequence_names
-from .metrics import accuracy, clustering_error, n_clusters, topology_stats
+from .metrics import accuracy, clustering_error, clustering_error_all_dims, n_clusters, topology_stats
 from .place_clustering import OLARFDSSOM
 from .topological_map import TopologicalMap
 
@@ -98,8 +98,8 @@ class MapCache:
         return built
 
 
-def _train(cache: MapCache, cfg: Config, order: Iterable[str]) -> OLARFDSSOM:
-    som = OLARFDSSOM.from_config(cfg.olarfdssom)
+def _train(cache: MapCache, cfg: Config, order: Iterable[str], model=None) -> OLARFDSSOM:
+    som = OLARFDSSOM.from_config(cfg.olarfdssom) if model is None else model
     for name in order:
         emitted = cache.get(name, cfg.semmap).emitted
         if emitted.shape[0]:
@@ -108,14 +108,24 @@ def _train(cache: MapCache, cfg: Config, order: Iterable[str]) -> OLARFDSSOM:
 
 
 def score(som: OLARFDSSOM, cache: MapCache, cfg: Config, names: Seq[str], threshold: float = 0.5) -> dict:
-    """Categorize every node of ``names`` with ``som`` and score them together."""
+    """Categorize every node of ``names`` with ``som`` and score them together.
+
+    ``som`` may be any clusterer with ``predict(X)``; without ``relevances_``
+    and ``cluster_ids_`` (no subspaces) its CE counts every dimension as
+    relevant. ``ce_all_dims`` always does, so that subspace and full-space
+    clusterers can be compared like for like."""
     X = np.concatenate([cache.get(n, cfg.semmap).node_objects for n in names])
     true = np.concatenate([cache.sequences[n].node_categories for n in names])
-    pred = som.predict(X)
-    relevances = dict(zip(som.cluster_ids_.tolist(), som.relevances_))
+    pred = np.asarray(som.predict(X))
+    if hasattr(som, "relevances_") and hasattr(som, "cluster_ids_"):
+        relevances = dict(zip(som.cluster_ids_.tolist(), som.relevances_))
+        ce = clustering_error(true, pred, relevances=relevances, threshold=threshold)
+    else:
+        ce = clustering_error_all_dims(true, pred)
     return {
         "accuracy": float(accuracy(true, pred)),
-        "ce": float(clustering_error(true, pred, relevances=relevances, threshold=threshold)),
+        "ce": float(ce),
+        "ce_all_dims": float(clustering_error_all_dims(true, pred)),
         "clusters": int(n_clusters(pred)),
         "pred": pred,
         "true": true,
@@ -162,18 +172,23 @@ def _rep_rng(seed: int, *keys: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), *map(int, keys)]))
 
 
-def train_condition(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int) -> OLARFDSSOM:
+def train_condition(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int,
+                    model=None) -> OLARFDSSOM:
     """The place model of one repetition of one all-data condition: the training
-    sequences in the repetition's own shuffled order."""
+    sequences in the repetition's own shuffled order.
+
+    ``model`` replaces the OLARFDSSOM of ``cfg`` by another fresh clusterer with
+    ``partial_fit(X)`` (one call per sequence, in order) and ``predict(X)``."""
     train, _ = ALL_DATA_CONDITIONS[condition]
     train_names = list(sequence_names(train))
     order = [train_names[i] for i in _rep_rng(seed, condition, repetition).permutation(len(train_names))]
-    return _train(cache, cfg, order)
+    return _train(cache, cfg, order, model)
 
 
-def all_data_run(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int) -> dict:
-    """One repetition of one all-data condition (pure function of its arguments)."""
-    som = train_condition(cache, cfg, condition, repetition, seed)
+def all_data_run(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int, model=None) -> dict:
+    """One repetition of one all-data condition (pure function of its arguments);
+    ``model`` as in :func:`train_condition`."""
+    som = train_condition(cache, cfg, condition, repetition, seed, model)
     return _public(score(som, cache, cfg, list(sequence_names(ALL_DATA_CONDITIONS[condition][1]))))
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from .config import CONFIGS, LHS_RANGES, Config, get_config
 from .exceptions import InputError
 
-__all__ = ["lhs_configs", "score_config", "run_search", "PARAMETERS"]
+__all__ = ["lhs_configs", "lhs_unit", "score_config", "run_search", "run_jobs", "PARAMETERS"]
 
 #: The sampled dimensions, in LHS column order.
 PARAMETERS = ("a_t", "lp", "beta", "maxcomp", "e_b", "e_n", "s", "c", "s_t")
@@ -40,12 +40,8 @@ def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Confi
     >>> all(c.olarfdssom["e_n"] <= c.olarfdssom["e_b"] for c in cfgs)
     True
     """
-    from scipy.stats import qmc
-
-    if n < 1:
-        raise InputError(f"samples: expected at least 1, got {n}")
     base = base or CONFIGS["A"]
-    u = qmc.LatinHypercube(d=len(PARAMETERS), seed=np.random.default_rng(seed)).random(n)
+    u = lhs_unit(n, len(PARAMETERS), seed)
     out = []
     for i, row in enumerate(u):
         v = dict(zip(PARAMETERS, row))
@@ -59,6 +55,20 @@ def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Confi
         s_t = int(min(hi, math.floor(lo + v["s_t"] * (hi - lo + 1))))
         out.append(base.replace({"s_t": s_t}, som, name=f"lhs-{seed}-{i}"))
     return out
+
+
+def lhs_unit(n: int, d: int, seed: int = 0) -> np.ndarray:
+    """``n`` points of a seeded Latin Hypercube in the unit cube [0, 1)^d.
+
+    >>> u = lhs_unit(4, 2, seed=0)
+    >>> u.shape, sorted((u[:, 0] * 4).astype(int).tolist())
+    ((4, 2), [0, 1, 2, 3])
+    """
+    from scipy.stats import qmc
+
+    if n < 1:
+        raise InputError(f"samples: expected at least 1, got {n}")
+    return qmc.LatinHypercube(d=d, seed=np.random.default_rng(seed)).random(n)
 
 
 _WORKER_CACHE: dict = {}
@@ -141,8 +151,6 @@ def _write_results(out: Path, records: list[dict]) -> tuple[Path, Path]:
 
 def run_search(args) -> int:
     """``semmap search``: run (or resume) a search and write its results."""
-    from tqdm import tqdm
-
     from .datasets import cold_data_dir
     from .report import table
 
@@ -150,31 +158,10 @@ def run_search(args) -> int:
         raise InputError("--repetitions: must be at least 1")
     data_dir = str(cold_data_dir(args.data))
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    meta = {"samples": args.samples, "repetitions": args.repetitions, "seed": args.seed}
-    meta_path = out / "search.json"
-    if meta_path.exists():
-        old = json.loads(meta_path.read_text())
-        if {k: old.get(k) for k in meta} != meta:
-            raise InputError(f"{out} holds a search with other settings {old}; use another --out")
-    meta_path.write_text(json.dumps(meta))
-    samples_path = out / "samples.jsonl"
-    done = _read_done(samples_path)
-    if samples_path.exists():  # drop a line cut by an interruption before appending
-        tmp = samples_path.with_suffix(".jsonl.tmp")
-        tmp.write_text("".join(json.dumps(done[i], sort_keys=True) + "\n" for i in sorted(done)))
-        os.replace(tmp, samples_path)
     configs = lhs_configs(args.samples, args.seed)
-    todo = [i for i in range(len(configs)) if i not in done]
-    if done:
-        print(f"resuming: {len(done)} of {len(configs)} samples already done", file=sys.stderr)
-    jobs = [(i, configs[i].to_dict(), args.repetitions, args.seed, data_dir) for i in todo]
-    with tqdm(total=len(configs), initial=len(done), desc="search", unit="sample", disable=None,
-              file=sys.stderr) as bar:
-        for rec in _execute(jobs, args.workers, args.scheduler):
-            done[rec["index"]] = rec
-            _append(samples_path, rec)
-            bar.update(1)
+    jobs = [(i, configs[i].to_dict(), args.repetitions, args.seed, data_dir) for i in range(len(configs))]
+    meta = {"samples": args.samples, "repetitions": args.repetitions, "seed": args.seed}
+    done = run_jobs(out, meta, jobs, _score_sample, args.workers, args.scheduler, desc="search")
     records = _ranked(list(done.values()))
     csv_path, best_path = _write_results(out, records)
     top = records[:10]
@@ -187,8 +174,47 @@ def run_search(args) -> int:
     return 0
 
 
-def _execute(jobs, workers, scheduler):
-    """Yield finished sample records, in completion order."""
+def run_jobs(out: Path, meta: dict, jobs: list[tuple], fn, workers=None, scheduler=None,
+             desc: str = "search") -> dict[int, dict]:
+    """Run ``fn(*job)`` for every job not yet recorded in ``OUT/samples.jsonl``.
+
+    The machinery of every LHS search (``semmap search``, the tuning of the
+    baselines): ``job[0]`` is the sample index, ``fn`` a module-level function
+    returning a JSON-able record with that ``"index"``; each record is appended
+    (and fsynced) as soon as it is done, so an interrupted run resumes; ``meta``
+    (in ``OUT/search.json``) must match the folder's earlier run. Jobs run in
+    ``workers`` local processes or on the Dask cluster at ``scheduler``.
+    Returns every record by index."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    meta_path = out / "search.json"
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        if {k: old.get(k) for k in meta} != meta:
+            raise InputError(f"{out} holds a search with other settings {old}; use another --out")
+    meta_path.write_text(json.dumps(meta))
+    samples_path = out / "samples.jsonl"
+    done = _read_done(samples_path)
+    if samples_path.exists():  # drop a line cut by an interruption before appending
+        tmp = samples_path.with_suffix(".jsonl.tmp")
+        tmp.write_text("".join(json.dumps(done[i], sort_keys=True) + "\n" for i in sorted(done)))
+        os.replace(tmp, samples_path)
+    todo = [job for job in jobs if job[0] not in done]
+    if done:
+        print(f"resuming: {len(done)} of {len(jobs)} samples already done", file=sys.stderr)
+    with tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc, unit="sample", disable=None,
+              file=sys.stderr) as bar:
+        for rec in _execute(todo, workers, scheduler, fn):
+            done[rec["index"]] = rec
+            _append(samples_path, rec)
+            bar.update(1)
+    return done
+
+
+def _execute(jobs, workers, scheduler, fn=_score_sample):
+    """Yield finished records of ``fn(*job)``, in completion order."""
     if not jobs:
         return
     if scheduler:
@@ -197,16 +223,16 @@ def _execute(jobs, workers, scheduler):
         except ImportError:
             raise InputError("--scheduler needs the distributed extra: pip install 'semmap[distributed]'") from None
         with Client(scheduler) as client:
-            futures = [client.submit(_score_sample, *job, pure=False) for job in jobs]
+            futures = [client.submit(fn, *job, pure=False) for job in jobs]
             for fut in dask_completed(futures):
                 yield fut.result()
         return
     workers = workers or os.cpu_count() or 1
     if workers <= 1:
         for job in jobs:
-            yield _score_sample(*job)
+            yield fn(*job)
         return
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(_score_sample, *job) for job in jobs]
+        futures = [pool.submit(fn, *job) for job in jobs]
         for fut in as_completed(futures):
             yield fut.result()
