@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 # torch/torchvision for the recognizer tests: on these machines pip takes them from
 # local wheels (see the README); elsewhere this is a large download.
 $(VISION): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[dev,vision]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,vision,sklearn,river]'
 	touch $(VISION)
 
 demo: $(STAMP)
