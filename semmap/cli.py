@@ -38,6 +38,10 @@ def cmd_reproduce(args) -> int:
     from .datasets import cold_data_dir, load_cold
 
     wanted = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
+    if args.experiment != "baselines" and (args.tune or args.quick or args.tuned):
+        raise InputError("--tune, --quick and --tuned belong to `semmap reproduce baselines`")
+    if args.experiment == "baselines" and args.config is not None:
+        raise InputError("reproduce baselines: every method sees configuration A's node streams; drop --config")
     if args.repetitions < 1:
         raise InputError("--repetitions: must be at least 1")
     cfg = get_config(args.config or "A")
@@ -78,8 +82,13 @@ def cmd_reproduce(args) -> int:
         _print(f"Over time (config {cfg.name})")
         _print(report.over_time_table(results["over_time"]))
         _print()
+    if "baselines" in wanted:
+        from . import baselines
+
+        results["baselines"], figures = baselines.reproduce(args, out, echo=_print)
+        _print()
     if not args.no_figures:
-        figures = _reproduce_figures(out, results, cache, cfg, args.seed)
+        figures.update(_reproduce_figures(out, results, cache, cfg, args.seed))
     (out / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True))
     report.write(out, report.markdown(results, figures))
     _print(f"wrote {out / 'results.json'} and {out / 'report.md'} ({time.perf_counter() - t0:.1f} s)")
@@ -249,7 +258,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
-    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all",))
+    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all", "baselines"),
+                   help="an experiment, all of them, or baselines: OLARFDSSOM against stock on-line "
+                        "clusterers (needs the sklearn and river extras; not part of all)")
     p.add_argument("--data", metavar="DIR", help="COLD-semCTG folder (default: $SEMMAP_DATA, then the user cache)")
     p.add_argument("--repetitions", type=int, default=30, help="repetitions of the all-data experiment (default 30)")
     p.add_argument("--seed", type=int, default=0)
@@ -257,6 +268,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.epilog = "Without --config: A for topology, all-data and over-time, B for the comparison (as published)."
     p.add_argument("--out", default="out/reproduce", metavar="DIR", help="output folder (default out/reproduce)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    b = p.add_argument_group("baselines")
+    b.add_argument("--tune", action="store_true",
+                   help="tune every method again (writes OUT/tuned.json) instead of using the shipped parameters")
+    b.add_argument("--tuned", metavar="FILE", help="tuned parameters to use (default: the ones shipped with semmap)")
+    b.add_argument("--quick", action="store_true",
+                   help="for CI: 3 repetitions, and with --tune a tuning budget of 4 samples x 1 repetition")
+    b.add_argument("--samples", type=int, default=100, help="LHS samples per method when tuning (default 100)")
+    b.add_argument("--tune-repetitions", type=int, default=5, help="repetitions per sample when tuning (default 5)")
+    b.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
+    b.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster at ADDRESS")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("map", help="build or continue a semantic map from a bag, images + poses, or vectors")

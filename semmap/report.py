@@ -52,6 +52,26 @@ def tests_table(res: dict) -> str:
     return table(["comparison", "metric", "Mann-Whitney U p", "Welch t p"], rows)
 
 
+def _p(entry: dict, key: str) -> str:
+    t = entry.get("tests", {}).get(key)
+    return "" if t is None else f"{t['mannwhitney_p']:.2g}"
+
+
+def baselines_table(res: dict) -> str:
+    """Per condition and method: mean (std) of 1 - CE (with relevances where the
+    method has them, and over every dimension), accuracy, clusters, learning time
+    per sample, and Mann-Whitney p against OLARFDSSOM (A)."""
+    rows = []
+    for cond, c in res["conditions"].items():
+        for label, v in c["methods"].items():
+            own = _ms(v["ce_mean"], v["ce_std"]) if label.startswith("OLARFDSSOM") else ""
+            rows.append([cond, label, own, _ms(v["ce_all_dims_mean"], v["ce_all_dims_std"]),
+                         _ms(v["accuracy_mean"], v["accuracy_std"]), _ms(v["clusters_mean"], v["clusters_std"], 1),
+                         f"{v['seconds_per_sample_mean'] * 1e6:.1f}", _p(v, "ce_all_dims"), _p(v, "accuracy")])
+    return table(["train/test", "method", "1 - CE, relevances", "1 - CE, all dims", "accuracy", "clusters",
+                  "µs/sample", "p (1 - CE all dims)", "p (accuracy)"], rows)
+
+
 def over_time_table(res: dict) -> str:
     rows = [[i + 1, r["name"], f"{r['ce_after_own']:.3f}", f"{r['ce_after_all']:.3f}",
              f"{r['accuracy_after_own']:.3f}", f"{r['accuracy_after_all']:.3f}"]
@@ -104,6 +124,25 @@ def markdown(results: dict, figures: dict[str, str]) -> str:
                 f"(better or equal: CE {o['ce_better_or_equal']:.0%}, accuracy {o['accuracy_better_or_equal']:.0%}).", ""]
         if "over_time" in figures:
             out += [f"![Over time]({figures['over_time']})", "", "*Figure 3. CE and accuracy over time.*", ""]
+    if "baselines" in results:
+        b = results["baselines"]
+        t = b["tuning"]
+        out += ["## Against stock on-line clusterers", "",
+                f"The all-data protocol ({b['repetitions']} repetitions per condition, the same node streams and "
+                "orders) for OLARFDSSOM and six stock on-line clusterers. Each method was tuned with "
+                f"{t['budget']['samples']} Latin Hypercube samples x {t['budget']['repetitions']} repetitions, "
+                "scored by mean 1 - CE on the other site's training sequences only (conditions tested on "
+                f"Freiburg use the parameters chosen on {t['tuned_on']['Freiburg']}, those tested on "
+                f"Saarbrucken the ones chosen on {t['tuned_on']['Saarbrucken']}). OLARFDSSOM (A) is the "
+                "published configuration (its search saw every condition). A clusterer without relevances "
+                "has no subspace: its 1 - CE counts every dimension; OLARFDSSOM is shown both ways. Always "
+                "read accuracy beside the cluster count: it rises with it. µs/sample: CPU time of learning "
+                "per training sample. p: two-sided Mann-Whitney U against OLARFDSSOM (A).", "",
+                baselines_table(b), ""]
+        if "baselines" in figures:
+            out += [f"![Baselines]({figures['baselines']})", "",
+                    "*Figure 4. Mean and standard deviation per condition and method; the clusters panel is "
+                    "logarithmic, with the number of true categories of the test nodes.*", ""]
     return "\n".join(out)
 
 
