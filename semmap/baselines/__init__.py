@@ -56,9 +56,11 @@ def _run_seed(seed: int, condition: int, repetition: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(condition), int(repetition), 16]).generate_state(1)[0])
 
 
-def _runs(cache, method: str, params: dict, condition: int, repetitions: int, seed: int) -> list[dict]:
+def _runs(cache, method: str, params: dict, condition: int, repetitions: int, seed: int,
+          timed: bool = True) -> list[dict]:
     """``repetitions`` runs of one all-data condition with one method; each run's
-    score plus its CPU seconds per training sample (learning only)."""
+    score plus its CPU seconds per training sample (learning only). ``timed``:
+    an untimed run first, so that no clock counts loading compiled kernels."""
     from threadpoolctl import threadpool_limits
 
     from .. import experiments as ex
@@ -74,6 +76,8 @@ def _runs(cache, method: str, params: dict, condition: int, repetitions: int, se
     # thread pools cost ten times the work on these small batches
     with threadpool_limits(1), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # e.g. Birch finding fewer subclusters than n_clusters
+        if timed:
+            ex.train_condition(cache, cfg, condition, 0, seed, build(method, params, _run_seed(seed, condition, 0)))
         for r in range(repetitions):
             model = build(method, params, _run_seed(seed, condition, r))
             t0 = time.process_time()
@@ -96,7 +100,7 @@ def tuning_sample(index: int, method: str, params: dict, repetitions: int, seed:
     rec = {"index": index, "method": method, "params": params, "sites": {}}
     for site, condition in TUNING_CONDITIONS.items():
         try:
-            runs = _runs(cache, method, params, condition, repetitions, seed)
+            runs = _runs(cache, method, params, condition, repetitions, seed, timed=False)
         except Exception as exc:  # a sample the library refuses: recorded, ranked last
             rec["sites"][site] = {"score": 0.0, "accuracy": 0.0, "clusters": 0.0, "error": f"{type(exc).__name__}: {exc}"}
             continue
@@ -255,17 +259,17 @@ def plot_baselines(res: dict, path=None):
             ax.plot(x - 0.4 + 0.5 * width, m, "x", color=_COLORS[PUBLISHED], ms=8,
                     label="OLARFDSSOM (A), 1 - CE with its relevances")
         if key == "clusters":
-            ax.plot(x, [res["conditions"][c]["categories"] for c in conds], "_", color="black", ms=40, mew=2,
-                    label="true categories of the test nodes")
+            truth, = ax.plot(x, [res["conditions"][c]["categories"] for c in conds], "_", color="black", ms=40,
+                             mew=2, label="true categories of the test nodes")
+            ax.legend(handles=[truth], fontsize=8, loc="upper right", frameon=False)
             ax.set_yscale("log")
         ax.set_ylabel(title)
         ax.grid(axis="y", alpha=0.3)
         for b in x[:-1]:
             ax.axvline(b + 0.5, color="#cccccc", lw=0.8)
     axes[0].legend(ncol=3, fontsize=8, loc="lower left", bbox_to_anchor=(0, 1.02), frameon=False)
-    axes[2].legend(fontsize=8, loc="upper right", frameon=False, handles=axes[2].get_lines()[-1:])
     axes[2].set_xticks(x)
-    axes[2].set_xticklabels([c.replace("/", " / ") for c in conds])
+    axes[2].set_xticklabels([c.replace("/", " /\n") for c in conds])
     axes[2].set_xlabel("training sub-dataset / test sub-dataset")
     fig.suptitle(f"OLARFDSSOM against stock on-line clusterers: all-data protocol, "
                  f"{res['repetitions']} repetitions per condition (mean, std)", y=0.995)
