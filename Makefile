@@ -11,13 +11,13 @@ VISION  = $(VENV)/.semmap-vision-installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,app]'
 	touch $(STAMP)
 
 # torch/torchvision for the recognizer tests: on these machines pip takes them from
 # local wheels (see the README); elsewhere this is a large download.
 $(VISION): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[dev,vision]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,vision,app]'
 	touch $(VISION)
 
 demo: $(STAMP)

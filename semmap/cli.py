@@ -4,11 +4,13 @@
     semmap reproduce [EXPERIMENT]    the published evaluation on COLD-semCTG
     semmap search                    Latin Hypercube parameter search
     semmap map                       a semantic map from your robot's recordings
+    semmap serve MODEL               the semantic map in a web page, where a person names places
     semmap data download cold        fetch the COLD-semCTG files into the user cache
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -128,14 +130,51 @@ def cmd_demo(args) -> int:
         raise InputError("--buildings: must be at least 1")
     if args.runs < 1:
         raise InputError("--runs: must be at least 1")
-    run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
-             figures=not args.no_figures, echo=_print)
+    with contextlib.ExitStack() as stack:
+        outputs = _live_outputs(args, Path(args.out) / "model.semmap", "semmap demo --serve", stack)
+        rate = args.rate if args.rate is not None else (DEMO_LIVE_RATE if outputs else None)
+        if rate is not None and rate < 0:
+            raise InputError("--rate: must be positive (samples per second), or 0 for full speed")
+        run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
+                 figures=not args.no_figures, echo=_print, outputs=outputs, rate=rate or None)
+        if args.serve:
+            from .app import wait_for_interrupt
+
+            wait_for_interrupt(_print)
     return 0
+
+
+#: Samples per second of the demo's replay while a page shows it (a run in a few seconds).
+DEMO_LIVE_RATE = 1500.0
+
+
+def _live_outputs(args, model_path: Path, owner: str, stack: contextlib.ExitStack) -> list:
+    """The live outputs asked for on the command line (``--serve``), closed by ``stack``.
+    The command holds the model file's lock while it serves."""
+    from .live import close_all
+
+    outputs: list = []
+    stack.callback(close_all, outputs)
+    if getattr(args, "serve", None):
+        from .app import parse_address, require_app, start_page
+        from .persistence import model_lock
+
+        require_app()
+        host, port = parse_address(args.serve)
+        model_path.parent.mkdir(parents=True, exist_ok=True)
+        stack.enter_context(model_lock(model_path, owner=owner))
+        outputs.append(start_page(None, model_path, host, port, args.token, _print))
+    return outputs
 
 
 # ----------------------------------------------------------------------------- map
 def cmd_map(args) -> int:
     """Build (or continue) a semantic map from a robot's recordings."""
+    with contextlib.ExitStack() as live:  # the page of --serve, if asked for
+        return _map(args, live)
+
+
+def _map(args, live: contextlib.ExitStack) -> int:
     import numpy as np
     from tqdm import tqdm
 
@@ -161,6 +200,7 @@ def cmd_map(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     model_path = Path(args.model) if args.model else out / "model.semmap"
+    outputs = _live_outputs(args, model_path, "semmap map --serve", live)
     if model_path.exists():
         mapper = SemanticMapper.load(model_path)
         known = mapper.object_names
@@ -195,6 +235,8 @@ def cmd_map(args) -> int:
                     print(f"semmap: skipped frame {frame.origin}: {exc}", file=sys.stderr)
                 continue
             trajectory.append(frame.position)
+            for output in outputs:
+                output.update(mapper, frame.timestamp)
     mapper.save(model_path)
     m = mapper.maps_[env]
     stats = source.stats
@@ -212,7 +254,41 @@ def cmd_map(args) -> int:
         _print(f"wrote {model_path} (no frame was mapped: no figure)")
     else:
         _print(f"wrote {model_path} (no place category yet: the robot never left its first place)")
+    if outputs:
+        from .app import wait_for_interrupt
+
+        wait_for_interrupt(_print)
     return 0
+
+
+# --------------------------------------------------------------------------- serve
+def cmd_serve(args) -> int:
+    """Serve a saved model's page; the only writer of the file while it runs."""
+    from .app import parse_address, require_app, start_page, wait_for_interrupt
+    from .mapper import SemanticMapper
+    from .persistence import model_lock
+
+    require_app()
+    host, port = parse_address(f"[{args.host}]:{args.port}" if ":" in args.host else f"{args.host}:{args.port}")
+    model_path = Path(args.model)
+    with model_lock(model_path, owner="semmap serve"):
+        mapper = SemanticMapper.load(model_path)
+        server = start_page(mapper, model_path, host, port, args.token, _print)
+        try:
+            _print(f"serving {model_path}: {len(mapper.maps_)} environments, "
+                   f"{mapper.model_.n_clusters_} place categories; every label is saved to it")
+            wait_for_interrupt(_print)
+        finally:
+            server.close()
+    return 0
+
+
+def _add_serve(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--serve", nargs="?", const="127.0.0.1:8765", metavar="[HOST:]PORT",
+                   help="show the map live in a web page (default 127.0.0.1:8765) and keep serving "
+                        "after the mapping until Ctrl-C")
+    p.add_argument("--token", metavar="T", help="token the page needs to change the model (default: none "
+                   "on 127.0.0.1, generated and printed for any other host)")
 
 
 # -------------------------------------------------------------------------- search
@@ -246,6 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
     _add_config(p)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    _add_serve(p)
+    p.add_argument("--rate", type=float, default=None, metavar="SAMPLES/S",
+                   help=f"replay pace (default: full speed, {DEMO_LIVE_RATE:g} with --serve; 0: full speed)")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
@@ -281,7 +360,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap)")
     p.add_argument("--environment", metavar="NAME", help="environment name (default: the input's name)")
     p.add_argument("--out", default="out/map", metavar="DIR")
+    _add_serve(p)
     p.set_defaults(func=cmd_map)
+
+    p = sub.add_parser("serve", help="the semantic map of a saved model in a web page, where a person names places")
+    p.add_argument("model", metavar="MODEL", help="model file (saved by demo or map); labels are saved into it")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine "
+                   "only; any other needs a token)")
+    p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free port)")
+    p.add_argument("--token", metavar="T", help="token for changes (default: none on 127.0.0.1, generated "
+                   "and printed for any other host)")
+    p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
     p.add_argument("--samples", type=int, default=100)

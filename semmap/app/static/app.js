@@ -1,0 +1,324 @@
+// The page of `semmap serve`: draws what the JSON API says, changes the model only
+// through it. All text from the model (label texts above all) is set with
+// textContent, never as HTML.
+"use strict";
+
+const SVG = "http://www.w3.org/2000/svg";
+const $ = (id) => document.getElementById(id);
+const view = {
+  state: null,        // GET /api/state (or the state part of the last event)
+  map: null,          // GET /api/map/{env} of the selected environment
+  env: null,          // the selected environment
+  follow: true,       // show the environment being mapped
+  node: null,         // the clicked node
+  path: null,         // {nodes, length, to} of the last path query
+  version: -1,        // version of the last event drawn
+};
+let token = sessionStorage.getItem("semmap-token");
+const fromHash = /(?:^#|&)token=([^&]+)/.exec(location.hash);
+if (fromHash) {
+  token = decodeURIComponent(fromHash[1]);
+  sessionStorage.setItem("semmap-token", token);
+  history.replaceState(null, "", location.pathname + location.search);
+}
+
+function el(tag, attrs, text) {
+  const e = tag.startsWith("svg:") ? document.createElementNS(SVG, tag.slice(4)) : document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+
+function showError(message) {
+  const box = $("error");
+  box.textContent = message;
+  box.hidden = false;
+  clearTimeout(showError.timer);
+  showError.timer = setTimeout(() => { box.hidden = true; }, 6000);
+}
+
+async function api(method, url, body) {
+  const headers = {};
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  if (token && method !== "GET") headers["Authorization"] = "Bearer " + token;
+  let response;
+  try {
+    response = await fetch(url, {method, headers, body: body === undefined ? undefined : JSON.stringify(body)});
+  } catch (err) {
+    showError("the server does not answer (" + err.message + ")");
+    throw err;
+  }
+  const data = await response.json().catch(() => ({error: response.statusText}));
+  if (!response.ok) {
+    showError(data.error || ("error " + response.status));
+    throw new Error(data.error);
+  }
+  return data;
+}
+
+const mapUrl = (env) => "/api/map/" + env.split("/").map(encodeURIComponent).join("/");
+
+// ------------------------------------------------------------------ categories
+function clusterById() {
+  const out = new Map();
+  for (const c of (view.state ? view.state.clusters : [])) out.set(c.id, c);
+  return out;
+}
+const clusterTitle = (c) => (c && c.name) || (c ? "category " + c.id : "no category yet");
+const objectsText = (objects) => objects.map(([o, v]) => o.replace(/_/g, " ") + " " + v.toFixed(2)).join(", ");
+
+// ------------------------------------------------------------------------- map
+function drawMap() {
+  const svg = $("map");
+  svg.replaceChildren();
+  const map = view.map;
+  const nodes = map ? map.nodes : [];
+  $("empty").hidden = nodes.length > 0;
+  $("scale").hidden = nodes.length === 0;
+  if (!nodes.length) return;
+  const xs = nodes.map((n) => n.x), ys = nodes.map((n) => -n.y);
+  let x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
+  const pad = Math.max(x1 - x0, y1 - y0, 2) * 0.05 + 0.5;
+  x0 -= pad; x1 += pad; y0 -= pad; y1 += pad;
+  svg.setAttribute("viewBox", `${x0} ${y0} ${x1 - x0} ${y1 - y0}`);
+  svg.setAttribute("preserveAspectRatio", "xMidYMid meet");
+  const box = svg.getBoundingClientRect();
+  const metresPerPixel = Math.max((x1 - x0) / Math.max(box.width, 1), (y1 - y0) / Math.max(box.height, 1));
+  const px = (p) => p * metresPerPixel;
+  const clusters = clusterById();
+  const edges = el("svg:g", {class: "edges", "stroke-width": px(1.5)});
+  for (const [i, j] of map.edges) {
+    const a = nodes[i], b = nodes[j];
+    edges.append(el("svg:line", {class: "edge", x1: a.x, y1: -a.y, x2: b.x, y2: -b.y}));
+  }
+  svg.append(edges);
+  if (view.path && view.path.env === view.env) {
+    const points = view.path.nodes.filter((k) => k < nodes.length).map((k) => `${nodes[k].x},${-nodes[k].y}`);
+    svg.append(el("svg:polyline", {class: "path", points: points.join(" "), "stroke-width": px(5)}));
+  }
+  const group = el("svg:g", {class: "nodes", "stroke-width": px(1)});
+  for (const n of nodes) {
+    const c = clusters.get(n.cluster);
+    const dot = el("svg:circle", {class: "node" + (view.node === n.id ? " selected" : ""), cx: n.x, cy: -n.y,
+                                  r: px(view.node === n.id ? 7 : 5), fill: c ? c.color : "#cccccc",
+                                  "data-node": n.id});
+    if (view.node === n.id) dot.setAttribute("stroke-width", px(2.5));
+    group.append(dot);
+  }
+  svg.append(group);
+  if (map.current_node !== null && map.current_node < nodes.length) {
+    const r = nodes[map.current_node];
+    svg.append(el("svg:circle", {class: "robot", cx: r.x, cy: -r.y, r: px(10), "stroke-width": px(2.5)}));
+  }
+  drawScale(metresPerPixel);
+}
+
+function drawScale(metresPerPixel) {
+  const target = 110 * metresPerPixel;  // about 110 px
+  const step = Math.pow(10, Math.floor(Math.log10(target)));
+  const length = [5, 2, 1].map((k) => k * step).find((l) => l <= target) || step;
+  $("scale").querySelector(".bar").style.width = (length / metresPerPixel) + "px";
+  $("scale").querySelector("span").textContent = (length >= 1 ? length : length.toFixed(1)) + " m";
+}
+
+function nodeInfo(n) {
+  const c = clusterById().get(n.cluster);
+  return {title: `node ${n.id} · ${clusterTitle(c)}`,
+          objects: n.objects.length ? objectsText(n.objects) : "no object seen"};
+}
+
+$("map").addEventListener("mousemove", (event) => {
+  const id = event.target.getAttribute && event.target.getAttribute("data-node");
+  const tip = $("tooltip");
+  if (id === null || !view.map) { tip.hidden = true; return; }
+  const info = nodeInfo(view.map.nodes[Number(id)]);
+  tip.replaceChildren(el("strong", {}, info.title), el("br"), document.createTextNode(info.objects));
+  const box = $("mapbox").getBoundingClientRect();
+  tip.hidden = false;
+  tip.style.left = Math.min(event.clientX - box.left + 12, box.width - tip.offsetWidth - 4) + "px";
+  tip.style.top = Math.max(event.clientY - box.top - tip.offsetHeight - 8, 4) + "px";
+});
+$("map").addEventListener("mouseleave", () => { $("tooltip").hidden = true; });
+$("map").addEventListener("click", (event) => {
+  const id = event.target.getAttribute && event.target.getAttribute("data-node");
+  if (id === null) return;
+  view.node = Number(id);
+  drawMap();
+  drawNodePanel();
+});
+
+// ---------------------------------------------------------------------- panels
+function drawNodePanel() {
+  const panel = $("node-panel");
+  const n = view.map && view.node !== null ? view.map.nodes[view.node] : null;
+  panel.hidden = !n;
+  if (!n) return;
+  const c = clusterById().get(n.cluster);
+  $("node-title").textContent = `Node ${n.id} of ${view.env}`;
+  $("node-category").textContent = c ? `${clusterTitle(c)} (category ${c.id})` : "no category yet";
+  $("node-objects").replaceChildren(...(n.objects.length ? n.objects : [["no object seen", NaN]]).map(
+    ([o, v]) => el("li", {}, Number.isNaN(v) ? o : `${o.replace(/_/g, " ")}: ${v.toFixed(2)}`)));
+  const select = $("path-to");
+  const keep = select.value;
+  const options = [];
+  for (const cl of (view.state ? view.state.clusters : [])) {
+    options.push(el("option", {value: cl.name || String(cl.id)}, clusterTitle(cl)));
+  }
+  select.replaceChildren(...options);
+  if ([...select.options].some((o) => o.value === keep)) select.value = keep;
+  const p = view.path;
+  $("path-result").textContent = p && p.env === view.env && p.from === n.id
+    ? `${p.to}: ${p.length.toFixed(1)} m, ${p.nodes.length - 1} steps` : "";
+}
+
+function drawLegend() {
+  const clusters = view.state ? view.state.clusters : [];
+  const here = new Map();
+  for (const n of (view.map ? view.map.nodes : [])) here.set(n.cluster, (here.get(n.cluster) || 0) + 1);
+  const sorted = [...clusters].sort((a, b) => (here.get(b.id) || 0) - (here.get(a.id) || 0) || b.nodes - a.nodes || a.id - b.id);
+  $("cluster-count").textContent = clusters.length ? `(${clusters.length})` : "";
+  const items = sorted.map((c) => {
+    const li = el("li", {"data-cluster": c.id});
+    const swatch = el("span", {class: "swatch"});
+    swatch.style.background = c.color;
+    li.append(swatch, el("span", {class: "title" + (c.name ? "" : " unnamed")}, clusterTitle(c)),
+              el("span", {class: "count", title: "nodes in this map / in all maps"},
+                 `${here.get(c.id) || 0} here · ${c.nodes} in all`));
+    li.append(el("span", {class: "objs"}, c.objects.length ? objectsText(c.objects) : "no characteristic object"));
+    const actions = el("span", {class: "actions"});
+    const button = el("button", {class: "link name-cluster", type: "button"}, c.name ? "rename" : "name it");
+    button.addEventListener("click", () => {
+      const form = el("form", {class: "row"});
+      const input = el("input", {maxlength: 60, placeholder: "e.g. kitchen", "aria-label": "category name", required: ""});
+      input.value = c.name || "";
+      form.append(input, el("button", {type: "submit"}, "Save"));
+      form.addEventListener("submit", async (event) => {
+        event.preventDefault();
+        await api("POST", "/api/labels", {cluster: c.id, text: input.value});
+        await refresh();
+      });
+      actions.replaceWith(form);
+      input.focus();
+    });
+    actions.append(button);
+    li.append(actions);
+    return li;
+  });
+  $("legend").replaceChildren(...items);
+}
+
+function drawLabels() {
+  const labels = view.state ? view.state.labels : [];
+  $("label-count").textContent = labels.length ? `(${labels.length})` : "";
+  $("labels").replaceChildren(...labels.map((l) => {
+    const where = l.kind === "place" ? `place ${l.environment} #${l.node}` : "category";
+    const li = el("li", {class: l.status});
+    const remove = el("button", {class: "link", type: "button", title: "remove this label"}, "remove");
+    remove.addEventListener("click", async () => {
+      await api("DELETE", "/api/labels/" + l.index);
+      await refresh();
+    });
+    li.append(el("span", {class: "text"}, l.text),
+              el("span", {class: "meta"}, `${where} → category ${l.cluster}${l.status === "outvoted" ? " (outvoted)" : ""}`),
+              remove);
+    return li;
+  }));
+}
+
+function drawHeader() {
+  const s = view.state;
+  const select = $("env");
+  const envs = s ? s.environments : [];
+  if (select.options.length !== envs.length || envs.some((e, i) => select.options[i].value !== e)) {
+    select.replaceChildren(...envs.map((e) => el("option", {value: e}, e + (e === s.current_environment ? " (robot)" : ""))));
+  }
+  if (view.env !== null) select.value = view.env;
+  const nodes = view.map ? view.map.nodes.length : 0, edges = view.map ? view.map.edges.length : 0;
+  $("status").textContent = `${nodes} nodes · ${edges} edges · ${s ? s.n_transitions : 0} transitions`;
+}
+
+function drawAll() {
+  drawHeader();
+  drawMap();
+  drawLegend();
+  drawNodePanel();
+  drawLabels();
+}
+
+// ----------------------------------------------------------------------- data
+async function loadMap(env) {
+  const map = await api("GET", mapUrl(env));
+  if (env === view.env) view.map = map;
+}
+
+async function refresh() {
+  view.state = await api("GET", "/api/state");
+  if (view.env === null || !view.state.environments.includes(view.env)) {
+    view.env = view.state.current_environment || view.state.environments[0] || null;
+  }
+  if (view.env !== null) await loadMap(view.env);
+  drawAll();
+}
+
+let fetching = false;
+function onSnapshot(data) {
+  if (data.version <= view.version) return;
+  view.version = data.version;
+  const {map, ...state} = data;
+  view.state = state;
+  if (view.follow && state.current_environment !== null) view.env = state.current_environment;
+  if (map && map.environment === view.env) {
+    view.map = map;
+    if (view.node !== null && view.node >= map.nodes.length) view.node = null;
+    drawAll();
+  } else if (view.env !== null && !fetching) {  // another map: its categories may have changed too
+    fetching = true;
+    loadMap(view.env).then(drawAll).finally(() => { fetching = false; });
+  }
+}
+
+function listen() {
+  const source = new EventSource("/api/events");
+  source.onmessage = (event) => onSnapshot(JSON.parse(event.data));
+  source.onopen = () => $("status").classList.add("live");
+  source.onerror = () => $("status").classList.remove("live");
+}
+
+// ---------------------------------------------------------------------- forms
+$("env").addEventListener("change", async () => {
+  view.env = $("env").value;
+  view.follow = view.env === (view.state && view.state.current_environment) && view.follow;
+  $("follow").checked = view.follow;
+  view.node = null;
+  await loadMap(view.env);
+  drawAll();
+});
+$("follow").addEventListener("change", async () => {
+  view.follow = $("follow").checked;
+  if (view.follow && view.state && view.state.current_environment) {
+    view.env = view.state.current_environment;
+    view.node = null;
+    await loadMap(view.env);
+    drawAll();
+  }
+});
+$("place-form").addEventListener("submit", async (event) => {
+  event.preventDefault();
+  await api("POST", "/api/labels", {environment: view.env, node: view.node, text: $("place-text").value});
+  $("place-text").value = "";
+  await refresh();
+});
+$("path-form").addEventListener("submit", async (event) => {
+  event.preventDefault();
+  const to = $("path-to").value, from = view.node, env = view.env;
+  const url = "/api/path/" + env.split("/").map(encodeURIComponent).join("/") +
+              `?from=${from}&to=${encodeURIComponent(to)}`;
+  const result = await api("GET", url);
+  const option = [...$("path-to").options].find((o) => o.value === to);
+  view.path = {...result, env, from, to: option ? option.textContent : to};
+  drawMap();
+  drawNodePanel();
+});
+window.addEventListener("resize", () => drawMap());
+
+refresh().then(listen);
