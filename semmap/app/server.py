@@ -31,7 +31,8 @@ from starlette.responses import FileResponse, JSONResponse, Response, StreamingR
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
-__all__ = ["create_app", "LiveHub", "LiveServer", "MAX_LABEL_LENGTH", "MAX_BODY_BYTES", "is_loopback"]
+__all__ = ["create_app", "LiveHub", "LiveServer", "MAX_LABEL_LENGTH", "MAX_BODY_BYTES", "is_loopback",
+           "resolve_token"]
 
 STATIC = Path(__file__).with_name("static")
 #: Longest label text (characters), and largest request body (bytes).
@@ -58,6 +59,20 @@ def is_loopback(host: str) -> bool:
         return ipaddress.ip_address(host.strip("[]")).is_loopback
     except ValueError:
         return False
+
+
+def resolve_token(host: str, token: str | None) -> str | None:
+    """The token changes need: the one given, else a new random one when
+    ``host`` is reachable from other machines, else None (loopback).
+
+    >>> resolve_token("127.0.0.1", None) is None, len(resolve_token("0.0.0.0", None)) >= 24
+    (True, True)
+    """
+    if token is None:
+        return None if is_loopback(host) else secrets.token_urlsafe(18)
+    if not token or any(ch.isspace() or not ch.isprintable() for ch in token) or len(token) > 200:
+        raise InputError("--token: expected a non-empty token of printable characters, without spaces")
+    return token
 
 
 class ApiError(Exception):
@@ -400,11 +415,7 @@ class LiveServer:
                  token: str | None = None):
         import uvicorn
 
-        if token is None and not is_loopback(host):
-            token = secrets.token_urlsafe(18)
-        if token is not None and (not token or any(ch.isspace() for ch in token)):
-            raise InputError("--token: expected a non-empty token without spaces")
-        self.token = token
+        self.token = token = resolve_token(host, token)
         self.host = host
         self.hub = LiveHub(mapper)
         allowed = ["127.0.0.1", "localhost", "[::1]", "::1"] if is_loopback(host) else None

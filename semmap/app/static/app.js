@@ -65,7 +65,7 @@ function clusterById() {
   return out;
 }
 const clusterTitle = (c) => (c && c.name) || (c ? "category " + c.id : "no category yet");
-const objectsText = (objects) => objects.map(([o, v]) => o.replace(/_/g, " ") + " " + v.toFixed(2)).join(", ");
+const objectsText = (objects) => objects.filter(([, v]) => v >= 0.005).map(([o, v]) => o.replace(/_/g, " ") + " " + v.toFixed(2)).join(", ");
 
 // ------------------------------------------------------------------------- map
 function drawMap() {
@@ -80,6 +80,7 @@ function drawMap() {
   let x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
   const pad = Math.max(x1 - x0, y1 - y0, 2) * 0.05 + 0.5;
   x0 -= pad; x1 += pad; y0 -= pad; y1 += pad;
+  fitHeight((y1 - y0) / (x1 - x0));
   svg.setAttribute("viewBox", `${x0} ${y0} ${x1 - x0} ${y1 - y0}`);
   svg.setAttribute("preserveAspectRatio", "xMidYMid meet");
   const box = svg.getBoundingClientRect();
@@ -111,6 +112,14 @@ function drawMap() {
     svg.append(el("svg:circle", {class: "robot", cx: r.x, cy: -r.y, r: px(10), "stroke-width": px(2.5)}));
   }
   drawScale(metresPerPixel);
+}
+
+// On a narrow screen the map box takes the map's shape (no empty bands above and below).
+function fitHeight(aspect) {
+  const box = $("mapbox");
+  if (window.innerWidth > 760) { box.style.height = ""; return; }
+  const width = box.clientWidth || window.innerWidth;
+  box.style.height = Math.round(Math.min(Math.max(width * aspect, 220), window.innerHeight * 0.65)) + "px";
 }
 
 function drawScale(metresPerPixel) {
