@@ -13,6 +13,7 @@ import contextlib
 import hmac
 import ipaddress
 import json
+import logging
 import secrets
 import socket
 import threading
@@ -34,6 +35,7 @@ from starlette.staticfiles import StaticFiles
 __all__ = ["create_app", "LiveHub", "LiveServer", "MAX_LABEL_LENGTH", "MAX_BODY_BYTES", "is_loopback",
            "resolve_token"]
 
+_log = logging.getLogger("semmap.app")
 STATIC = Path(__file__).with_name("static")
 #: Longest label text (characters), and largest request body (bytes).
 MAX_LABEL_LENGTH = 60
@@ -104,7 +106,8 @@ class LiveHub:
         self._loop: asyncio.AbstractEventLoop | None = None
 
     def mark(self) -> None:
-        self._changed.set()
+        if not self._changed.is_set():  # the mapping loop calls this after every chunk: stay cheap
+            self._changed.set()
 
     def _build(self) -> bytes:
         data = {"environments": [], "current_environment": None, "n_transitions": 0, "clusters": [],
@@ -121,7 +124,13 @@ class LiveHub:
         while not self._closing:
             if self._changed.is_set():
                 self._changed.clear()
-                payload = await to_thread.run_sync(self._build)
+                try:
+                    payload = await to_thread.run_sync(self._build)
+                except Exception:  # noqa: BLE001 - a failed snapshot must not end the stream
+                    _log.exception("semmap serve: could not build a live snapshot")
+                    self._changed.set()
+                    await asyncio.sleep(max(self.interval, 1.0))
+                    continue
                 async with self._cond:
                     self.payload, self.version = payload, self.version + 1
                     self._cond.notify_all()

@@ -164,7 +164,7 @@ function drawNodePanel() {
   if (!n) return;
   const c = clusterById().get(n.cluster);
   $("node-title").textContent = `Node ${n.id} of ${view.env}`;
-  $("node-category").textContent = c ? `${clusterTitle(c)} (category ${c.id})` : "no category yet";
+  $("node-category").textContent = !c ? "no category yet" : c.name ? `${c.name} (category ${c.id})` : `category ${c.id}, not named yet`;
   $("node-objects").replaceChildren(...(n.objects.length ? n.objects : [["no object seen", NaN]]).map(
     ([o, v]) => el("li", {}, Number.isNaN(v) ? o : `${o.replace(/_/g, " ")}: ${v.toFixed(2)}`)));
   const select = $("path-to");
