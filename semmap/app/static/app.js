@@ -107,7 +107,8 @@ function drawMap() {
     group.append(dot);
   }
   svg.append(group);
-  if (map.current_node !== null && map.current_node < nodes.length) {
+  const robotHere = view.state && view.env === view.state.current_environment;
+  if (robotHere && map.current_node !== null && map.current_node < nodes.length) {
     const r = nodes[map.current_node];
     svg.append(el("svg:circle", {class: "robot", cx: r.x, cy: -r.y, r: px(10), "stroke-width": px(2.5)}));
   }
