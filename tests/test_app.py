@@ -138,7 +138,8 @@ def test_path_query(cold_model):
     sm = SemanticMapper.load(cold_model)
     env = COLD_NAMES[0]
     cats = sm.categories(env)
-    far = int(np.argmax(np.hypot(*(sm.maps_[env].centers_ - sm.maps_[env].centers_[0]).T)))
+    distance = np.hypot(*(sm.maps_[env].centers_ - sm.maps_[env].centers_[0]).T)
+    far = int(np.argmax(np.where(cats != cats[0], distance, -1)))  # another category, far away
     target = int(cats[far])
     with serving(cold_model) as (server, client):
         assert client.post("/api/labels", json={"cluster": target, "text": "the far room"}).status_code == 201
@@ -147,7 +148,7 @@ def test_path_query(cold_model):
             assert response.status_code == 200, response.text
             data = response.json()
             nodes = data["nodes"]
-            assert nodes[0] == 0 and cats[nodes[-1]] == target
+            assert nodes[0] == 0 and cats[nodes[-1]] == target and len(nodes) >= 2
             edges = {tuple(e) for e in sm.maps_[env].edges_.tolist()}
             assert all((min(a, b), max(a, b)) in edges for a, b in zip(nodes, nodes[1:]))
             assert data["length"] == pytest.approx(distance_along(sm.maps_[env].centers_, nodes), rel=1e-12)
