@@ -5,6 +5,7 @@
     semmap search                    Latin Hypercube parameter search
     semmap map                       a semantic map from your robot's recordings
     semmap recognize INPUT --out F   the recognized objects of a recording, to map many times
+    semmap serve MODEL               the semantic map in a web page, where a person names places
     semmap data download cold        fetch the COLD-semCTG files into the user cache
 """
 from __future__ import annotations
@@ -169,14 +170,51 @@ def cmd_demo(args) -> int:
         raise InputError(f"--buildings: must be at least 1, got {args.buildings}")
     if args.runs < 1:
         raise InputError(f"--runs: must be at least 1, got {args.runs}")
-    run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
-             figures=not args.no_figures, echo=_print)
+    with contextlib.ExitStack() as stack:
+        outputs = _live_outputs(args, Path(args.out) / "model.semmap", "semmap demo --serve", stack)
+        rate = args.rate if args.rate is not None else (DEMO_LIVE_RATE if outputs else None)
+        if rate is not None and rate < 0:
+            raise InputError("--rate: must be positive (samples per second), or 0 for full speed")
+        run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
+                 figures=not args.no_figures, echo=_print, outputs=outputs, rate=rate or None)
+        if args.serve:
+            from .app import wait_for_interrupt
+
+            wait_for_interrupt(_print)
     return 0
+
+
+#: Samples per second of the demo's replay while a page shows it (a run in a few seconds).
+DEMO_LIVE_RATE = 1500.0
+
+
+def _live_outputs(args, model_path: Path, owner: str, stack: contextlib.ExitStack) -> list:
+    """The live outputs asked for on the command line (``--serve``), closed by ``stack``.
+    The command holds the model file's lock while it serves."""
+    from .live import close_all
+
+    outputs: list = []
+    stack.callback(close_all, outputs)
+    if getattr(args, "serve", None):
+        from .app import parse_address, require_app, start_page
+        from .persistence import model_lock
+
+        require_app()
+        host, port = parse_address(args.serve)
+        model_path.parent.mkdir(parents=True, exist_ok=True)
+        stack.enter_context(model_lock(model_path, owner=owner))
+        outputs.append(start_page(None, model_path, host, port, args.token, _print))
+    return outputs
 
 
 # ----------------------------------------------------------------------------- map
 def cmd_map(args) -> int:
     """Build (or continue) a semantic map from a robot's recordings."""
+    with contextlib.ExitStack() as live:  # the page of --serve, if asked for
+        return _map(args, live)
+
+
+def _map(args, live: contextlib.ExitStack) -> int:
     import numpy as np
     from tqdm import tqdm
 
@@ -196,6 +234,7 @@ def cmd_map(args) -> int:
     model_path = Path(args.model) if args.model else out / "model.semmap"
     if model_path.is_dir():
         raise InputError(f"--model {model_path}: is a folder, expected a model file (created when missing)")
+    outputs = _live_outputs(args, model_path, "semmap map --serve", live)
     if model_path.exists():
         mapper = SemanticMapper.load(model_path)
         known = mapper.object_names
@@ -239,6 +278,8 @@ def cmd_map(args) -> int:
                 trajectory.append(frame.position)
                 if recorded is not None:
                     recorded.write(frame)
+                for output in outputs:
+                    output.update(mapper, frame.timestamp)
     except BaseException:
         if recorded is not None:
             recorded.discard()
@@ -265,6 +306,10 @@ def cmd_map(args) -> int:
         _print(f"wrote {model_path} (no frame was mapped: no figure)")
     else:
         _print(f"wrote {model_path} (no place category yet: the robot never left its first place)")
+    if outputs:
+        from .app import wait_for_interrupt
+
+        wait_for_interrupt(_print)
     return 0
 
 
@@ -348,6 +393,36 @@ def _add_recognizer(p: argparse.ArgumentParser) -> None:
     rate.add_argument("--max-rate", type=_positive_float, metavar="HZ", help="keep at most HZ frames per second")
 
 
+# --------------------------------------------------------------------------- serve
+def cmd_serve(args) -> int:
+    """Serve a saved model's page; the only writer of the file while it runs."""
+    from .app import parse_address, require_app, start_page, wait_for_interrupt
+    from .mapper import SemanticMapper
+    from .persistence import model_lock
+
+    require_app()
+    host, port = parse_address(f"[{args.host}]:{args.port}" if ":" in args.host else f"{args.host}:{args.port}")
+    model_path = Path(args.model)
+    with model_lock(model_path, owner="semmap serve"):
+        mapper = SemanticMapper.load(model_path)
+        server = start_page(mapper, model_path, host, port, args.token, _print)
+        try:
+            _print(f"serving {model_path}: {len(mapper.maps_)} environments, "
+                   f"{mapper.model_.n_clusters_} place categories; every label is saved to it")
+            wait_for_interrupt(_print)
+        finally:
+            server.close()
+    return 0
+
+
+def _add_serve(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--serve", nargs="?", const="127.0.0.1:8765", metavar="[HOST:]PORT",
+                   help="show the map live in a web page (default 127.0.0.1:8765) and keep serving "
+                        "after the mapping until Ctrl-C")
+    p.add_argument("--token", metavar="T", help="token the page needs to change the model (default: none "
+                   "on 127.0.0.1, generated and printed for any other host)")
+
+
 # -------------------------------------------------------------------------- search
 def cmd_search(args) -> int:
     from .search import run_search
@@ -389,6 +464,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
     _add_config(p)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    _add_serve(p)
+    p.add_argument("--rate", type=float, default=None, metavar="SAMPLES/S",
+                   help=f"replay pace (default: full speed, {DEMO_LIVE_RATE:g} with --serve; 0: full speed)")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
@@ -434,6 +512,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="environment (map) name, default: the input's name. A name the model already has "
                         "continues that map (a second tour of the same floor); a new name starts a new map")
     p.add_argument("--out", default="out/map", metavar="DIR", help="output folder (default out/map)")
+    _add_serve(p)
     p.set_defaults(func=cmd_map)
 
     p = sub.add_parser("recognize", help="recognize the objects of a bag or image folder once, into a "
@@ -449,6 +528,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="longest pose gap (s) to interpolate over (default 1)")
     _add_recognizer(p)
     p.set_defaults(func=cmd_recognize)
+
+    p = sub.add_parser("serve", help="the semantic map of a saved model in a web page, where a person names places")
+    p.add_argument("model", metavar="MODEL", help="model file (saved by demo or map); labels are saved into it")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine "
+                   "only; any other needs a token)")
+    p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free port)")
+    p.add_argument("--token", metavar="T", help="token for changes (default: none on 127.0.0.1, generated "
+                   "and printed for any other host)")
+    p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
     p.add_argument("--samples", type=_at_least_one, default=100, metavar="N",
