@@ -4,11 +4,13 @@
     semmap reproduce [EXPERIMENT]    the published evaluation on COLD-semCTG
     semmap search                    Latin Hypercube parameter search
     semmap map                       a semantic map from your robot's recordings
+    semmap export MODEL              a saved map for Foxglove (MCAP) or RViz (ROS 2 bag)
     semmap data download cold        fetch the COLD-semCTG files into the user cache
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -24,6 +26,12 @@ def _add_config(p: argparse.ArgumentParser, default: str | None = "A") -> None:
     p.add_argument("--config", default=default, metavar="A|B|FILE",
                    help="parameter configuration: A or B (the published ones) or a JSON file" +
                         (f" (default: {default})" if default else ""))
+
+
+def _add_foxglove(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--foxglove", action="store_true",
+                   help="stream the map live to Foxglove (WebSocket on 127.0.0.1; Ctrl-C to stop)")
+    p.add_argument("--port", type=int, default=8765, help="port of --foxglove (default 8765)")
 
 
 def _print(text: str = "") -> None:
@@ -128,9 +136,55 @@ def cmd_demo(args) -> int:
         raise InputError("--buildings: must be at least 1")
     if args.runs < 1:
         raise InputError("--runs: must be at least 1")
-    run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
-             figures=not args.no_figures, echo=_print)
+    if args.rate is not None and not args.rate > 0:
+        raise InputError("--rate: must be a positive number of samples per second")
+    outputs = _viewer_outputs(args)
+    rate = args.rate if args.rate is not None else (DEMO_VIEWER_RATE if outputs else None)
+    with _following(outputs):
+        run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
+                 figures=not args.no_figures, echo=_print, outputs=outputs, rate=rate)
+    _finish_outputs(outputs)
     return 0
+
+
+#: Samples per second of ``semmap demo`` when a viewer follows it (a tour of a building in ~15 s).
+DEMO_VIEWER_RATE = 400.0
+
+
+def _viewer_outputs(args, environment=None) -> list:
+    """The live outputs asked for on the command line (MCAP, ROS 2 bag, Foxglove server)."""
+    if not (getattr(args, "mcap", None) or getattr(args, "ros2_bag", None) or getattr(args, "foxglove", False)):
+        return []
+    from .viewers import open_outputs
+
+    outputs = open_outputs(mcap=getattr(args, "mcap", None), mcap_images=getattr(args, "mcap_images", False),
+                           ros2_bag=getattr(args, "ros2_bag", None),
+                           foxglove_port=args.port if getattr(args, "foxglove", False) else None,
+                           environment=environment)
+    for out in outputs:
+        if getattr(out, "url", None):
+            _print(f"Foxglove: open {out.url} (Open connection > Foxglove WebSocket), 3D panel, frame 'map'")
+    return outputs
+
+
+def _finish_outputs(outputs: list, error: BaseException | None = None) -> None:
+    """Complete files after the input's end or Ctrl-C, removed partial files after
+    an error; a live server keeps serving until Ctrl-C after the input's end."""
+    if outputs:
+        from .viewers import finish_outputs
+
+        finish_outputs(outputs, error, echo=_print)
+
+
+@contextlib.contextmanager
+def _following(outputs: list):
+    """Outputs that follow a piece of work: on an error or Ctrl-C they are finished
+    at once (:func:`_finish_outputs`); after success the caller finishes them."""
+    try:
+        yield outputs
+    except BaseException as exc:
+        _finish_outputs(outputs, exc)
+        raise
 
 
 # ----------------------------------------------------------------------------- map
@@ -140,9 +194,12 @@ def cmd_map(args) -> int:
     from tqdm import tqdm
 
     from . import plot
+    from .live import notify
     from .mapper import SemanticMapper
     from .sources import open_source
 
+    if args.mcap_images and not args.mcap:
+        raise InputError("--mcap-images: goes with --mcap FILE")
     extra = {"max_gap": args.max_gap} if args.max_gap is not None else {}
     if args.images is not None:
         extra["pair_by"] = args.pair_by
@@ -150,6 +207,8 @@ def cmd_map(args) -> int:
                          images=args.images, poses=args.poses, vectors=args.vectors, **extra)
     frames = source
     object_names = source.object_names
+    if args.mcap_images and source.kind != "images":
+        raise InputError("--mcap-images: this input has no images (it gives object vectors)")
     if source.kind == "images":
         from .recognition import ImageNetRecognizer, recognize_frames
 
@@ -157,7 +216,7 @@ def cmd_map(args) -> int:
         recognizer = ImageNetRecognizer(model=args.recognizer, objects=objects, weights=args.weights,
                                         device=args.device, batch_size=args.batch_size)
         object_names = recognizer.object_names
-        frames = recognize_frames(source, recognizer, batch_size=args.batch_size)
+        frames = recognize_frames(source, recognizer, batch_size=args.batch_size, keep_images=args.mcap_images)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     model_path = Path(args.model) if args.model else out / "model.semmap"
@@ -184,7 +243,9 @@ def cmd_map(args) -> int:
         mapper.new_environment(env)
     rejected = 0
     trajectory = []
-    with tqdm(total=len(source), desc="frames", unit="frame", disable=None, file=sys.stderr) as bar:
+    outputs = _viewer_outputs(args, env)
+    with tqdm(total=len(source), desc="frames", unit="frame", disable=None, file=sys.stderr) as bar, \
+            _following(outputs):
         for frame in frames:
             bar.update(1)
             try:
@@ -195,7 +256,8 @@ def cmd_map(args) -> int:
                     print(f"semmap: skipped frame {frame.origin}: {exc}", file=sys.stderr)
                 continue
             trajectory.append(frame.position)
-    mapper.save(model_path)
+            notify(outputs, mapper, frame)
+        mapper.save(model_path)
     m = mapper.maps_[env]
     stats = source.stats
     _print(f"{env}: {stats.yielded} frames read, {stats.n_skipped} skipped by the reader"
@@ -212,6 +274,44 @@ def cmd_map(args) -> int:
         _print(f"wrote {model_path} (no frame was mapped: no figure)")
     else:
         _print(f"wrote {model_path} (no place category yet: the robot never left its first place)")
+    _finish_outputs(outputs)
+    return 0
+
+
+# -------------------------------------------------------------------------- export
+def cmd_export(args) -> int:
+    """Write the map of a saved model for Foxglove (MCAP) and/or RViz (ROS 2 bag)."""
+    from .mapper import SemanticMapper
+
+    if not (args.mcap or args.ros2_bag):
+        raise InputError("export: give --mcap FILE and/or --ros2-bag DIR")
+    if not Path(args.model).is_file():
+        raise InputError(f"{args.model}: model file not found")
+    mapper = SemanticMapper.load(args.model)
+    env = args.environment or mapper.environment_
+    if env is None:
+        raise InputError(f"{args.model}: the model has no environment (nothing was mapped)")
+    if env not in mapper.maps_:
+        raise InputError(f"--environment {env!r}: not in {args.model}; environments: {list(mapper.maps_)}")
+    # the map as saved: stamped with the model file's time
+    stamp = args.stamp if args.stamp is not None else Path(args.model).stat().st_mtime
+    written = []
+    if args.mcap:
+        from .viewers.mcap import export_mcap
+
+        written.append(export_mcap(mapper, args.mcap, env, stamp))
+    if args.ros2_bag:
+        from .viewers.ros2 import export_ros2_bag
+
+        try:
+            written.append(export_ros2_bag(mapper, args.ros2_bag, env, stamp))
+        except BaseException:
+            for path in written:  # all or nothing
+                Path(path).unlink()
+            raise
+    m = mapper.maps_[env]
+    _print(f"{env}: {m.n_nodes} nodes, {m.n_edges} edges, {mapper.model_.n_clusters_} place categories; "
+           f"wrote {' and '.join(str(p) for p in written)}")
     return 0
 
 
@@ -246,6 +346,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", metavar="DIR", help="output folder (default out/demo)")
     _add_config(p)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--rate", type=float, default=None, metavar="N",
+                   help="replay at N samples per second (default: as fast as possible; "
+                        f"{DEMO_VIEWER_RATE:g} when a viewer follows the demo)")
+    _add_foxglove(p)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
@@ -281,7 +385,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap)")
     p.add_argument("--environment", metavar="NAME", help="environment name (default: the input's name)")
     p.add_argument("--out", default="out/map", metavar="DIR")
+    p.add_argument("--mcap", metavar="FILE", help="record the growing map for Foxglove (a new MCAP file), "
+                                                   "at the input's time stamps")
+    p.add_argument("--mcap-images", action="store_true", help="also record the images in the MCAP (large)")
+    p.add_argument("--ros2-bag", metavar="DIR", help="record the growing map as RViz markers (a new ROS 2 bag)")
+    _add_foxglove(p)
     p.set_defaults(func=cmd_map)
+
+    p = sub.add_parser("export", help="write a saved map for Foxglove (MCAP) or RViz (ROS 2 bag of markers)")
+    p.add_argument("model", metavar="MODEL", help="model file (saved by semmap map or semmap demo)")
+    p.add_argument("--mcap", metavar="FILE", help="new MCAP file for Foxglove")
+    p.add_argument("--ros2-bag", metavar="DIR", help="new ROS 2 bag folder (MarkerArray on /semmap/markers)")
+    p.add_argument("--environment", metavar="NAME", help="which map (default: the last one observed)")
+    p.add_argument("--stamp", type=float, default=None, metavar="S",
+                   help="time of the messages, s since 1970 (default: the model file's time)")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
     p.add_argument("--samples", type=int, default=100)

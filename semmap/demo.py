@@ -25,6 +25,7 @@ import numpy as np
 
 from . import sim
 from .exceptions import InputError
+from .live import feed
 from .mapper import SemanticMapper
 from .metrics import accuracy, clustering_error, n_clusters
 
@@ -82,7 +83,7 @@ def _score(mapper: SemanticMapper, building, recordings) -> tuple[BuildingResult
 
 
 def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/demo", config="A",
-             figures: bool = True, echo=print, runs: int = 3) -> dict:
+             figures: bool = True, echo=print, runs: int = 3, outputs=(), rate: float | None = None) -> dict:
     """Run the demo.
 
     Parameters
@@ -102,6 +103,11 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
         Receives the printed lines (the results table first).
     runs : int
         Runs per building, all streamed into the one place model.
+    outputs : sequence of live outputs
+        Views that follow the mapper while it learns (:mod:`semmap.live`); the
+        caller closes them. The result is the same with or without them.
+    rate : float, optional
+        Samples per second to replay at (default: as fast as possible).
 
     Returns
     -------
@@ -118,7 +124,10 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
     mapper = SemanticMapper(config, object_names=list(recordings[0].object_names))
     for rec in recordings:
         mapper.new_environment(rec.name)
-        mapper.observe_many(rec.positions, rec.objects)
+        if outputs or rate:
+            feed(mapper, rec.positions, rec.objects, outputs, stamps=rec.times, rate=rate)
+        else:
+            mapper.observe_many(rec.positions, rec.objects)
     by_building: dict[str, list] = {}
     for rec in recordings:
         by_building.setdefault(rec.building.name, []).append(rec)

@@ -6,6 +6,11 @@ An output gets ``update(mapper, stamp)`` after new samples were observed
 end, also after Ctrl-C. Outputs throttle themselves (a page needs a few
 updates a second, not one per sample) and read the mapper only through its
 public, locked queries, so they never see a half-made state.
+
+An output that also shows where the robot is (or what it saw) defines
+``frame(frame)``: it gets each observed :class:`~semmap.sources.Frame`
+(time stamp, position, image or None) before the ``update`` that follows it;
+:func:`notify` calls both.
 """
 from __future__ import annotations
 
@@ -14,7 +19,9 @@ from typing import Iterable, Protocol, Sequence
 
 import numpy as np
 
-__all__ = ["LiveOutput", "feed", "close_all"]
+from .sources import Frame
+
+__all__ = ["LiveOutput", "feed", "notify", "close_all"]
 
 
 class LiveOutput(Protocol):
@@ -23,10 +30,21 @@ class LiveOutput(Protocol):
     def close(self) -> None: ...
 
 
+def notify(outputs: Sequence[LiveOutput], mapper, frame) -> None:
+    """Tell every output that ``frame`` was observed: ``frame(frame)`` where an
+    output has it, then ``update(mapper, frame.timestamp)``."""
+    for out in outputs:
+        see = getattr(out, "frame", None)
+        if see is not None:
+            see(frame)
+        out.update(mapper, frame.timestamp)
+
+
 def feed(mapper, positions, objects, outputs: Sequence[LiveOutput], *, stamps=None,
          rate: float | None = None, chunk: int = 32) -> int:
     """Observe ``positions``/``objects`` in chunks of ``chunk`` samples, updating
-    every output after each chunk; with ``rate`` (samples per second) the
+    every output after each chunk (:func:`notify`, with the chunk's last sample
+    and its stamp, None without ``stamps``); with ``rate`` (samples per second) the
     samples are replayed at that pace, as a robot would stream them. Returns
     the number of transitions (as ``observe_many``)."""
     P = np.asarray(positions)
@@ -37,8 +55,7 @@ def feed(mapper, positions, objects, outputs: Sequence[LiveOutput], *, stamps=No
         stop = min(start + chunk, len(P))
         total += mapper.observe_many(P[start:stop], R[start:stop])
         stamp = None if stamps is None else float(stamps[stop - 1])
-        for out in outputs:
-            out.update(mapper, stamp)
+        notify(outputs, mapper, Frame(stamp, P[stop - 1]))
         if rate:
             ahead = t0 + stop / rate - time.monotonic()
             if ahead > 0:

@@ -1,0 +1,224 @@
+"""ROS 2 bags for RViz: the semantic map as ``visualization_msgs/msg/MarkerArray``.
+
+:class:`Ros2BagRecorder` is a live output (:mod:`semmap.live`) for
+``semmap map ... --ros2-bag DIR``: on ``/semmap/markers`` it writes, at most
+once per ``interval`` seconds of input time and always at the end, the whole
+map as one MarkerArray -- a DELETEALL marker, then a sphere per node
+(namespace ``nodes``, id = node), the edges as one line list (``edges``) and a
+view-facing text per named category (``names``, id = cluster id) -- plus the
+robot pose (``/semmap/pose``, ``geometry_msgs/msg/PoseStamped``) and the
+place (``/semmap/place``, ``std_msgs/msg/String`` holding the JSON of
+:func:`semmap.viewers.scene.place_of`). :func:`export_ros2_bag` writes the
+final map of a saved model. Written with ``rosbags`` (no ROS installation
+needed): a ROS 2 Jazzy bag (metadata version 8, sqlite3 storage), played with
+``ros2 bag play DIR``; in RViz add a MarkerArray display on
+``/semmap/markers`` with the fixed frame ``map``.
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from ..palette import hex_to_rgb
+from . import scene as sc
+from ._extras import require
+from ._partial import PartialOutput
+from ..exceptions import InputError
+
+__all__ = ["Ros2BagRecorder", "export_ros2_bag", "TOPIC_MARKERS", "typestore", "markers"]
+
+TOPIC_MARKERS = "/semmap/markers"
+TOPIC_POSE = "/semmap/pose"
+TOPIC_PLACE = "/semmap/place"
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+STRING = "std_msgs/msg/String"
+
+
+def typestore():
+    """The message types of the bags semmap writes (ROS 2 Jazzy)."""
+    typesys = require("rosbags.typesys")
+    return typesys.get_typestore(typesys.Stores.ROS2_JAZZY)
+
+
+def _check_stamp(stamp) -> float:
+    stamp = float(stamp)
+    if not math.isfinite(stamp) or stamp < 0:
+        raise InputError(f"time stamp {stamp!r}: a ROS 2 bag needs finite times from 0 s (the Unix epoch) on")
+    return stamp
+
+
+class _Messages:
+    def __init__(self, store):
+        self.store = store
+        self.T = store.types
+
+    def header(self, stamp: float):
+        sec, nanosec = divmod(int(round(stamp * 1e9)), 10 ** 9)
+        return self.T["std_msgs/msg/Header"](stamp=self.T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
+                                             frame_id=sc.FRAME)
+
+    def pose(self, x: float, y: float, z: float = 0.0):
+        T = self.T
+        return T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=x, y=y, z=z),
+                                           orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
+
+    def color(self, hex_color: str):
+        r, g, b = hex_to_rgb(hex_color)
+        return self.T["std_msgs/msg/ColorRGBA"](r=r, g=g, b=b, a=1.0)
+
+
+def markers(scene: sc.Scene, stamp: float, store=None):
+    """The scene as one ``visualization_msgs/msg/MarkerArray`` (a rosbags message)."""
+    import numpy as np
+
+    make = _Messages(store or typestore())
+    T = make.T
+    Marker = T["visualization_msgs/msg/Marker"]
+    header = make.header(stamp)
+    vector = T["geometry_msgs/msg/Vector3"]
+    zero = T["builtin_interfaces/msg/Duration"](sec=0, nanosec=0)
+
+    def marker(ns, mid, kind, pose, scale, color, points=(), text=""):
+        return Marker(header=header, ns=ns, id=mid, type=kind, action=Marker.ADD, pose=pose, scale=scale,
+                      color=color, lifetime=zero, frame_locked=False, points=list(points), colors=[],
+                      texture_resource="", texture=T["sensor_msgs/msg/CompressedImage"](
+                          header=header, format="", data=np.zeros(0, dtype=np.uint8)),
+                      uv_coordinates=[], text=text, mesh_resource="",
+                      mesh_file=T["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, dtype=np.uint8)),
+                      mesh_use_embedded_materials=False)
+
+    out = [marker("", 0, Marker.SPHERE, make.pose(0.0, 0.0), vector(x=1.0, y=1.0, z=1.0), make.color("#000000"))]
+    out[0].action = Marker.DELETEALL
+    d = sc.NODE_DIAMETER
+    for n in scene.nodes:
+        out.append(marker("nodes", n.index, Marker.SPHERE, make.pose(n.x, n.y), vector(x=d, y=d, z=d),
+                          make.color(n.color)))
+    if scene.edges:
+        Point = T["geometry_msgs/msg/Point"]
+        points = [Point(x=scene.nodes[j].x, y=scene.nodes[j].y, z=0.0) for edge in scene.edges for j in edge]
+        out.append(marker("edges", 0, Marker.LINE_LIST, make.pose(0.0, 0.0), vector(x=sc.EDGE_WIDTH, y=0.0, z=0.0),
+                          make.color(sc.EDGE_COLOR), points=points))
+    for text in scene.texts:
+        out.append(marker("names", text.category, Marker.TEXT_VIEW_FACING,
+                          make.pose(text.x, text.y, sc.TEXT_HEIGHT), vector(x=0.0, y=0.0, z=sc.TEXT_SIZE),
+                          make.color(text.color), text=text.text))
+    return T[MARKER_ARRAY](markers=out)
+
+
+class Ros2BagRecorder:
+    """Record the map as MarkerArrays into the ROS 2 bag folder ``path`` (a live output).
+
+    Parameters
+    ----------
+    path : path
+        The bag folder to create; it must not exist.
+    environment : str, optional
+        The environment to show (default: the one being observed at each update).
+    interval : float
+        Least input time (s) between two MarkerArrays.
+    """
+
+    def __init__(self, path, *, environment: str | None = None, interval: float = 1.0):
+        rosbag2 = require("rosbags.rosbag2")
+        if not interval >= 0:
+            raise InputError(f"interval: expected a non-negative number of seconds, got {interval!r}")
+        self.environment = environment
+        self.interval = float(interval)
+        self.store = typestore()
+        self._make = _Messages(self.store)
+        self.output = PartialOutput(path, "ROS 2 bag")
+        self.path = self.output.path
+        try:
+            self._writer = rosbag2.Writer(self.output.temporary, version=8,
+                                          storage_plugin=rosbag2.StoragePlugin.SQLITE3)
+            self._writer.open()
+            self._connections = {topic: self._writer.add_connection(topic, msgtype, typestore=self.store)
+                                 for topic, msgtype in ((TOPIC_MARKERS, MARKER_ARRAY), (TOPIC_POSE, POSE_STAMPED),
+                                                        (TOPIC_PLACE, STRING))}
+        except BaseException:
+            self.output.discard()
+            raise
+        self._mapper = None
+        self._stamp = None
+        self._map_stamp = None
+        self._map_key = None
+        self._place = None
+        self.closed = False
+        self.counts = {"markers": 0, "pose": 0, "place": 0}
+
+    def _write(self, topic: str, msgtype: str, message, stamp: float) -> None:
+        self._writer.write(self._connections[topic], int(round(stamp * 1e9)),
+                           self.store.serialize_cdr(message, msgtype))
+
+    def frame(self, frame) -> None:
+        """One observed sample: the robot pose at its time stamp."""
+        stamp = (self._stamp or 0.0) if frame.timestamp is None else _check_stamp(frame.timestamp)
+        self._stamp = stamp
+        T = self._make.T
+        x, y = (float(v) for v in frame.position)
+        self._write(TOPIC_POSE, POSE_STAMPED, T[POSE_STAMPED](header=self._make.header(stamp),
+                                                              pose=self._make.pose(x, y)), stamp)
+        self.counts["pose"] += 1
+
+    def update(self, mapper, stamp: float | None) -> None:
+        from .scene import place_of
+
+        if stamp is not None:
+            self._stamp = _check_stamp(stamp)
+        elif self._stamp is None:
+            self._stamp = 0.0
+        self._mapper = mapper
+        place = place_of(mapper, self.environment)
+        if place != self._place:
+            self._write(TOPIC_PLACE, STRING, self._make.T[STRING](data=json.dumps(place)), self._stamp)
+            self.counts["place"] += 1
+            self._place = place
+        if self._map_stamp is None or self._stamp - self._map_stamp >= self.interval:
+            self._write_map()
+
+    def _write_map(self) -> None:
+        scene = sc.scene_of(self._mapper, self.environment)
+        if scene.key() != self._map_key:
+            self._write(TOPIC_MARKERS, MARKER_ARRAY, markers(scene, self._stamp, self.store), self._stamp)
+            self.counts["markers"] += 1
+            self._map_key = scene.key()
+        self._map_stamp = self._stamp
+
+    def close(self) -> None:
+        """Write the final map, finish the bag and move it into place (if anything
+        fails, the partial bag is removed and the error raised)."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            if self._mapper is not None:
+                self._write_map()
+            self._writer.close()
+            self.output.commit()
+        except BaseException:
+            self.output.discard()
+            raise
+
+    def abort(self) -> None:
+        if not self.closed:
+            self.closed = True
+            try:
+                self._writer.close()
+            finally:
+                self.output.discard()
+
+
+def export_ros2_bag(mapper, path, environment: str | None = None, stamp: float = 0.0) -> Path:
+    """Write the map of ``environment`` (default: the current one) as one MarkerArray
+    (and the robot's place) at time ``stamp`` (s) into the new bag folder ``path``."""
+    sc.scene_of(mapper, environment)  # an unknown environment fails before the bag is made
+    recorder = Ros2BagRecorder(path, environment=environment)
+    try:
+        recorder.update(mapper, stamp)
+    except BaseException:
+        recorder.abort()
+        raise
+    recorder.close()
+    return recorder.path

@@ -1,0 +1,178 @@
+"""The semantic map as a neutral scene: what every viewer draws.
+
+:func:`scene_of` reads a mapper once (under its lock) and returns a
+:class:`Scene` -- nodes with their positions, category, name and colour, the
+edges, one text per named category, and the node the robot is at. The MCAP
+recorder, the live Foxglove server and the ROS 2 bag writer all render this
+one description, so they cannot disagree with each other, and the colours come
+from :mod:`semmap.palette`, as in the figures and the web page.
+
+Frame convention (see docs/viewers.md): everything is in the ``map`` frame, in
+metres, on the plane z = 0 (the x, y of the positions the mapper was given);
+texts float :data:`TEXT_HEIGHT` above the node they name.
+
+>>> from semmap import SemanticMapper
+>>> sm = SemanticMapper("A")
+>>> sm.new_environment("lab")
+'lab'
+>>> for x in range(5):
+...     node = sm.observe([2.0 * x, 0.0], [0.9, 0.0, 0.0] if x < 3 else [0.0, 0.0, 0.8])
+>>> scene = scene_of(sm)
+>>> len(scene.nodes), scene.edges[:2], scene.current
+(5, ((0, 1), (1, 2)), 4)
+>>> [n.category for n in scene.nodes], scene.nodes[0].color
+([0, 0, 0, 1, 1], '#e6194b')
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import InputError
+from ..palette import cluster_colors
+
+__all__ = ["FRAME", "NODE_DIAMETER", "TEXT_HEIGHT", "EDGE_COLOR", "UNCATEGORIZED_COLOR",
+           "SceneNode", "SceneText", "Scene", "scene_of", "place_of", "cluster_names"]
+
+#: The coordinate frame of every message (positions are the mapper's x, y in metres, z = 0).
+FRAME = "map"
+#: Diameter of a node's sphere (m).
+NODE_DIAMETER = 0.3
+#: Height of a category's text above its node (m).
+TEXT_HEIGHT = 0.6
+#: Font size of the texts (m, as Foxglove and RViz take it).
+TEXT_SIZE = 0.4
+#: Width of the edge lines (m).
+EDGE_WIDTH = 0.05
+#: Edges: a light grey, visible on Foxglove's and RViz's dark backgrounds.
+EDGE_COLOR = "#b0b0b0"
+#: Nodes before the place model has any category (the robot has not left its first place).
+UNCATEGORIZED_COLOR = "#ffffff"
+
+
+@dataclass(frozen=True)
+class SceneNode:
+    """One node: its index in the map, center (x, y), cluster id (None before the
+    first category exists), the cluster's name (or None) and colour (``#rrggbb``)."""
+
+    index: int
+    x: float
+    y: float
+    category: int | None
+    name: str | None
+    color: str
+
+
+@dataclass(frozen=True)
+class SceneText:
+    """The name of a category, placed over the node of that category nearest to
+    the mean position of its nodes in this map."""
+
+    text: str
+    category: int
+    node: int
+    x: float
+    y: float
+    color: str
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One environment's semantic map, ready to draw (see :func:`scene_of`)."""
+
+    environment: str
+    nodes: tuple[SceneNode, ...]
+    edges: tuple[tuple[int, int], ...]
+    texts: tuple[SceneText, ...]
+    current: int | None
+
+    def place(self) -> dict:
+        """Where the robot is: the JSON of ``/semmap/place`` (as :func:`place_of`)."""
+        node = self.nodes[self.current] if self.current is not None else None
+        return {"environment": self.environment,
+                "node": None if node is None else node.index,
+                "category": None if node is None else node.category,
+                "name": None if node is None else node.name}
+
+    def key(self) -> tuple:
+        """Equal for scenes that look the same (to skip repeating an unchanged map)."""
+        return (self.environment, self.nodes, self.edges, self.texts)
+
+
+def cluster_names(mapper) -> dict[int, str]:
+    """The current name of every named cluster of ``mapper``."""
+    names = getattr(mapper, "names", None)
+    if callable(names):
+        return {int(k): str(v) for k, v in names().items()}
+    return {int(k): str(v) for k, v in getattr(mapper, "labels_", {}).items()}
+
+
+def _environment(mapper, environment: str | None) -> str:
+    if environment is None:
+        environment = mapper.environment_
+        if environment is None:
+            raise InputError("the model has no environment yet: nothing to show")
+    if environment not in mapper.maps_:
+        raise InputError(f"unknown environment {environment!r}; known: {list(mapper.maps_)}")
+    return environment
+
+
+def place_of(mapper, environment: str | None = None) -> dict:
+    """The place the robot is at in ``environment`` (default: the current one):
+    ``{"environment", "node", "category", "name"}``, equal to ``scene_of(...).place()``
+    but without predicting every node (it is asked after every sample).
+
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> place_of(sm.new_environment("lab") and sm)
+    {'environment': 'lab', 'node': None, 'category': None, 'name': None}
+    """
+    with mapper._lock_obj():
+        environment = _environment(mapper, environment)
+        m = mapper.maps_[environment]
+        node = m.current_node_
+        if not 0 <= node < m.n_nodes:
+            return {"environment": environment, "node": None, "category": None, "name": None}
+        category = int(mapper.category_of(environment, node)) if mapper.model_.n_clusters_ else None
+        name = cluster_names(mapper).get(category) if category is not None else None
+        return {"environment": environment, "node": int(node), "category": category, "name": name}
+
+
+def scene_of(mapper, environment: str | None = None) -> Scene:
+    """The scene of one environment of ``mapper`` (default: the one being observed).
+
+    Raises
+    ------
+    InputError
+        Unknown environment, or a mapper with no environment yet.
+    """
+    with mapper._lock_obj():  # one consistent snapshot while a mapper may be learning
+        environment = _environment(mapper, environment)
+        m = mapper.maps_[environment]
+        centers = m.centers_
+        edges = m.edges_
+        current = m.current_node_
+        model = mapper.model_
+        if model.n_clusters_ and len(centers):
+            categories = [int(c) for c in mapper.categories(environment)]
+            ids = [int(c) for c in model.cluster_ids_]
+        else:
+            categories = [None] * len(centers)
+            ids = []
+        names = cluster_names(mapper)
+    colors = cluster_colors(ids, names)
+    nodes = tuple(
+        SceneNode(j, float(centers[j, 0]), float(centers[j, 1]), c, names.get(c) if c is not None else None,
+                  colors[c] if c is not None else UNCATEGORIZED_COLOR)
+        for j, c in enumerate(categories))
+    texts = []
+    for cid in sorted(set(c for c in categories if c is not None and c in names)):
+        members = np.flatnonzero(np.array([c == cid for c in categories]))
+        pts = centers[members]
+        nearest = int(members[np.argmin(((pts - pts.mean(axis=0)) ** 2).sum(axis=1))])
+        texts.append(SceneText(names[cid], cid, nearest, float(centers[nearest, 0]), float(centers[nearest, 1]),
+                               colors[cid]))
+    return Scene(environment=environment, nodes=nodes,
+                 edges=tuple((int(a), int(b)) for a, b in edges), texts=tuple(texts),
+                 current=current if 0 <= current < len(nodes) else None)
