@@ -41,10 +41,6 @@ PLACE_SCHEMA = {
 }
 
 
-def _ns(seconds: float) -> int:
-    return int(round(seconds * 1e9))
-
-
 class FoxgloveChannels:
     """The semmap topics in a ``foxglove.Context`` (one per output, so that an MCAP
     file and a server never mix their messages)."""
@@ -70,7 +66,7 @@ class FoxgloveChannels:
             Vector3,
         )
 
-        t = Timestamp(*divmod(_ns(stamp), 10 ** 9))
+        t = Timestamp(*divmod(sc.stamp_ns(stamp), 10 ** 9))
 
         def color(hex_color: str) -> Color:
             r, g, b = hex_to_rgb(hex_color)
@@ -102,15 +98,15 @@ class FoxgloveChannels:
 
     # ------------------------------------------------------------------ logging
     def log_scene(self, scene: sc.Scene, stamp: float) -> None:
-        self.map.log(self.scene_update(scene, stamp), log_time=_ns(stamp))
+        self.map.log(self.scene_update(scene, stamp), log_time=sc.stamp_ns(stamp))
 
     def log_place(self, scene: sc.Scene, stamp: float) -> None:
-        self.place.log(scene.place(), log_time=_ns(stamp))
+        self.place.log(scene.place(), log_time=sc.stamp_ns(stamp))
 
     def log_pose(self, position, stamp: float) -> None:
         from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3
 
-        ns = _ns(stamp)
+        ns = sc.stamp_ns(stamp)
         self.pose.log(PoseInFrame(
             timestamp=Timestamp(*divmod(ns, 10 ** 9)), frame_id=sc.FRAME,
             pose=Pose(position=Vector3(x=float(position[0]), y=float(position[1]), z=0.0),
@@ -125,7 +121,7 @@ class FoxgloveChannels:
         Image = require("PIL.Image")
         buffer = io.BytesIO()
         Image.fromarray(rgb).save(buffer, format="JPEG", quality=85)
-        ns = _ns(stamp)
+        ns = sc.stamp_ns(stamp)
         self.image.log(CompressedImage(timestamp=Timestamp(*divmod(ns, 10 ** 9)), frame_id="camera",
                                        data=buffer.getvalue(), format="jpeg"), log_time=ns)
 

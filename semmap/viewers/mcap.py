@@ -28,7 +28,7 @@ from pathlib import Path
 from ._extras import require
 from ._foxglove import FoxgloveChannels
 from ._partial import PartialOutput
-from .scene import place_of, scene_of
+from .scene import place_of, scene_of, stamp_ns
 from ..exceptions import InputError
 
 __all__ = ["McapRecorder", "export_mcap"]
@@ -98,7 +98,7 @@ class McapRecorder:
         self._mapper = mapper
         place = place_of(mapper, self.environment)
         if place != self._place:
-            self.channels.place.log(place, log_time=int(round(self._stamp * 1e9)))
+            self.channels.place.log(place, log_time=stamp_ns(self._stamp))
             self.counts["place"] += 1
             self._place = place
         if self._map_stamp is None or self._stamp - self._map_stamp >= self.interval:

@@ -55,7 +55,7 @@ class _Messages:
         self.T = store.types
 
     def header(self, stamp: float):
-        sec, nanosec = divmod(int(round(stamp * 1e9)), 10 ** 9)
+        sec, nanosec = divmod(sc.stamp_ns(stamp), 10 ** 9)
         return self.T["std_msgs/msg/Header"](stamp=self.T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
                                              frame_id=sc.FRAME)
 
@@ -149,7 +149,7 @@ class Ros2BagRecorder:
         self.counts = {"markers": 0, "pose": 0, "place": 0}
 
     def _write(self, topic: str, msgtype: str, message, stamp: float) -> None:
-        self._writer.write(self._connections[topic], int(round(stamp * 1e9)),
+        self._writer.write(self._connections[topic], sc.stamp_ns(stamp),
                            self.store.serialize_cdr(message, msgtype))
 
     def frame(self, frame) -> None:

@@ -25,6 +25,7 @@ texts float :data:`TEXT_HEIGHT` above the node they name.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,7 +34,7 @@ from ..exceptions import InputError
 from ..palette import cluster_colors
 
 __all__ = ["FRAME", "NODE_DIAMETER", "TEXT_HEIGHT", "EDGE_COLOR", "UNCATEGORIZED_COLOR",
-           "SceneNode", "SceneText", "Scene", "scene_of", "place_of", "cluster_names"]
+           "SceneNode", "SceneText", "Scene", "scene_of", "place_of", "cluster_names", "stamp_ns"]
 
 #: The coordinate frame of every message (positions are the mapper's x, y in metres, z = 0).
 FRAME = "map"
@@ -98,6 +99,17 @@ class Scene:
     def key(self) -> tuple:
         """Equal for scenes that look the same (to skip repeating an unchanged map)."""
         return (self.environment, self.nodes, self.edges, self.texts)
+
+
+def stamp_ns(seconds: float) -> int:
+    """A time in seconds as integer nanoseconds (the nearest; the whole seconds are
+    split off first, so that 1.7e9 s keeps its sub-microsecond digits).
+
+    >>> stamp_ns(1700000000.25), stamp_ns(0.1)
+    (1700000000250000000, 100000000)
+    """
+    whole = math.floor(seconds)
+    return int(whole) * 1_000_000_000 + int(round((seconds - whole) * 1e9))
 
 
 def cluster_names(mapper) -> dict[int, str]:
