@@ -87,15 +87,17 @@ def node_count(update: SceneUpdate) -> int:
     return sum(e.id.startswith("node/") for e in update.entities)
 
 
-def port_is_free(port: int) -> bool:
-    """Nobody listens on 127.0.0.1:port (connections of the past may linger in TIME_WAIT)."""
-    with socket.socket() as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+def port_is_free(port: int, within: float = 5.0) -> bool:
+    """Nobody listens on 127.0.0.1:port any more (connections are refused) within ``within`` s."""
+    deadline = time.monotonic() + within
+    while True:
         try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
+            socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
+        except ConnectionRefusedError:
+            return True
+        if time.monotonic() > deadline:
             return False
-    return True
+        time.sleep(0.1)
 
 
 @pytest.fixture(scope="module")
