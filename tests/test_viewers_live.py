@@ -250,3 +250,27 @@ def test_ctrl_c_while_recording_leaves_complete_files(tmp_path, cold_run):
     last_update = of_topic(messages, "/semmap/map")[-1][1]
     last_array = of_topic(bag, "/semmap/markers")[-1][1]
     assert node_count(last_update) == sum(m.ns == "nodes" for m in last_array.markers) > 0
+
+
+def test_map_with_foxglove_serves_the_final_map_until_ctrl_c(tmp_path, cold_dir):
+    proc = start("map", "--vectors", cold_dir / "paths" / SMALL_COLD, "--out", tmp_path / "out",
+                 "--environment", "run", "--foxglove", "--port", "0", cwd=tmp_path)
+    try:
+        match = re.search(r"ws://127\.0\.0\.1:(\d+)", proc.stdout.readline())
+        assert match
+        lines = []
+        while not any(line.startswith("serving the map on ") for line in lines):  # mapping done
+            lines.append(proc.stdout.readline())
+            assert lines[-1], (lines, proc.poll())
+        [(_, last)] = asyncio.run(follow_map(match.group(0), timeout=60))  # a viewer connecting after the end
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+    check_scene_update(last, expected_map(SemanticMapper.load(tmp_path / "out" / "model.semmap"), "run"))
+    assert port_is_free(int(match.group(1)))
