@@ -128,13 +128,13 @@ def check_marker_array(array, want: dict) -> None:
     Marker = JAZZY.types["visualization_msgs/msg/Marker"]
     first, *markers = array.markers
     assert first.action == Marker.DELETEALL
-    spheres = {m.id: m for m in markers if m.ns == "nodes"}
-    assert sorted(spheres) == list(range(len(want["centers"])))
-    for j, mk in spheres.items():
-        assert mk.type == Marker.SPHERE and mk.action == Marker.ADD and mk.header.frame_id == "map"
-        assert (mk.pose.position.x, mk.pose.position.y, mk.pose.position.z) == (*want["centers"][j], 0.0)
-        assert (mk.color.r, mk.color.g, mk.color.b, mk.color.a) == pytest.approx((*want["rgb"][j], 1.0),
-                                                                                 abs=1e-7)  # float32 in ROS
+    [spheres] = [m for m in markers if m.ns == "nodes"]
+    assert spheres.type == Marker.SPHERE_LIST and spheres.action == Marker.ADD
+    assert {m.header.frame_id for m in array.markers} == {"map"}
+    assert [(p.x, p.y, p.z) for p in spheres.points] == [(x, y, 0.0) for x, y in want["centers"].tolist()]
+    assert len(spheres.colors) == len(want["rgb"])
+    for color, rgb in zip(spheres.colors, want["rgb"]):
+        assert (color.r, color.g, color.b, color.a) == pytest.approx((*rgb, 1.0), abs=1e-7)  # float32 in ROS
     if want["edges"]:
         [lines] = [m for m in markers if m.ns == "edges"]
         assert lines.type == Marker.LINE_LIST

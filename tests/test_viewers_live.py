@@ -249,7 +249,8 @@ def test_ctrl_c_while_recording_leaves_complete_files(tmp_path, cold_run):
     assert longer[:len(shorter)] == shorter and len(longer) - len(shorter) <= 1
     last_update = of_topic(messages, "/semmap/map")[-1][1]
     last_array = of_topic(bag, "/semmap/markers")[-1][1]
-    assert node_count(last_update) == sum(m.ns == "nodes" for m in last_array.markers) > 0
+    [spheres] = [m for m in last_array.markers if m.ns == "nodes"]
+    assert node_count(last_update) == len(spheres.points) > 0
 
 
 def test_map_with_foxglove_serves_the_final_map_until_ctrl_c(tmp_path, cold_dir):

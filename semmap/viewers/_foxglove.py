@@ -100,8 +100,8 @@ class FoxgloveChannels:
     def log_scene(self, scene: sc.Scene, stamp: float) -> None:
         self.map.log(self.scene_update(scene, stamp), log_time=sc.stamp_ns(stamp))
 
-    def log_place(self, scene: sc.Scene, stamp: float) -> None:
-        self.place.log(scene.place(), log_time=sc.stamp_ns(stamp))
+    def log_place(self, place: dict, stamp: float) -> None:
+        self.place.log(place, log_time=sc.stamp_ns(stamp))
 
     def log_pose(self, position, stamp: float) -> None:
         from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3

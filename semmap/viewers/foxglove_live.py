@@ -13,7 +13,7 @@ import time
 
 from ._extras import require
 from ._foxglove import FoxgloveChannels
-from .scene import place_of, scene_of, stamp_ns
+from .scene import place_of, scene_of
 from ..exceptions import InputError
 
 __all__ = ["FoxgloveServer", "DEFAULT_PORT"]
@@ -66,7 +66,7 @@ class FoxgloveServer:
         now = time.time()
         place = place_of(mapper, self.environment)
         if place != self._place:
-            self.channels.place.log(place, log_time=stamp_ns(now))
+            self.channels.log_place(place, now)
             self._place = place
         if self._sent is None or time.monotonic() - self._sent >= self.period:
             self.publish()

@@ -4,7 +4,7 @@
 ``semmap map ... --ros2-bag DIR``: on ``/semmap/markers`` it writes, at most
 once per ``interval`` seconds of input time and always at the end, the whole
 map as one MarkerArray -- a DELETEALL marker, then a sphere per node
-(namespace ``nodes``, id = node), the edges as one line list (``edges``) and a
+(one SPHERE_LIST, namespace ``nodes``, points and colours in node order), the edges as one line list (``edges``) and a
 view-facing text per named category (``names``, id = cluster id) -- plus the
 robot pose (``/semmap/pose``, ``geometry_msgs/msg/PoseStamped``) and the
 place (``/semmap/place``, ``std_msgs/msg/String`` holding the JSON of
@@ -17,14 +17,12 @@ needed): a ROS 2 Jazzy bag (metadata version 8, sqlite3 storage), played with
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 from ..palette import hex_to_rgb
 from . import scene as sc
 from ._extras import require
-from ._partial import PartialOutput
-from ..exceptions import InputError
+from ._recorder import Recorder
 
 __all__ = ["Ros2BagRecorder", "export_ros2_bag", "TOPIC_MARKERS", "typestore", "markers"]
 
@@ -40,13 +38,6 @@ def typestore():
     """The message types of the bags semmap writes (ROS 2 Jazzy)."""
     typesys = require("rosbags.typesys")
     return typesys.get_typestore(typesys.Stores.ROS2_JAZZY)
-
-
-def _check_stamp(stamp) -> float:
-    stamp = float(stamp)
-    if not math.isfinite(stamp) or stamp < 0:
-        raise InputError(f"time stamp {stamp!r}: a ROS 2 bag needs finite times from 0 s (the Unix epoch) on")
-    return stamp
 
 
 class _Messages:
@@ -92,11 +83,13 @@ def markers(scene: sc.Scene, stamp: float, store=None):
     out = [marker("", 0, Marker.SPHERE, make.pose(0.0, 0.0), vector(x=1.0, y=1.0, z=1.0), make.color("#000000"))]
     out[0].action = Marker.DELETEALL
     d = sc.NODE_DIAMETER
-    for n in scene.nodes:
-        out.append(marker("nodes", n.index, Marker.SPHERE, make.pose(n.x, n.y), vector(x=d, y=d, z=d),
-                          make.color(n.color)))
+    Point = T["geometry_msgs/msg/Point"]
+    if scene.nodes:  # one SPHERE_LIST, a colour per node: a marker per node costs RViz and the bag much more
+        spheres = marker("nodes", 0, Marker.SPHERE_LIST, make.pose(0.0, 0.0), vector(x=d, y=d, z=d),
+                         make.color("#ffffff"), points=[Point(x=n.x, y=n.y, z=0.0) for n in scene.nodes])
+        spheres.colors = [make.color(n.color) for n in scene.nodes]
+        out.append(spheres)
     if scene.edges:
-        Point = T["geometry_msgs/msg/Point"]
         points = [Point(x=scene.nodes[j].x, y=scene.nodes[j].y, z=0.0) for edge in scene.edges for j in edge]
         out.append(marker("edges", 0, Marker.LINE_LIST, make.pose(0.0, 0.0), vector(x=sc.EDGE_WIDTH, y=0.0, z=0.0),
                           make.color(sc.EDGE_COLOR), points=points))
@@ -107,7 +100,7 @@ def markers(scene: sc.Scene, stamp: float, store=None):
     return T[MARKER_ARRAY](markers=out)
 
 
-class Ros2BagRecorder:
+class Ros2BagRecorder(Recorder):
     """Record the map as MarkerArrays into the ROS 2 bag folder ``path`` (a live output).
 
     Parameters
@@ -117,97 +110,38 @@ class Ros2BagRecorder:
     environment : str, optional
         The environment to show (default: the one being observed at each update).
     interval : float
-        Least input time (s) between two MarkerArrays.
+        Least input time (s) between two MarkerArrays (see
+        :class:`~semmap.viewers._recorder.Recorder` for when a map is written).
     """
 
-    def __init__(self, path, *, environment: str | None = None, interval: float = 1.0):
+    what = "ROS 2 bag"
+
+    def _open(self, path) -> None:
         rosbag2 = require("rosbags.rosbag2")
-        if not interval >= 0:
-            raise InputError(f"interval: expected a non-negative number of seconds, got {interval!r}")
-        self.environment = environment
-        self.interval = float(interval)
         self.store = typestore()
         self._make = _Messages(self.store)
-        self.output = PartialOutput(path, "ROS 2 bag")
-        self.path = self.output.path
-        try:
-            self._writer = rosbag2.Writer(self.output.temporary, version=8,
-                                          storage_plugin=rosbag2.StoragePlugin.SQLITE3)
-            self._writer.open()
-            self._connections = {topic: self._writer.add_connection(topic, msgtype, typestore=self.store)
-                                 for topic, msgtype in ((TOPIC_MARKERS, MARKER_ARRAY), (TOPIC_POSE, POSE_STAMPED),
-                                                        (TOPIC_PLACE, STRING))}
-        except BaseException:
-            self.output.discard()
-            raise
-        self._mapper = None
-        self._stamp = None
-        self._map_stamp = None
-        self._map_key = None
-        self._place = None
-        self.closed = False
-        self.counts = {"markers": 0, "pose": 0, "place": 0}
+        self._writer = rosbag2.Writer(path, version=8, storage_plugin=rosbag2.StoragePlugin.SQLITE3)
+        self._writer.open()
+        self._connections = {topic: self._writer.add_connection(topic, msgtype, typestore=self.store)
+                             for topic, msgtype in ((TOPIC_MARKERS, MARKER_ARRAY), (TOPIC_POSE, POSE_STAMPED),
+                                                    (TOPIC_PLACE, STRING))}
 
     def _write(self, topic: str, msgtype: str, message, stamp: float) -> None:
-        self._writer.write(self._connections[topic], sc.stamp_ns(stamp),
-                           self.store.serialize_cdr(message, msgtype))
+        self._writer.write(self._connections[topic], sc.stamp_ns(stamp), self.store.serialize_cdr(message, msgtype))
 
-    def frame(self, frame) -> None:
-        """One observed sample: the robot pose at its time stamp."""
-        stamp = (self._stamp or 0.0) if frame.timestamp is None else _check_stamp(frame.timestamp)
-        self._stamp = stamp
-        T = self._make.T
-        x, y = (float(v) for v in frame.position)
-        self._write(TOPIC_POSE, POSE_STAMPED, T[POSE_STAMPED](header=self._make.header(stamp),
-                                                              pose=self._make.pose(x, y)), stamp)
-        self.counts["pose"] += 1
+    def _pose(self, position, stamp: float) -> None:
+        x, y = (float(v) for v in position)
+        self._write(TOPIC_POSE, POSE_STAMPED, self._make.T[POSE_STAMPED](
+            header=self._make.header(stamp), pose=self._make.pose(x, y)), stamp)
 
-    def update(self, mapper, stamp: float | None) -> None:
-        from .scene import place_of
+    def _place(self, place: dict, stamp: float) -> None:
+        self._write(TOPIC_PLACE, STRING, self._make.T[STRING](data=json.dumps(place)), stamp)
 
-        if stamp is not None:
-            self._stamp = _check_stamp(stamp)
-        elif self._stamp is None:
-            self._stamp = 0.0
-        self._mapper = mapper
-        place = place_of(mapper, self.environment)
-        if place != self._place:
-            self._write(TOPIC_PLACE, STRING, self._make.T[STRING](data=json.dumps(place)), self._stamp)
-            self.counts["place"] += 1
-            self._place = place
-        if self._map_stamp is None or self._stamp - self._map_stamp >= self.interval:
-            self._write_map()
+    def _map(self, scene, stamp: float) -> None:
+        self._write(TOPIC_MARKERS, MARKER_ARRAY, markers(scene, stamp, self.store), stamp)
 
-    def _write_map(self) -> None:
-        scene = sc.scene_of(self._mapper, self.environment)
-        if scene.key() != self._map_key:
-            self._write(TOPIC_MARKERS, MARKER_ARRAY, markers(scene, self._stamp, self.store), self._stamp)
-            self.counts["markers"] += 1
-            self._map_key = scene.key()
-        self._map_stamp = self._stamp
-
-    def close(self) -> None:
-        """Write the final map, finish the bag and move it into place (if anything
-        fails, the partial bag is removed and the error raised)."""
-        if self.closed:
-            return
-        self.closed = True
-        try:
-            if self._mapper is not None:
-                self._write_map()
-            self._writer.close()
-            self.output.commit()
-        except BaseException:
-            self.output.discard()
-            raise
-
-    def abort(self) -> None:
-        if not self.closed:
-            self.closed = True
-            try:
-                self._writer.close()
-            finally:
-                self.output.discard()
+    def _finish(self) -> None:
+        self._writer.close()
 
 
 def export_ros2_bag(mapper, path, environment: str | None = None, stamp: float = 0.0) -> Path:

@@ -100,6 +100,12 @@ class Scene:
         """Equal for scenes that look the same (to skip repeating an unchanged map)."""
         return (self.environment, self.nodes, self.edges, self.texts)
 
+    def structure(self) -> tuple:
+        """Equal for scenes that differ at most in where nodes are (which drift a
+        little with every sample): the same nodes, edges, categories and names."""
+        return (self.environment, tuple((n.category, n.name) for n in self.nodes), self.edges,
+                tuple((t.text, t.category, t.node) for t in self.texts))
+
 
 def stamp_ns(seconds: float) -> int:
     """A time in seconds as integer nanoseconds (the nearest; the whole seconds are
