@@ -6,6 +6,7 @@
     semmap map                       a semantic map from your robot's recordings
     semmap recognize INPUT --out F   the recognized objects of a recording, to map many times
     semmap serve MODEL               the semantic map in a web page, where a person names places
+    semmap export MODEL              a saved map for Foxglove (MCAP) or RViz (ROS 2 bag)
     semmap data download cold        fetch the COLD-semCTG files into the user cache
 """
 from __future__ import annotations
@@ -28,6 +29,12 @@ def _add_config(p: argparse.ArgumentParser, default: str | None = "A") -> None:
     p.add_argument("--config", default=default, metavar="A|B|FILE",
                    help="parameter configuration: A or B (the published ones) or a JSON file" +
                         (f" (default: {default})" if default else ""))
+
+
+def _add_foxglove(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--foxglove", action="store_true",
+                   help="stream the map live to Foxglove (WebSocket on 127.0.0.1; Ctrl-C to stop)")
+    p.add_argument("--port", type=int, default=8765, help="port of --foxglove (default 8765)")
 
 
 def _print(text: str = "") -> None:
@@ -170,26 +177,26 @@ def cmd_demo(args) -> int:
         raise InputError(f"--buildings: must be at least 1, got {args.buildings}")
     if args.runs < 1:
         raise InputError(f"--runs: must be at least 1, got {args.runs}")
+    if args.rate is not None and args.rate < 0:
+        raise InputError(f"--rate: must be a number of samples per second, or 0 for full speed; got {args.rate}")
     with contextlib.ExitStack() as stack:
-        outputs = _live_outputs(args, Path(args.out) / "model.semmap", "semmap demo --serve", stack)
+        page = _live_outputs(args, Path(args.out) / "model.semmap", "semmap demo --serve", stack)
+        viewers = _viewer_outputs(args)
+        outputs = page + viewers
         rate = args.rate if args.rate is not None else (DEMO_LIVE_RATE if outputs else None)
-        if rate is not None and rate < 0:
-            raise InputError("--rate: must be positive (samples per second), or 0 for full speed")
-        run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
-                 figures=not args.no_figures, echo=_print, outputs=outputs, rate=rate or None)
-        if args.serve:
-            from .app import wait_for_interrupt
-
-            wait_for_interrupt(_print)
+        with _following(viewers):
+            run_demo(seed=args.seed, buildings=args.buildings, runs=args.runs, out=args.out, config=args.config,
+                     figures=not args.no_figures, echo=_print, outputs=outputs, rate=rate or None)
+        _end_live(page, viewers)
     return 0
 
 
-#: Samples per second of the demo's replay while a page shows it (a run in a few seconds).
+#: Samples per second of the demo's replay while a page or a viewer follows it (a tour in a few seconds).
 DEMO_LIVE_RATE = 1500.0
 
 
 def _live_outputs(args, model_path: Path, owner: str, stack: contextlib.ExitStack) -> list:
-    """The live outputs asked for on the command line (``--serve``), closed by ``stack``.
+    """The web page asked for on the command line (``--serve``), closed by ``stack``.
     The command holds the model file's lock while it serves."""
     from .live import close_all
 
@@ -201,10 +208,61 @@ def _live_outputs(args, model_path: Path, owner: str, stack: contextlib.ExitStac
 
         require_app()
         host, port = parse_address(args.serve)
+        if getattr(args, "foxglove", False) and port == args.port:
+            raise InputError(f"--serve and --foxglove both want port {port}: give one of them another port "
+                             "(--serve [HOST:]PORT, --port PORT)")
         model_path.parent.mkdir(parents=True, exist_ok=True)
         stack.enter_context(model_lock(model_path, owner=owner))
         outputs.append(start_page(None, model_path, host, port, args.token, _print))
     return outputs
+
+
+def _end_live(page: list, viewers: list) -> None:
+    """After the input's end: the page (and a Foxglove server) keep serving until
+    Ctrl-C; then recorders complete their files."""
+    if page:
+        from .app import wait_for_interrupt
+
+        wait_for_interrupt(_print)
+        _finish_outputs(viewers, KeyboardInterrupt())  # files complete, servers closed
+    else:
+        _finish_outputs(viewers)
+
+
+def _viewer_outputs(args, environment=None) -> list:
+    """The live outputs asked for on the command line (MCAP, ROS 2 bag, Foxglove server)."""
+    if not (getattr(args, "mcap", None) or getattr(args, "ros2_bag", None) or getattr(args, "foxglove", False)):
+        return []
+    from .viewers import open_outputs
+
+    outputs = open_outputs(mcap=getattr(args, "mcap", None), mcap_images=getattr(args, "mcap_images", False),
+                           ros2_bag=getattr(args, "ros2_bag", None),
+                           foxglove_port=args.port if getattr(args, "foxglove", False) else None,
+                           environment=environment)
+    for out in outputs:
+        if getattr(out, "url", None):
+            _print(f"Foxglove: open {out.url} (Open connection > Foxglove WebSocket), 3D panel, frame 'map'")
+    return outputs
+
+
+def _finish_outputs(outputs: list, error: BaseException | None = None) -> None:
+    """Complete files after the input's end or Ctrl-C, removed partial files after
+    an error; a live server keeps serving until Ctrl-C after the input's end."""
+    if outputs:
+        from .viewers import finish_outputs
+
+        finish_outputs(outputs, error, echo=_print)
+
+
+@contextlib.contextmanager
+def _following(outputs: list):
+    """Outputs that follow a piece of work: on an error or Ctrl-C they are finished
+    at once (:func:`_finish_outputs`); after success the caller finishes them."""
+    try:
+        yield outputs
+    except BaseException as exc:
+        _finish_outputs(outputs, exc)
+        raise
 
 
 # ----------------------------------------------------------------------------- map
@@ -219,14 +277,19 @@ def _map(args, live: contextlib.ExitStack) -> int:
     from tqdm import tqdm
 
     from . import plot
+    from .live import notify
     from .mapper import SemanticMapper
     from .sources import open_source
 
+    if args.mcap_images and not args.mcap:
+        raise InputError("--mcap-images: goes with --mcap FILE")
     extra = {"max_gap": args.max_gap} if args.max_gap is not None else {}
     if args.images is not None:
         extra["pair_by"] = args.pair_by
     source = open_source(bag=args.bag, image_topic=args.image_topic, pose_topic=args.pose_topic,
                          images=args.images, poses=args.poses, vectors=args.vectors, **extra)
+    if args.mcap_images and source.kind != "images":
+        raise InputError("--mcap-images: this input has no images (it gives object vectors)")
     frames, object_names = _recognized(args, source)
     recorded = None
     out = Path(args.out)
@@ -234,7 +297,7 @@ def _map(args, live: contextlib.ExitStack) -> int:
     model_path = Path(args.model) if args.model else out / "model.semmap"
     if model_path.is_dir():
         raise InputError(f"--model {model_path}: is a folder, expected a model file (created when missing)")
-    outputs = _live_outputs(args, model_path, "semmap map --serve", live)
+    page = _live_outputs(args, model_path, "semmap map --serve", live)
     if model_path.exists():
         mapper = SemanticMapper.load(model_path)
         known = mapper.object_names
@@ -264,8 +327,11 @@ def _map(args, live: contextlib.ExitStack) -> int:
         recorded = VectorWriter(out / "recognized.csv", object_names)
     rejected = 0
     trajectory = []
+    viewers = _viewer_outputs(args, env)
+    outputs = page + viewers
     try:
-        with tqdm(total=len(source), desc="frames", unit="frame", disable=None, file=sys.stderr) as bar:
+        with tqdm(total=len(source), desc="frames", unit="frame", disable=None, file=sys.stderr) as bar, \
+                _following(viewers):
             for frame in frames:
                 bar.update(1)
                 try:
@@ -278,15 +344,15 @@ def _map(args, live: contextlib.ExitStack) -> int:
                 trajectory.append(frame.position)
                 if recorded is not None:
                     recorded.write(frame)
-                for output in outputs:
-                    output.update(mapper, frame.timestamp)
+                notify(outputs, mapper, frame)
     except BaseException:
         if recorded is not None:
             recorded.discard()
         raise
     if recorded is not None:
         recorded.close()
-    mapper.save(model_path)
+    with _following(viewers):
+        mapper.save(model_path)
     m = mapper.maps_[env]
     stats = source.stats
     _print(f"{env}: {stats.yielded} frames read, {stats.n_skipped} skipped by the reader"
@@ -306,10 +372,44 @@ def _map(args, live: contextlib.ExitStack) -> int:
         _print(f"wrote {model_path} (no frame was mapped: no figure)")
     else:
         _print(f"wrote {model_path} (no place category yet: the robot never left its first place)")
-    if outputs:
-        from .app import wait_for_interrupt
+    _end_live(page, viewers)
+    return 0
 
-        wait_for_interrupt(_print)
+
+# -------------------------------------------------------------------------- export
+def cmd_export(args) -> int:
+    """Write the map of a saved model for Foxglove (MCAP) and/or RViz (ROS 2 bag)."""
+    from .mapper import SemanticMapper
+
+    if not (args.mcap or args.ros2_bag):
+        raise InputError("export: give --mcap FILE and/or --ros2-bag DIR")
+    if not Path(args.model).is_file():
+        raise InputError(f"{args.model}: model file not found")
+    mapper = SemanticMapper.load(args.model)
+    env = args.environment or mapper.environment_
+    if env is None:
+        raise InputError(f"{args.model}: the model has no environment (nothing was mapped)")
+    if env not in mapper.maps_:
+        raise InputError(f"--environment {env!r}: not in {args.model}; environments: {list(mapper.maps_)}")
+    # the map as saved: stamped with the model file's time
+    stamp = args.stamp if args.stamp is not None else Path(args.model).stat().st_mtime
+    written = []
+    if args.mcap:
+        from .viewers.mcap import export_mcap
+
+        written.append(export_mcap(mapper, args.mcap, env, stamp))
+    if args.ros2_bag:
+        from .viewers.ros2 import export_ros2_bag
+
+        try:
+            written.append(export_ros2_bag(mapper, args.ros2_bag, env, stamp))
+        except BaseException:
+            for path in written:  # all or nothing
+                Path(path).unlink()
+            raise
+    m = mapper.maps_[env]
+    _print(f"{env}: {m.n_nodes} nodes, {m.n_edges} edges, {mapper.model_.n_clusters_} place categories; "
+           f"wrote {' and '.join(str(p) for p in written)}")
     return 0
 
 
@@ -331,7 +431,9 @@ def _recognized(args, source):
                                         device=args.device, batch_size=args.batch_size, runtime=args.runtime)
     except ImportError as exc:  # torch missing: one line naming the extra
         raise InputError(str(exc)) from None
-    return recognize_frames(frames, recognizer, batch_size=args.batch_size), recognizer.object_names
+    frames = recognize_frames(frames, recognizer, batch_size=args.batch_size,
+                              keep_images=getattr(args, "mcap_images", False))
+    return frames, recognizer.object_names
 
 
 def _every(args) -> float:
@@ -466,7 +568,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     _add_serve(p)
     p.add_argument("--rate", type=float, default=None, metavar="SAMPLES/S",
-                   help=f"replay pace (default: full speed, {DEMO_LIVE_RATE:g} with --serve; 0: full speed)")
+                   help=f"replay pace (default: full speed; {DEMO_LIVE_RATE:g} when a page or a viewer "
+                        "follows the demo; 0: full speed)")
+    _add_foxglove(p)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
@@ -512,6 +616,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="environment (map) name, default: the input's name. A name the model already has "
                         "continues that map (a second tour of the same floor); a new name starts a new map")
     p.add_argument("--out", default="out/map", metavar="DIR", help="output folder (default out/map)")
+    p.add_argument("--mcap", metavar="FILE", help="record the growing map for Foxglove (a new MCAP file), "
+                                                   "at the input's time stamps")
+    p.add_argument("--mcap-images", action="store_true", help="also record the images in the MCAP (large)")
+    p.add_argument("--ros2-bag", metavar="DIR", help="record the growing map as RViz markers (a new ROS 2 bag)")
+    _add_foxglove(p)
     _add_serve(p)
     p.set_defaults(func=cmd_map)
 
@@ -537,6 +646,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--token", metavar="T", help="token for changes (default: none on 127.0.0.1, generated "
                    "and printed for any other host)")
     p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("export", help="write a saved map for Foxglove (MCAP) or RViz (ROS 2 bag of markers)")
+    p.add_argument("model", metavar="MODEL", help="model file (saved by semmap map or semmap demo)")
+    p.add_argument("--mcap", metavar="FILE", help="new MCAP file for Foxglove")
+    p.add_argument("--ros2-bag", metavar="DIR", help="new ROS 2 bag folder (MarkerArray on /semmap/markers)")
+    p.add_argument("--environment", metavar="NAME", help="which map (default: the last one observed)")
+    p.add_argument("--stamp", type=float, default=None, metavar="S",
+                   help="time of the messages, s since 1970 (default: the model file's time)")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
     p.add_argument("--samples", type=_at_least_one, default=100, metavar="N",
