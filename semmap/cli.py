@@ -628,8 +628,8 @@ def build_parser() -> argparse.ArgumentParser:
                                          "vector table that 'semmap map --vectors' reads")
     p.add_argument("input", metavar="INPUT", help="ROS 1 (.bag) or ROS 2 bag, or a folder of images")
     p.add_argument("--out", required=True, metavar="FILE", help="the vector table to write (CSV)")
-    p.add_argument("--image-topic", metavar="T")
-    p.add_argument("--pose-topic", metavar="T")
+    p.add_argument("--image-topic", metavar="T", help="image topic of the bag (default: detected when there is one)")
+    p.add_argument("--pose-topic", metavar="T", help="pose topic of the bag (default: detected when there is one)")
     p.add_argument("--poses", metavar="FILE", help="pose table CSV of an image folder (default: its poses.csv)")
     p.add_argument("--pair-by", default="auto", choices=["auto", "file", "timestamp", "order"],
                    help="how images meet their poses (image folders)")

@@ -2,6 +2,7 @@
 local HTTP server (127.0.0.1 only; no other network address is contacted)."""
 import functools
 import hashlib
+import os
 import shutil
 import socket
 import threading
