@@ -636,7 +636,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-gap", type=_positive_float, default=None, metavar="S",
                    help="longest pose gap (s) to interpolate over (default 1)")
     _add_recognizer(p)
-    p.set_defaults(func=cmd_recognize)
+    p.set_defaults(func=cmd_recognize, out_is_file=True)
 
     p = sub.add_parser("serve", help="the semantic map of a saved model in a web page, where a person names places")
     p.add_argument("model", metavar="MODEL", help="model file (saved by demo or map); labels are saved into it")
@@ -699,6 +699,10 @@ def _check_out(args) -> list[Path]:
     out = getattr(args, "out", None)
     if out is None:
         return []
+    if getattr(args, "out_is_file", False):  # `recognize --out FILE`: a file, in folders made for it
+        if Path(out).is_dir():
+            raise InputError(f"--out {out}: is a folder, expected a file")
+        return _new_folders(Path(out).parent)
     if Path(out).exists() and not Path(out).is_dir():
         raise InputError(f"--out {out}: is a file, expected a folder")
     return _new_folders(out)
