@@ -61,9 +61,12 @@ def baselines_table(res: dict) -> str:
     """Per condition and method: mean (std) of 1 - CE (with relevances where the
     method has them, and over every dimension), accuracy, clusters, learning time
     per sample, and Mann-Whitney p against OLARFDSSOM (A)."""
+    from .baselines import _condition_order
+
     rows = []
-    for cond, c in res["conditions"].items():
-        for label, v in c["methods"].items():
+    for cond in _condition_order(res):
+        for label in res["methods"]:  # in report order (results.json sorts the keys)
+            v = res["conditions"][cond]["methods"][label]
             own = _ms(v["ce_mean"], v["ce_std"]) if label.startswith("OLARFDSSOM") else ""
             rows.append([cond, label, own, _ms(v["ce_all_dims_mean"], v["ce_all_dims_std"]),
                          _ms(v["accuracy_mean"], v["accuracy_std"]), _ms(v["clusters_mean"], v["clusters_std"], 1),
@@ -141,8 +144,8 @@ def markdown(results: dict, figures: dict[str, str]) -> str:
                 baselines_table(b), ""]
         if "baselines" in figures:
             out += [f"![Baselines]({figures['baselines']})", "",
-                    "*Figure 4. Mean and standard deviation per condition and method; the clusters panel is "
-                    "logarithmic, with the number of true categories of the test nodes.*", ""]
+                    "*Figure 4. Mean and standard deviation per condition and method; dotted: the number of "
+                    "true categories of the test nodes.*", ""]
     return "\n".join(out)
 
 

@@ -140,9 +140,10 @@ def test_reproduce_baselines_quick(cold_dir, tmp_path, capsys):
     assert "Birch" in printed and "µs/sample" in printed
     res = json.loads((out / "results.json").read_text())["baselines"]
     assert res["repetitions"] == 3 and res["tuning"]["budget"] == {"samples": 4, "repetitions": 1}
-    assert list(res["conditions"]) == ["/".join(c) for c in ex.ALL_DATA_CONDITIONS]
+    assert res["methods"] == list(LABELS)
+    assert sorted(res["conditions"]) == sorted("/".join(c) for c in ex.ALL_DATA_CONDITIONS)
     for cond in res["conditions"].values():
-        assert list(cond["methods"]) == list(LABELS)
+        assert sorted(cond["methods"]) == sorted(LABELS)
         for label, v in cond["methods"].items():
             assert 0.0 < v["ce_all_dims_mean"] <= 1.0 and v["clusters_mean"] >= 1
             assert ("tests" in v) == (label != "OLARFDSSOM (A)")

@@ -147,6 +147,13 @@ def tune(out, methods=None, samples: int = BUDGET["samples"], repetitions: int =
     return tuned
 
 
+def _condition_order(res: dict) -> list[str]:
+    """The conditions of ``res`` in report order (results.json sorts its keys)."""
+    from ..experiments import ALL_DATA_CONDITIONS
+
+    return [key for key in ("/".join(c) for c in ALL_DATA_CONDITIONS) if key in res["conditions"]]
+
+
 def _condition_name(condition: int) -> tuple[str, str]:
     from ..experiments import ALL_DATA_CONDITIONS
 
@@ -235,11 +242,13 @@ _COLORS = {PUBLISHED: "#1f4e9c", TUNED: "#6fa8ff", "DBSTREAM": "#d62728", "DenSt
 
 
 def plot_baselines(res: dict, path=None):
-    """Mean (std) 1 - CE over every dimension, accuracy and clusters per condition and method."""
+    """Mean (std) 1 - CE over every dimension, accuracy and clusters per condition and method.
+
+    ``res`` is the ``baselines`` part of results.json (:func:`evaluate`)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    conds = list(res["conditions"])
+    conds = _condition_order(res)
     labels = res["methods"]
     fig = Figure(figsize=(11, 9.5))
     FigureCanvasAgg(fig)
@@ -259,10 +268,10 @@ def plot_baselines(res: dict, path=None):
             ax.plot(x - 0.4 + 0.5 * width, m, "x", color=_COLORS[PUBLISHED], ms=8,
                     label="OLARFDSSOM (A), 1 - CE with its relevances")
         if key == "clusters":
-            truth, = ax.plot(x, [res["conditions"][c]["categories"] for c in conds], "_", color="black", ms=40,
-                             mew=2, label="true categories of the test nodes")
-            ax.legend(handles=[truth], fontsize=8, loc="upper right", frameon=False)
-            ax.set_yscale("log")
+            truth = ax.hlines([res["conditions"][c]["categories"] for c in conds], x - 0.45, x + 0.45,
+                              colors="black", linestyles="dotted", lw=1.2, label="true categories of the test nodes")
+            ax.legend(handles=[truth], fontsize=8, loc="upper left", frameon=False)
+            ax.set_ylim(bottom=0)
         ax.set_ylabel(title)
         ax.grid(axis="y", alpha=0.3)
         for b in x[:-1]:
