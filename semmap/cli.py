@@ -23,6 +23,8 @@ from ._version import __version__
 from .exceptions import InputError
 
 EXPERIMENTS = ("topology", "comparison", "all-data", "over-time")
+#: research experiments, run only when named (not part of "all")
+RESEARCH = ("categorizer",)
 
 
 def _add_config(p: argparse.ArgumentParser, default: str | None = "A") -> None:
@@ -126,6 +128,18 @@ def cmd_reproduce(args) -> int:
         from . import baselines
 
         results["baselines"], figures = baselines.reproduce(args, out, echo=_print)
+        _print()
+    if "categorizer" in wanted:
+        from tqdm import tqdm
+
+        from . import research
+
+        steps = len(research.TUNING_CONDITIONS) * len(research._grid()) + len(ex.ALL_DATA_CONDITIONS)
+        with tqdm(total=steps, desc="categorizer", unit="step", disable=None, file=sys.stderr) as bar:
+            results["categorizer"] = research.categorizer_experiment(cache, cfg, repetitions=args.repetitions,
+                                                                     seed=args.seed, progress=bar)
+        _print(f"Categorizer (config {cfg.name}, {args.repetitions} repetitions)")
+        _print(research.categorizer_tables(results["categorizer"]))
         _print()
     if not args.no_figures:
         figures.update(_reproduce_figures(out, results, cache, cfg, args.seed))
@@ -574,9 +588,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
-    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all", "baselines"),
-                   help="an experiment, all of them, or baselines: OLARFDSSOM against stock on-line "
-                        "clusterers (needs the sklearn and river extras; not part of all)")
+    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all", "baselines") + RESEARCH,
+                   help="an experiment, all of them, baselines: OLARFDSSOM against stock on-line "
+                        "clusterers (needs the sklearn and river extras), or categorizer: the map-context "
+                        "categorizer against the paper's method, the baselines and nearest-named naming "
+                        "(docs/categorizer.md); the last two are not part of all")
     p.add_argument("--data", metavar="DIR", help="COLD-semCTG folder (default: $SEMMAP_DATA, then the user cache)")
     p.add_argument("--repetitions", type=_at_least_one, default=30, metavar="R",
                    help="repetitions of the all-data experiment (default 30)")

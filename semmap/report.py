@@ -143,6 +143,10 @@ def markdown(results: dict, figures: dict[str, str]) -> str:
             out += [f"![Baselines]({figures['baselines']})", "",
                     "*Figure 4. Mean and standard deviation per condition and method; the clusters panel is "
                     "logarithmic, with the number of true categories of the test nodes.*", ""]
+    if "categorizer" in results:
+        from .research import report_section
+
+        out += report_section(results["categorizer"])
     return "\n".join(out)
 
 

@@ -1,0 +1,138 @@
+"""Place categorizers: the paper's OLARFDSSOM and OLARFDSSOM with topological-map context.
+
+``SemanticMapper(categorizer=...)`` takes one of :data:`CATEGORIZERS`:
+
+* ``"olarfdssom"`` (the default) -- the paper's method: every emitted object
+  vector trains OLARFDSSOM as it is, and a node's category is the cluster of its
+  own object vector (docs/method.md, section 1);
+* ``"mapcontext"`` -- the same OLARFDSSOM (same parameters, same kernels) with
+  two uses of the topological map, both on-line and with bounded memory:
+
+  1. *path context while learning*: the vector handed to OLARFDSSOM at a
+     transition is the place just left blended with the place left before it
+     on the robot's path, ``x'_t = (x_t + alpha x_{t-1}) / (1 + alpha)``
+     (one stored vector per environment);
+  2. *map vote when categorizing*: a node takes the category with the most
+     weight among its own (weight ``self_weight``) and those of its map
+     neighbours (weight 1 each); ties go to the lowest cluster id. Nodes in a
+     doorway, whose objects were seen from the next room, are outvoted by the
+     room around them.
+
+Both were chosen by the research loop of :mod:`semmap.research` (numbers and
+every idea tried: docs/categorizer.md); ``alpha`` and ``self_weight`` were
+tuned on training conditions only.
+
+>>> neighbour_vote(np.array([3, 3, 7, 3]), np.array([[0, 1], [1, 2], [2, 3]]), 0.5).tolist()
+[3, 3, 3, 3]
+>>> smooth_path(np.array([[1.0, 0.0], [0.0, 1.0]]), 1.0).tolist()
+[[1.0, 0.0], [0.5, 0.5]]
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._jit import njit
+from .exceptions import InputError
+from .place_clustering import I_NODES, Q_NMAX, som_learn_step
+from .topological_map import has_room, semmap_step
+
+__all__ = ["CATEGORIZERS", "DEFAULT_CATEGORIZER", "MapContext", "get_categorizer", "smooth_path",
+           "neighbour_vote", "observe_run_context"]
+
+DEFAULT_CATEGORIZER = "olarfdssom"
+
+
+@dataclass(frozen=True)
+class MapContext:
+    """Parameters of the ``mapcontext`` categorizer (see the module docstring)."""
+
+    alpha: float = 0.5        # weight of the previous place on the path, while learning
+    self_weight: float | None = 0.5  # weight of a node's own category against each neighbour's; None: no vote
+
+    def __post_init__(self):
+        for key in ("alpha", "self_weight"):
+            v = getattr(self, key)
+            if v is None and key == "self_weight":
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+                raise InputError(f"categorizer {key}: expected a finite number >= 0, got {v!r}")
+
+
+#: name -> parameters (None: the paper's OLARFDSSOM, untouched)
+CATEGORIZERS: dict[str, MapContext | None] = {
+    "olarfdssom": None,
+    "mapcontext": MapContext(alpha=0.5, self_weight=0.5),
+}
+
+
+def get_categorizer(name) -> MapContext | None:
+    """The parameters of categorizer ``name`` (None for ``"olarfdssom"``)."""
+    if not isinstance(name, str) or name not in CATEGORIZERS:
+        raise InputError(f"categorizer {name!r}: expected one of {sorted(CATEGORIZERS)}")
+    return CATEGORIZERS[name]
+
+
+def smooth_path(emitted: np.ndarray, alpha: float, previous: np.ndarray | None = None) -> np.ndarray:
+    """The learning stream of one environment with path context: each emitted
+    vector blended with the one before it (``previous``: the last vector emitted
+    earlier in the same environment, if any). Same arithmetic as the mapper's
+    compiled loop (:func:`observe_run_context`)."""
+    emitted = np.asarray(emitted, dtype=np.float64)
+    out = emitted.copy()
+    if alpha == 0 or emitted.shape[0] == 0:
+        return out
+    prev = previous
+    for t in range(emitted.shape[0]):
+        if prev is not None:
+            out[t] = (emitted[t] + alpha * prev) / (1.0 + alpha)
+        prev = emitted[t]
+    return out
+
+
+def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float) -> np.ndarray:
+    """Each node's category by a weighted vote of itself and its map neighbours."""
+    pred = np.asarray(pred)
+    if pred.shape[0] == 0:
+        return pred.copy()
+    ids, own = np.unique(pred, return_inverse=True)
+    votes = np.zeros((pred.shape[0], ids.shape[0]))
+    votes[np.arange(pred.shape[0]), own] = self_weight
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    np.add.at(votes, (edges[:, 0], own[edges[:, 1]]), 1.0)
+    np.add.at(votes, (edges[:, 1], own[edges[:, 0]]), 1.0)
+    return ids[np.argmax(votes, axis=1)]
+
+
+@njit
+def observe_run_context(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit, max_transitions,
+                        alpha, previous, has_previous):
+    """:func:`semmap.mapper.observe_run` with path context: OLARFDSSOM learns
+    ``(o + alpha * previous) / (1 + alpha)`` instead of the emitted ``o``;
+    ``previous`` / ``has_previous[0]`` carry the last emitted vector of the
+    environment from call to call. Returns (next sample, transitions)."""
+    som_capacity = som_arrays[0].shape[0]
+    som_state = som_arrays[6]
+    blended = np.empty(emit.shape[0])
+    transitions = 0
+    for t in range(start, P.shape[0]):
+        if not has_room(sem_arrays, sem_prm) or (
+            som_state[I_NODES] >= som_capacity and som_capacity < som_prm[Q_NMAX]
+        ):
+            return t, transitions
+        if semmap_step(P[t], R[t], sem_arrays, sem_prm, emit) == 1:
+            if has_previous[0] == 1:
+                for i in range(emit.shape[0]):
+                    blended[i] = (emit[i] + alpha * previous[i]) / (1.0 + alpha)
+            else:
+                for i in range(emit.shape[0]):
+                    blended[i] = emit[i]
+            for i in range(emit.shape[0]):
+                previous[i] = emit[i]
+            has_previous[0] = 1
+            som_learn_step(blended, som_arrays, som_prm)
+            transitions += 1
+            if transitions >= max_transitions:
+                return t + 1, transitions
+    return P.shape[0], transitions
