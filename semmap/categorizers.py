@@ -56,8 +56,11 @@ class MapContext:
             v = getattr(self, key)
             if v is None and key == "self_weight":
                 continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise InputError(f"categorizer {key}: expected a finite number >= 0, got {v!r}")
+            positive = key == "self_weight"  # with no weight of its own, a node without neighbours has no vote
+            if (isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0
+                    or (positive and v == 0)):
+                raise InputError(f"categorizer {key}: expected a finite number {'>' if positive else '>='} 0, "
+                                 f"got {v!r}")
 
 
 #: name -> parameters (None: the paper's OLARFDSSOM, untouched)
@@ -92,7 +95,9 @@ def smooth_path(emitted: np.ndarray, alpha: float, previous: np.ndarray | None =
 
 
 def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float) -> np.ndarray:
-    """Each node's category by a weighted vote of itself and its map neighbours."""
+    """Each node's category by a weighted vote of itself (``self_weight`` > 0) and its map neighbours."""
+    if not self_weight > 0:
+        raise InputError(f"self_weight: expected a number > 0, got {self_weight!r}")
     pred = np.asarray(pred)
     if pred.shape[0] == 0:
         return pred.copy()
@@ -107,14 +112,13 @@ def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float) -> n
 
 @njit
 def observe_run_context(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit, max_transitions,
-                        alpha, previous, has_previous):
+                        alpha, previous, has_previous, blended):
     """:func:`semmap.mapper.observe_run` with path context: OLARFDSSOM learns
     ``(o + alpha * previous) / (1 + alpha)`` instead of the emitted ``o``;
     ``previous`` / ``has_previous[0]`` carry the last emitted vector of the
-    environment from call to call. Returns (next sample, transitions)."""
+    environment from call to call; ``blended`` is scratch. Returns (next sample, transitions)."""
     som_capacity = som_arrays[0].shape[0]
     som_state = som_arrays[6]
-    blended = np.empty(emit.shape[0])
     transitions = 0
     for t in range(start, P.shape[0]):
         if not has_room(sem_arrays, sem_prm) or (

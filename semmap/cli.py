@@ -324,10 +324,14 @@ def _map(args, live: contextlib.ExitStack) -> int:
                 + (f" {list(known)}" if known is not None else "")
                 + f"; this input gives {len(object_names)}: {list(object_names)}. "
                   "Use the same objects (--objects) or another --model")
+        if args.categorizer is not None and args.categorizer != mapper.categorizer:
+            raise InputError(f"{model_path} categorizes with {mapper.categorizer!r}, not {args.categorizer!r}; "
+                             "leave out --categorizer or use another --model")
         _print(f"continuing {model_path}: {mapper.model_.n_clusters_} place categories, "
                f"environments {list(mapper.maps_)}")
     else:
-        mapper = SemanticMapper(args.config, object_names=list(object_names) if object_names else None)
+        mapper = SemanticMapper(args.config, object_names=list(object_names) if object_names else None,
+                                categorizer=args.categorizer or "olarfdssom")
     env = args.environment or Path(str(args.bag or args.images or args.vectors)).stem
     if env in getattr(mapper, "maps_", {}):
         # a second tour of the same place: its map grows on (use another --environment for a new map)
@@ -628,6 +632,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_recognizer(p)
     _add_config(p)
     p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap)")
+    p.add_argument("--categorizer", choices=["olarfdssom", "mapcontext"], default=None,
+                   help="place categorizer of a new model: olarfdssom (the paper's, default) or mapcontext "
+                        "(with the map's context, docs/categorizer.md); a saved model keeps its own")
     p.add_argument("--environment", metavar="NAME",
                    help="environment (map) name, default: the input's name. A name the model already has "
                         "continues that map (a second tour of the same floor); a new name starts a new map")

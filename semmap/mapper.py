@@ -18,6 +18,7 @@ import numpy as np
 
 from ._locking import Lockable
 from ._jit import njit
+from .categorizers import get_categorizer, neighbour_vote, observe_run_context
 from .config import Config, get_config
 from .exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
 from .naming import LabelBook, characteristic_objects, shortest_to, weighted_graph
@@ -69,6 +70,10 @@ class SemanticMapper(Lockable):
     autosave : path, optional
         Save the model there every ``autosave_every`` transitions and/or every
         ``autosave_seconds`` seconds (checked when a transition happens).
+    categorizer : str, default "olarfdssom"
+        How places are categorized: ``"olarfdssom"``, the paper's method, or
+        ``"mapcontext"``, OLARFDSSOM with the topological map's context
+        (:mod:`semmap.categorizers`, docs/categorizer.md).
 
     Attributes
     ----------
@@ -100,12 +105,13 @@ class SemanticMapper(Lockable):
     """
 
     def __init__(self, config="A", object_names=None, autosave=None, autosave_every=None,
-                 autosave_seconds=None):
+                 autosave_seconds=None, categorizer="olarfdssom"):
         self.config = config
         self.object_names = object_names
         self.autosave = autosave
         self.autosave_every = autosave_every
         self.autosave_seconds = autosave_seconds
+        self.categorizer = categorizer
 
     # -- state -------------------------------------------------------------------
     def _ensure_state(self) -> None:
@@ -122,6 +128,9 @@ class SemanticMapper(Lockable):
             for key, val in (("autosave_every", self.autosave_every), ("autosave_seconds", self.autosave_seconds)):
                 if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float)) or val <= 0):
                     raise InputError(f"{key}: expected a positive number, got {val!r}")
+            self.context_ = get_categorizer(self.categorizer)
+            # path context (mapcontext): per environment, the last emitted vector and whether there is one
+            self._path_previous: dict[str, tuple[np.ndarray, np.ndarray]] = {}
             self.model_ = OLARFDSSOM.from_config(cfg.olarfdssom)
             self.maps_: dict[str, TopologicalMap] = {}
             self.environment_: str | None = None
@@ -218,7 +227,7 @@ class SemanticMapper(Lockable):
             with som._lock_obj(), m._lock_obj():
                 self._make_room(m, som, r.shape[0])
                 if semmap_step(p, r, m._arrays, m._prm, emit) == 1:
-                    som_learn_step(emit, som._arrays, som._prm)
+                    som_learn_step(self._with_context(emit), som._arrays, som._prm)
                     self.n_transitions_ += 1
                     self._maybe_autosave()
             return m.current_node_
@@ -247,13 +256,37 @@ class SemanticMapper(Lockable):
                             limit = 1
                         if self.autosave_seconds is not None:
                             end = min(end, t + _TIMED_CHUNK)
-                    t, k = observe_run(P[:end], R[:end], t, m._arrays, m._prm, som._arrays, som._prm,
-                                       scratch, limit)
+                    if self.context_ is None:
+                        t, k = observe_run(P[:end], R[:end], t, m._arrays, m._prm, som._arrays, som._prm,
+                                           scratch, limit)
+                    else:
+                        previous, has_previous = self._previous_of(self.environment_, R.shape[1])
+                        t, k = observe_run_context(P[:end], R[:end], t, m._arrays, m._prm, som._arrays,
+                                                   som._prm, scratch, limit, float(self.context_.alpha),
+                                                   previous, has_previous, np.empty(R.shape[1]))
                     total += k
                     self.n_transitions_ += k
                     if k:
                         self._maybe_autosave()
             return total
+
+    def _previous_of(self, env: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The path context of ``env``: its last emitted vector and a has-one flag."""
+        if env not in self._path_previous:
+            self._path_previous[env] = (np.zeros(n), np.zeros(1, dtype=np.int64))
+        return self._path_previous[env]
+
+    def _with_context(self, emit: np.ndarray) -> np.ndarray:
+        """The vector OLARFDSSOM learns for the emitted ``emit`` (mapcontext: blended
+        with the previous one of this environment, as in observe_run_context)."""
+        if self.context_ is None:
+            return emit
+        previous, has_previous = self._previous_of(self.environment_, emit.shape[0])
+        alpha = float(self.context_.alpha)
+        out = (emit + alpha * previous) / (1.0 + alpha) if has_previous[0] == 1 else emit.copy()
+        previous[:] = emit
+        has_previous[0] = 1
+        return out
 
     def _maybe_autosave(self) -> None:
         if self.autosave is None:
@@ -285,7 +318,10 @@ class SemanticMapper(Lockable):
             objects = m.objects_
             if objects.shape[0] == 0:
                 return np.zeros(0, dtype=np.int64)
-            return self.model_.predict(objects)
+            found = self.model_.predict(objects)
+            if self.context_ is not None and self.context_.self_weight is not None:
+                found = neighbour_vote(found, m.edges_, self.context_.self_weight)
+            return found
 
     def category_of(self, env: str | None, node: int) -> int:
         """Cluster id of one node of ``env``."""
@@ -295,6 +331,8 @@ class SemanticMapper(Lockable):
                 raise InputError(f"node {node!r}: environment {env or self.environment_!r} has nodes 0..{m.n_nodes - 1}")
             if self.model_.n_clusters_ == 0:
                 raise NotFittedError("no place categories learned yet (no transition so far)")
+            if self.context_ is not None and self.context_.self_weight is not None:
+                return int(self.categories(env)[int(node)])  # the vote needs the node's neighbours
             return self.model_.predict_one(m._arrays[2][int(node)])
 
     # -- names ------------------------------------------------------------------------
@@ -478,6 +516,8 @@ class SemanticMapper(Lockable):
             envs = list(self.maps_)
             for i, name in enumerate(envs):
                 arrays.update({f"env{i}/{k}": v for k, v in self.maps_[name].get_state().items()})
+                if name in self._path_previous:
+                    arrays[f"context{i}/previous"], arrays[f"context{i}/has_previous"] = self._path_previous[name]
             meta = {
                 "kind": "SemanticMapper",
                 "config": self.config_.to_dict(),
@@ -488,6 +528,7 @@ class SemanticMapper(Lockable):
                 "label_records": records,
                 "next_label_index": self.label_book_.next_index,
                 "n_transitions": self.n_transitions_,
+                "categorizer": self.categorizer,
             }
             if holds_lock(path):
                 out = self._write(path, meta, arrays)
@@ -524,7 +565,8 @@ class SemanticMapper(Lockable):
                    if k not in meta]
         if missing:
             raise ModelFileError(f"model file {path}: inconsistent content (missing {', '.join(missing)})")
-        params = {"config": meta["config"], "object_names": meta.get("object_names")}
+        params = {"config": meta["config"], "object_names": meta.get("object_names"),
+                  "categorizer": meta.get("categorizer", "olarfdssom")}  # files before categorizers: the paper's
         params.update(kwargs)  # keywords override what the file says
         sm = cls(**params)
         try:
@@ -535,6 +577,9 @@ class SemanticMapper(Lockable):
                 m = sm._new_map()
                 m.set_state({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)})
                 sm.maps_[name] = m
+                if f"context{i}/previous" in arrays:
+                    sm._path_previous[name] = (np.array(arrays[f"context{i}/previous"], dtype=np.float64),
+                                               np.array(arrays[f"context{i}/has_previous"], dtype=np.int64))
             current = meta["current_environment"]
             if current is not None and current not in sm.maps_:
                 raise ModelFileError(f"model file {path}: current environment {current!r} is not among "
@@ -566,4 +611,5 @@ class SemanticMapper(Lockable):
         return sm
 
     def __repr__(self) -> str:
-        return f"SemanticMapper(config={self.config!r})"
+        extra = "" if self.categorizer == "olarfdssom" else f", categorizer={self.categorizer!r}"
+        return f"SemanticMapper(config={self.config!r}{extra})"

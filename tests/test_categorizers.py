@@ -1,0 +1,223 @@
+"""Place categorizers (semmap/categorizers.py), the research loop (semmap/research.py) and
+`SemanticMapper(categorizer=...)` on the real COLD data."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+from semmap import InputError, OLARFDSSOM, SemanticMapper, get_config
+from semmap import experiments as ex
+from semmap import research as rs
+from semmap.categorizers import CATEGORIZERS, MapContext, get_categorizer, neighbour_vote, smooth_path
+from semmap.cli import main
+from semmap.persistence import read_archive, write_archive
+
+CFG = get_config("A")
+
+
+@pytest.fixture(scope="module")
+def cache(cold_sequences):
+    return ex.MapCache({s.name: s for s in cold_sequences})
+
+
+# ------------------------------------------------------------------------ the parts
+edge_lists = st.integers(1, 12).flatmap(lambda n: st.tuples(
+    st.lists(st.integers(0, 3), min_size=n, max_size=n),
+    st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)).filter(lambda e: e[0] != e[1]), max_size=20)))
+
+
+@given(edge_lists, st.floats(0.01, 3.0))
+def test_neighbour_vote_keeps_found_ids_and_isolated_nodes(case, self_weight):
+    labels, edges = case
+    pred = np.array(labels) * 7 + 100
+    edges = np.array(edges, dtype=np.int64).reshape(-1, 2)
+    voted = neighbour_vote(pred, edges, self_weight)
+    assert set(voted.tolist()) <= set(pred.tolist())
+    degree = np.bincount(edges.ravel(), minlength=pred.size)
+    assert np.array_equal(voted[degree == 0], pred[degree == 0])
+    # a node whose own weight beats all its neighbours together keeps its category
+    strong = neighbour_vote(pred, edges, float(degree.max(initial=0)) + 1.0)
+    assert np.array_equal(strong, pred)
+
+
+def test_neighbour_vote_takes_the_majority_of_neighbours():
+    # node 1 (a doorway) has neighbours 0, 2 (category 5) and 3 (9): 5 gets 2, its own 9
+    # gets 0.5 + 1; the leaves (own weight 0.5) take their one neighbour's category
+    edges = np.array([[0, 1], [1, 2], [1, 3]])
+    assert neighbour_vote(np.array([5, 9, 5, 9]), edges, 0.5).tolist() == [9, 5, 9, 9]
+    assert neighbour_vote(np.array([5, 9, 5, 7]), edges, 0.5).tolist() == [9, 5, 9, 9]
+    assert neighbour_vote(np.array([5, 9, 5, 7]), edges, 1.5).tolist() == [5, 5, 5, 7]
+    with pytest.raises(InputError, match="self_weight"):
+        neighbour_vote(np.array([5, 9]), edges[:1], 0.0)
+
+
+def test_smooth_path_blends_each_vector_with_the_one_before():
+    E = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
+    assert np.array_equal(smooth_path(E, 0.0), E)
+    assert smooth_path(E, 1.0).tolist() == [[1.0, 0.0], [0.5, 0.5], [0.0, 0.5]]
+    assert smooth_path(E, 1.0, previous=np.array([1.0, 1.0]))[0].tolist() == [1.0, 0.5]
+
+
+def test_categorizer_names_and_parameters_are_checked():
+    assert get_categorizer("olarfdssom") is None
+    assert isinstance(get_categorizer("mapcontext"), MapContext)
+    for bad in ("OLARFDSSOM", "", None, 3):
+        with pytest.raises(InputError, match="categorizer .*expected one of"):
+            get_categorizer(bad)
+    with pytest.raises(InputError, match="alpha"):
+        MapContext(alpha=-1.0)
+    for bad in (float("nan"), 0.0, -1.0):
+        with pytest.raises(InputError, match="self_weight"):
+            MapContext(self_weight=bad)
+    with pytest.raises(InputError, match="categorizer 'nope'"):
+        SemanticMapper(categorizer="nope").new_environment("lab")
+
+
+# ------------------------------------------------------------------ the mapper option
+def _stream(sm: SemanticMapper, cold, names, split=300):
+    """Every sequence a new environment; the first samples one by one, the rest at once."""
+    by_name = {s.name: s for s in cold}
+    for n in names:
+        s = by_name[n]
+        sm.new_environment(n)
+        for p, o in zip(s.positions[:split], s.objects[:split]):
+            sm.observe(p, o)
+        sm.observe_many(s.positions[split:], s.objects[split:])
+    return sm
+
+
+def test_default_categorizer_is_the_papers_olarfdssom_bit_for_bit(cache, cold_sequences):
+    names = rs.training_order(0, 3, 0)[:5]
+    default = _stream(SemanticMapper("A"), cold_sequences, names)
+    named = _stream(SemanticMapper("A", categorizer="olarfdssom"), cold_sequences, names)
+    som = OLARFDSSOM.from_config(CFG.olarfdssom)
+    for n in names:
+        som.partial_fit(cache.get(n, CFG.semmap).emitted)
+    for sm in (default, named):
+        for key, value in som.get_state().items():
+            assert np.array_equal(sm.model_.get_state()[key], value), key
+        for n in names:
+            assert np.array_equal(sm.categories(n), som.predict(cache.get(n, CFG.semmap).node_objects))
+
+
+def test_mapcontext_in_the_mapper_equals_the_research_loop(cache, cold_sequences, tmp_path):
+    names = rs.training_order(3, 1, 0)[:6]
+    ctx = CATEGORIZERS["mapcontext"]
+    sm = _stream(SemanticMapper("A", categorizer="mapcontext"), cold_sequences, names)
+    som = rs._train(cache, CFG, names, ctx)
+    assert np.array_equal(sm.model_.centers_, som.centers_)
+    assert np.array_equal(sm.model_.cluster_ids_, som.cluster_ids_)
+    for n in names:
+        built = cache.get(n, CFG.semmap)
+        found = sm.categories(n)
+        assert np.array_equal(found, rs._categorize(som, built, ctx))
+        assert [sm.category_of(n, j) for j in range(found.size)] == found.tolist()
+    # the map vote changes some nodes; the path context changes the model
+    plain = _stream(SemanticMapper("A"), cold_sequences, names)
+    assert not np.array_equal(plain.model_.centers_, sm.model_.centers_)
+
+    # saved and loaded, it goes on exactly as the original (the path context included)
+    path = sm.save(tmp_path / "m.semmap")
+    back = SemanticMapper.load(path)
+    assert back.categorizer == "mapcontext" and "mapcontext" in repr(back)
+    s = next(x for x in cold_sequences if x.name == names[0])
+    for model in (sm, back):
+        model.switch_environment(names[-1])
+        model.observe_many(s.positions[:400], s.objects[:400])
+    for key, value in sm.model_.get_state().items():
+        assert np.array_equal(back.model_.get_state()[key], value), key
+    assert np.array_equal(sm.categories(names[-1]), back.categories(names[-1]))
+
+
+def test_model_files_without_a_categorizer_load_as_the_papers(tmp_path, cold_sequences):
+    sm = _stream(SemanticMapper("A"), cold_sequences, ["saarbrucken_3_cloudy_1"])
+    path = sm.save(tmp_path / "old.semmap")
+    meta, arrays = read_archive(path)
+    del meta["categorizer"]
+    write_archive(path, meta, arrays)
+    back = SemanticMapper.load(path)
+    assert back.categorizer == "olarfdssom" and back.context_ is None
+    assert np.array_equal(back.categories(), sm.categories())
+
+
+def _vectors_csv(path, seq):
+    lines = ["x,y," + ",".join(seq.object_names)]
+    lines += [f"{float(x)!r},{float(y)!r}," + ",".join(repr(float(v)) for v in row)
+              for (x, y), row in zip(seq.positions, seq.objects)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_map_command_takes_a_categorizer_and_keeps_the_saved_one(cold_sequences, tmp_path, capsys):
+    seq = next(s for s in cold_sequences if s.name == "saarbrucken_3_cloudy_1")
+    csv = _vectors_csv(tmp_path / "walk.csv", seq)
+    out = tmp_path / "out"
+    assert main(["map", "--vectors", str(csv), "--categorizer", "mapcontext", "--out", str(out)]) == 0
+    sm = SemanticMapper.load(out / "model.semmap")
+    assert sm.categorizer == "mapcontext"
+    direct = SemanticMapper("A", object_names=list(seq.object_names), categorizer="mapcontext")
+    direct.new_environment("walk")
+    direct.observe_many(seq.positions, seq.objects)
+    assert np.array_equal(sm.categories("walk"), direct.categories("walk"))
+    capsys.readouterr()
+    before = (out / "model.semmap").read_bytes()
+    code = main(["map", "--vectors", str(csv), "--categorizer", "olarfdssom", "--out", str(out),
+                 "--environment", "again"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("semmap: error: ") and err.count("\n") == 1
+    assert "categorizes with 'mapcontext'" in err
+    assert (out / "model.semmap").read_bytes() == before
+    try:  # argparse's usage error (exits, or returns 2 where cli.main catches it)
+        code = main(["map", "--vectors", str(csv), "--categorizer", "kmeans", "--out", str(out)])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2 and "invalid choice: 'kmeans'" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------- the research loop
+def test_research_run_of_the_paper_equals_the_all_data_protocol(cache):
+    for condition, repetition in ((0, 0), (4, 2)):
+        ours = rs.run_condition(cache, CFG, condition, repetition, 0, None, ks=(1,))
+        theirs = ex.all_data_run(cache, CFG, condition, repetition, 0)
+        assert {k: ours[k] for k in ("accuracy", "ce", "clusters")} == theirs
+
+
+def test_label_draws_are_per_category_of_the_training_environments(cache):
+    places, cats = rs.draw_labels(cache, CFG, 5, 3, 0, 2)  # Freiburg/Saarbrucken: trained on Freiburg
+    assert all(n.startswith("freiburg") for n, _ in places)
+    assert [cache.sequences[n].node_categories[j] for n, j in places] == cats.tolist()
+    values, counts = np.unique(cats, return_counts=True)
+    assert counts.max() == 2 and values.size == rs._categories(cache, 5)
+    again = rs.draw_labels(cache, CFG, 5, 3, 0, 2)
+    assert again[0] == places and np.array_equal(again[1], cats)
+
+
+def test_nearest_label_ties_go_to_the_latest_label():
+    anchors = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]])
+    assert rs.nearest_label(np.array([[0.0, 0.0], [0.9, 0.0]]), anchors).tolist() == [2, 1]
+
+
+def test_categorizer_experiment_writes_the_results_form(cache, tmp_path, monkeypatch):
+    monkeypatch.setattr(rs, "GRID", {"alpha": (0.0, 0.5), "self_weight": (None, 0.5)})
+    res = rs.categorizer_experiment(cache, CFG, repetitions=3, tune_repetitions=1)
+    assert res["name"] == "mapcontext"
+    assert list(res["conditions"]) == [f"{a}/{b}" for a, b in ex.ALL_DATA_CONDITIONS]
+    for key, v in res["conditions"].items():
+        for entry in ("paper", "semmap"):
+            assert 0 < v[entry]["accuracy_mean"] <= 1 and 0 <= v[entry]["naming_k1_mean"] <= 1
+            assert v[entry]["clusters_mean"] >= 1
+        assert set(v) >= {"paper", "best_baseline", "nearest_named", "semmap"}
+        assert 0 <= v["nearest_named"]["naming_k1_mean"] <= 1
+        assert 0 <= res["tests"][key]["accuracy vs paper"]["mannwhitney_p"] <= 1
+    paper = ex.all_data(cache, CFG, repetitions=3)
+    for key, v in res["conditions"].items():
+        assert v["paper"]["accuracy_mean"] == pytest.approx(paper[key]["accuracy_mean"], abs=1e-12)
+    for site, chosen in res["tuning"]["chosen"].items():
+        assert chosen["tuned_on"] == "/".join(ex.ALL_DATA_CONDITIONS[rs.TUNING_CONDITIONS[site]])
+        assert not chosen["tuned_on"].endswith(site)  # never tuned on the sequences it is tested on
+    json.dumps(res)  # fits results.json
+    text = "\n".join(rs.report_section(res))
+    assert "## Categorizer" in text and "Both/Freiburg" in text and "nearest-named" in text
