@@ -205,20 +205,81 @@ def _categories(cache: MapCache, condition: int) -> int:
 
 
 # -------------------------------------------------------------------- experiment
-def _best_baseline(condition: int, repetitions: int, seed: int):
-    """The best tuned on-line baseline of :mod:`semmap.baselines`, when that module exists."""
+def _load_tuned():
+    """The shipped tuned parameters of the baselines, or None (module or file missing)."""
     try:
-        from . import baselines  # noqa: F401
+        from .baselines import load_tuned
+        from .exceptions import InputError
+
+        try:
+            return load_tuned()
+        except InputError:
+            return None
     except ImportError:
         return None
-    return None
+
+
+def _baseline_runs(cache: MapCache, cfg: Config, method: str, params: dict, condition: int, repetitions: int,
+                   seed: int, ks=(1,)) -> list[dict]:
+    """Accuracy, clusters and cluster-rule naming of one tuned baseline, on the same
+    orders, test nodes and label draws as :func:`run_condition`."""
+    import warnings
+
+    from threadpoolctl import threadpool_limits
+
+    from .baselines import _run_seed
+    from .baselines.methods import build
+
+    train, test = ALL_DATA_CONDITIONS[condition]
+    out = []
+    with threadpool_limits(1), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # e.g. Birch finding fewer subclusters than n_clusters
+        for r in range(repetitions):
+            model = build(method, params, _run_seed(seed, condition, r))
+            for name in training_order(condition, r, seed):
+                emitted = cache.get(name, cfg.semmap).emitted
+                if emitted.shape[0]:
+                    model.partial_fit(emitted)
+            found = {n: np.asarray(model.predict(cache.get(n, cfg.semmap).node_objects))
+                     for n in set(sequence_names(train)) | set(sequence_names(test))}
+            true = np.concatenate([cache.sequences[n].node_categories for n in sequence_names(test)])
+            pred = np.concatenate([found[n] for n in sequence_names(test)])
+            run = {"accuracy": float(accuracy(true, pred)), "clusters": int(n_clusters(pred))}
+            for k in ks:
+                places, cats = draw_labels(cache, cfg, condition, r, seed, k)
+                names = _cluster_names(np.array([found[n][j] for n, j in places]), cats)
+                run[f"naming_k{k}"] = float(np.mean(np.array([names.get(int(c), -1) for c in pred]) == true))
+            out.append(run)
+    return out
+
+
+def best_baseline(cache: MapCache, cfg: Config, condition: int, repetitions: int, seed: int, tuned: dict | None):
+    """The tuned on-line baseline of :mod:`semmap.baselines` with the best mean
+    accuracy on ``condition`` (each with the parameters tuned for its test site),
+    or None without tuned parameters. Returns (summary, runs)."""
+    if tuned is None:
+        return None, None
+    from .baselines.methods import BASELINES
+
+    test = ALL_DATA_CONDITIONS[condition][1]
+    best = None
+    for method in BASELINES:
+        runs = _baseline_runs(cache, cfg, method, tuned["methods"][method][test]["params"], condition,
+                              repetitions, seed)
+        summary = {"method": method, **_summary(runs, ("accuracy", "clusters", "naming_k1"))}
+        if best is None or summary["accuracy_mean"] > best[0]["accuracy_mean"]:
+            best = (summary, runs)
+    return best
 
 
 def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext", repetitions: int = 30,
-                           seed: int = 0, tune_repetitions: int = 5, progress=None) -> dict:
+                           seed: int = 0, tune_repetitions: int = 5, progress=None, tuned="shipped") -> dict:
     """``results.json["categorizer"]``: per condition the paper's method, the best
     tuned baseline, the nearest-named rule and the candidate (tuned on the other
-    site's training sequences), with Mann-Whitney tests of the candidate against each."""
+    site's training sequences), with Mann-Whitney tests of the candidate against each.
+    ``tuned``: the baselines' tuned parameters (default: those shipped with
+    :mod:`semmap.baselines`; None: no baseline)."""
+    tuned = _load_tuned() if tuned == "shipped" else tuned
     tuning = tune(cache, cfg, tune_repetitions, seed, progress)
     conditions, tests = {}, {}
     keys = ["accuracy", "ce", "clusters", *[f"{rule}_k{k}" for k in NAMING_K for rule in
@@ -231,9 +292,10 @@ def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext
         if progress is not None:
             progress.update(1)
         nearest = [{f"naming_k{k}": r[f"nearest_k{k}"] for k in NAMING_K} for r in paper]
+        baseline, baseline_runs = best_baseline(cache, cfg, ci, repetitions, seed, tuned)
         entry = {
             "paper": _summary(paper, keys),
-            "best_baseline": _best_baseline(ci, repetitions, seed),
+            "best_baseline": baseline,
             "nearest_named": {"accuracy_mean": None, "clusters_mean": None,
                               **_summary(nearest, [f"naming_k{k}" for k in NAMING_K])},
             "semmap": {**_summary(ours, keys), "params": asdict(ctx)},
@@ -247,8 +309,8 @@ def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext
             "naming_k1 vs paper": _stat_tests(arr(ours, "naming_k1"), arr(paper, "naming_k1")),
             "naming_k1 vs nearest_named": _stat_tests(arr(ours, "naming_k1"), arr(nearest, "naming_k1")),
         }
-        if entry["best_baseline"] is not None:
-            tests[key]["accuracy vs best_baseline"] = entry["best_baseline"].pop("tests")
+        if baseline is not None:
+            tests[key]["accuracy vs best_baseline"] = _stat_tests(arr(ours, "accuracy"), arr(baseline_runs, "accuracy"))
     return {"name": name, "repetitions": repetitions, "seed": seed, "conditions": conditions, "tests": tests,
             "tuning": tuning, "targets": targets({"conditions": conditions})}
 
@@ -291,14 +353,18 @@ def categorizer_tables(res: dict) -> str:
     rows, names = [], []
     for key, v in res["conditions"].items():
         t = res["tests"][key]
-        rows.append([key, _cell(v["paper"], "accuracy"), _cell(v["best_baseline"], "accuracy"),
+        base = v["best_baseline"]
+        rows.append([key, _cell(v["paper"], "accuracy"),
+                     "n/a" if base is None else f"{_cell(base, 'accuracy')} {base['method']}",
                      _cell(v["semmap"], "accuracy"), _p(t["accuracy vs paper"]),
+                     _p(t["accuracy vs best_baseline"]) if "accuracy vs best_baseline" in t else "n/a",
                      _cell(v["paper"], "clusters", 1), _cell(v["semmap"], "clusters", 1), v["categories"]])
         names.append([key, _cell(v["paper"], "naming_k1"), _cell(v["nearest_named"], "naming_k1"),
                       _cell(v["semmap"], "naming_k1"), _p(t["naming_k1 vs paper"]),
                       _p(t["naming_k1 vs nearest_named"]), _cell(v["semmap"], "naming_k2"),
                       _cell(v["semmap"], "naming_k5")])
     acc = table(["train/test", "paper accuracy", "best baseline", f"{res['name']} accuracy", "p vs paper",
+                 "p vs baseline",
                  "paper clusters", f"{res['name']} clusters", "categories (train)"], rows)
     nam = table(["train/test", "paper k=1", "nearest-named k=1", f"{res['name']} k=1", "p vs paper",
                  "p vs nearest", f"{res['name']} k=2", f"{res['name']} k=5"], names)
@@ -320,7 +386,7 @@ def report_section(res: dict) -> list[str]:
                       f"(tuned on {c['tuned_on']})" for site, c in chosen.items())
     baseline = ("the best tuned on-line baseline of `semmap reproduce baselines` per condition"
                 if any(v["best_baseline"] for v in res["conditions"].values())
-                else "no tuned baselines in this version (n/a)")
+                else "no tuned baseline parameters shipped with this version (semmap/baselines/tuned.json; n/a)")
     return ["## Categorizer", "",
             f"`{res['name']}` against the paper's OLARFDSSOM on the all-data protocol ({res['repetitions']} "
             f"repetitions, the same training orders), {baseline}, and the nearest-named-place rule. "

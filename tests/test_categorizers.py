@@ -221,3 +221,19 @@ def test_categorizer_experiment_writes_the_results_form(cache, tmp_path, monkeyp
     json.dumps(res)  # fits results.json
     text = "\n".join(rs.report_section(res))
     assert "## Categorizer" in text and "Both/Freiburg" in text and "nearest-named" in text
+
+
+def test_best_baseline_uses_the_same_orders_and_labels(cache):
+    pytest.importorskip("river")
+    pytest.importorskip("sklearn")
+    from semmap.baselines.methods import BASELINES, sample_params
+
+    tuned = {"methods": {m: {site: {"params": sample_params(m, 1, seed=0)[0]} for site in ("Freiburg", "Saarbrucken")}
+                         for m in BASELINES}}
+    summary, runs = rs.best_baseline(cache, CFG, 1, 1, 0, tuned)  # Freiburg/Freiburg, one repetition
+    assert summary["method"] in BASELINES and len(runs) == 1
+    assert 0 < summary["accuracy_mean"] <= 1 and 0 <= summary["naming_k1_mean"] <= 1
+    again = rs._baseline_runs(cache, CFG, summary["method"], tuned["methods"][summary["method"]]["Freiburg"]["params"],
+                              1, 1, 0)
+    assert again == runs  # seeded: same result
+    assert rs.best_baseline(cache, CFG, 1, 1, 0, None) == (None, None)
