@@ -13,14 +13,17 @@
      on the robot's path, ``x'_t = (x_t + alpha x_{t-1}) / (1 + alpha)``
      (one stored vector per environment);
   2. *map vote when categorizing*: a node takes the category with the most
-     weight among its own (weight ``self_weight``) and those of its map
-     neighbours (weight 1 each); ties go to the lowest cluster id. Nodes in a
-     doorway, whose objects were seen from the next room, are outvoted by the
-     room around them.
+     weight among its own (weight ``self_weight``) and those of the nodes
+     within ``hops`` edges of it on the map (weight ``decay ** (h - 1)`` at
+     ``h`` edges); ties go to the lowest cluster id. Nodes in a doorway, whose
+     objects were seen from the next room, are outvoted by the room around them.
 
 Both were chosen by the research loop of :mod:`semmap.research` (numbers and
-every idea tried: docs/categorizer.md); ``alpha`` and ``self_weight`` were
-tuned on training conditions only.
+every idea tried: docs/categorizer.md), their parameters tuned on training
+conditions only. The shipped ``"mapcontext"`` (the best mean accuracy over both
+tuning conditions) votes over 3 hops with decay 0.75 and leaves the path
+context off (``alpha=0``): it learns exactly what the paper's OLARFDSSOM
+learns. Other parameters: ``SemanticMapper(categorizer=MapContext(...))``.
 
 >>> neighbour_vote(np.array([3, 3, 7, 3]), np.array([[0, 1], [1, 2], [2, 3]]), 0.5).tolist()
 [3, 3, 3, 3]
@@ -39,7 +42,7 @@ from .place_clustering import I_NODES, Q_NMAX, som_learn_step
 from .topological_map import has_room, semmap_step
 
 __all__ = ["CATEGORIZERS", "DEFAULT_CATEGORIZER", "MapContext", "get_categorizer", "smooth_path",
-           "neighbour_vote", "observe_run_context"]
+           "neighbour_vote", "observe_run_context", "categorizer_to_json", "categorizer_from_json"]
 
 DEFAULT_CATEGORIZER = "olarfdssom"
 
@@ -48,10 +51,16 @@ DEFAULT_CATEGORIZER = "olarfdssom"
 class MapContext:
     """Parameters of the ``mapcontext`` categorizer (see the module docstring)."""
 
-    alpha: float = 0.5        # weight of the previous place on the path, while learning
+    alpha: float = 0.0        # weight of the previous place on the path, while learning
     self_weight: float | None = 0.5  # weight of a node's own category against each neighbour's; None: no vote
+    hops: int = 1             # the vote reaches the nodes this many edges away
+    decay: float = 1.0        # a vote's weight at h edges: decay ** (h - 1)
 
     def __post_init__(self):
+        if isinstance(self.hops, bool) or not isinstance(self.hops, (int, np.integer)) or self.hops < 1:
+            raise InputError(f"categorizer hops: expected an integer >= 1, got {self.hops!r}")
+        if isinstance(self.decay, bool) or not isinstance(self.decay, (int, float)) or not 0 < self.decay <= 1:
+            raise InputError(f"categorizer decay: expected a number in (0, 1], got {self.decay!r}")
         for key in ("alpha", "self_weight"):
             v = getattr(self, key)
             if v is None and key == "self_weight":
@@ -66,15 +75,36 @@ class MapContext:
 #: name -> parameters (None: the paper's OLARFDSSOM, untouched)
 CATEGORIZERS: dict[str, MapContext | None] = {
     "olarfdssom": None,
-    "mapcontext": MapContext(alpha=0.5, self_weight=0.5),
+    "mapcontext": MapContext(alpha=0.0, self_weight=0.5, hops=3, decay=0.75),
 }
 
 
 def get_categorizer(name) -> MapContext | None:
-    """The parameters of categorizer ``name`` (None for ``"olarfdssom"``)."""
+    """The parameters of categorizer ``name`` (None for ``"olarfdssom"``); a
+    :class:`MapContext` stands for itself (e.g. the parameters tuned for a site)."""
+    if isinstance(name, MapContext):
+        return name
     if not isinstance(name, str) or name not in CATEGORIZERS:
-        raise InputError(f"categorizer {name!r}: expected one of {sorted(CATEGORIZERS)}")
+        raise InputError(f"categorizer {name!r}: expected one of {sorted(CATEGORIZERS)} or a MapContext")
     return CATEGORIZERS[name]
+
+
+def categorizer_to_json(categorizer):
+    """How a model file records a categorizer: its name, or a MapContext's parameters."""
+    if isinstance(categorizer, MapContext):
+        return {"mapcontext": {k: getattr(categorizer, k) for k in ("alpha", "self_weight", "hops", "decay")}}
+    return categorizer
+
+
+def categorizer_from_json(value):
+    """The inverse of :func:`categorizer_to_json` (files without one: the paper's)."""
+    if value is None:
+        return DEFAULT_CATEGORIZER
+    if isinstance(value, dict) and set(value) == {"mapcontext"} and isinstance(value["mapcontext"], dict):
+        return MapContext(**value["mapcontext"])
+    if isinstance(value, str):
+        return value
+    raise InputError(f"categorizer {value!r}: not a categorizer of this version")
 
 
 def smooth_path(emitted: np.ndarray, alpha: float, previous: np.ndarray | None = None) -> np.ndarray:
@@ -94,19 +124,33 @@ def smooth_path(emitted: np.ndarray, alpha: float, previous: np.ndarray | None =
     return out
 
 
-def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float) -> np.ndarray:
-    """Each node's category by a weighted vote of itself (``self_weight`` > 0) and its map neighbours."""
+def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float, hops: int = 1,
+                   decay: float = 1.0) -> np.ndarray:
+    """Each node's category by a weighted vote of itself (``self_weight`` > 0) and
+    the nodes within ``hops`` edges (weight ``decay ** (h - 1)`` at ``h`` edges)."""
+    from scipy import sparse
+
     if not self_weight > 0:
         raise InputError(f"self_weight: expected a number > 0, got {self_weight!r}")
     pred = np.asarray(pred)
-    if pred.shape[0] == 0:
+    n = pred.shape[0]
+    if n == 0:
         return pred.copy()
     ids, own = np.unique(pred, return_inverse=True)
-    votes = np.zeros((pred.shape[0], ids.shape[0]))
-    votes[np.arange(pred.shape[0]), own] = self_weight
+    onehot = sparse.csr_matrix((np.ones(n), (np.arange(n), own)), shape=(n, ids.shape[0]))
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    np.add.at(votes, (edges[:, 0], own[edges[:, 1]]), 1.0)
-    np.add.at(votes, (edges[:, 1], own[edges[:, 0]]), 1.0)
+    adjacency = sparse.csr_matrix((np.ones(2 * edges.shape[0]), (np.r_[edges[:, 0], edges[:, 1]],
+                                                                  np.r_[edges[:, 1], edges[:, 0]])), shape=(n, n))
+    adjacency.data[:] = 1.0  # an edge stored twice counts once
+    votes = self_weight * onehot.toarray()
+    reached = sparse.identity(n, format="csr", dtype=bool)
+    ring = reached
+    for h in range(1, int(hops) + 1):  # ring h: the nodes first reached at h edges
+        ring = ((ring.astype(np.float64) @ adjacency) > 0) > reached
+        if ring.nnz == 0:
+            break
+        votes += decay ** (h - 1) * (ring.astype(np.float64) @ onehot).toarray()
+        reached = reached + ring
     return ids[np.argmax(votes, axis=1)]
 
 

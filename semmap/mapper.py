@@ -18,7 +18,8 @@ import numpy as np
 
 from ._locking import Lockable
 from ._jit import njit
-from .categorizers import get_categorizer, neighbour_vote, observe_run_context
+from .categorizers import (categorizer_from_json, categorizer_to_json, get_categorizer, neighbour_vote,
+                           observe_run_context)
 from .config import Config, get_config
 from .exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
 from .naming import LabelBook, characteristic_objects, shortest_to, weighted_graph
@@ -70,9 +71,10 @@ class SemanticMapper(Lockable):
     autosave : path, optional
         Save the model there every ``autosave_every`` transitions and/or every
         ``autosave_seconds`` seconds (checked when a transition happens).
-    categorizer : str, default "olarfdssom"
+    categorizer : str or MapContext, default "olarfdssom"
         How places are categorized: ``"olarfdssom"``, the paper's method, or
-        ``"mapcontext"``, OLARFDSSOM with the topological map's context
+        ``"mapcontext"``, OLARFDSSOM with the topological map's context, or a
+        :class:`~semmap.categorizers.MapContext` with other parameters
         (:mod:`semmap.categorizers`, docs/categorizer.md).
 
     Attributes
@@ -318,10 +320,16 @@ class SemanticMapper(Lockable):
             objects = m.objects_
             if objects.shape[0] == 0:
                 return np.zeros(0, dtype=np.int64)
-            found = self.model_.predict(objects)
-            if self.context_ is not None and self.context_.self_weight is not None:
-                found = neighbour_vote(found, m.edges_, self.context_.self_weight)
-            return found
+            return self._categorize(m)
+
+    def _categorize(self, m: TopologicalMap) -> np.ndarray:
+        """The category of every node of map ``m`` (the caller holds the lock; the
+        model has clusters): its cluster, and with mapcontext the map's vote."""
+        found = self.model_.predict(m.objects_)
+        if self.context_ is not None and self.context_.self_weight is not None:
+            found = neighbour_vote(found, m.edges_, self.context_.self_weight, self.context_.hops,
+                                   self.context_.decay)
+        return found
 
     def category_of(self, env: str | None, node: int) -> int:
         """Cluster id of one node of ``env``."""
@@ -435,7 +443,7 @@ class SemanticMapper(Lockable):
             counts: dict[int, int] = {}
             for m in maps:
                 if m.n_nodes:
-                    for c in self.model_.predict(m.objects_).tolist():
+                    for c in self._categorize(m).tolist():
                         counts[c] = counts.get(c, 0) + 1
             names = self.names()
             object_names = self.object_names
@@ -466,7 +474,7 @@ class SemanticMapper(Lockable):
             clusters, _ = self._targets(target)
             if not m.n_nodes:
                 return []
-            return [j for j, c in enumerate(self.model_.predict(m.objects_).tolist()) if c in clusters]
+            return [j for j, c in enumerate(self._categorize(m).tolist()) if c in clusters]
 
     def path(self, environment: str, start_node: int, target) -> tuple[list[int], float]:
         """The shortest path over the map's edges from ``start_node`` to the nearest
@@ -528,7 +536,7 @@ class SemanticMapper(Lockable):
                 "label_records": records,
                 "next_label_index": self.label_book_.next_index,
                 "n_transitions": self.n_transitions_,
-                "categorizer": self.categorizer,
+                "categorizer": categorizer_to_json(self.categorizer),
             }
             if holds_lock(path):
                 out = self._write(path, meta, arrays)
@@ -565,8 +573,11 @@ class SemanticMapper(Lockable):
                    if k not in meta]
         if missing:
             raise ModelFileError(f"model file {path}: inconsistent content (missing {', '.join(missing)})")
-        params = {"config": meta["config"], "object_names": meta.get("object_names"),
-                  "categorizer": meta.get("categorizer", "olarfdssom")}  # files before categorizers: the paper's
+        try:  # files from before categorizers have none: the paper's
+            categorizer = categorizer_from_json(meta.get("categorizer"))
+        except (InputError, TypeError) as exc:
+            raise ModelFileError(f"model file {path}: inconsistent content ({exc})") from None
+        params = {"config": meta["config"], "object_names": meta.get("object_names"), "categorizer": categorizer}
         params.update(kwargs)  # keywords override what the file says
         sm = cls(**params)
         try:

@@ -39,7 +39,8 @@ from .categorizers import MapContext, neighbour_vote, smooth_path
 from .config import Config
 from .datasets import sequence_names
 from .experiments import ALL_DATA_CONDITIONS, MapCache, _rep_rng, _stat_tests
-from .metrics import accuracy, clustering_error, n_clusters
+from .metrics import accuracy, clustering_error, clustering_error_all_dims, n_clusters
+from .naming import vote
 from .place_clustering import OLARFDSSOM
 
 __all__ = ["TUNING_CONDITIONS", "GRID", "NAMING_K", "training_order", "draw_labels", "run_condition",
@@ -47,8 +48,11 @@ __all__ = ["TUNING_CONDITIONS", "GRID", "NAMING_K", "training_order", "draw_labe
 
 #: test site -> the all-data condition whose training sequences choose the parameters used there
 TUNING_CONDITIONS = {"Freiburg": 4, "Saarbrucken": 1}
-#: the tuning grid of the ``mapcontext`` categorizer (``self_weight`` None: no map vote)
-GRID = {"alpha": (0.0, 0.25, 0.5, 1.0), "self_weight": (None, 0.5, 1.5)}
+#: the tuning grid of the ``mapcontext`` categorizer: path context ``alpha`` x map vote
+#: (``self_weight``, ``hops``, ``decay``; ``self_weight`` None: no vote)
+GRID = {"alpha": (0.0, 0.25, 0.5, 1.0),
+        "vote": ((None, 1, 1.0), (0.5, 1, 1.0), (1.5, 1, 1.0), (0.5, 2, 0.5), (0.5, 2, 0.75), (0.5, 3, 0.5),
+                 (0.5, 3, 0.75))}
 #: named places per true category in the naming experiment
 NAMING_K = (1, 2, 5)
 #: a spawn key of the label draws, apart from the training orders' streams
@@ -75,7 +79,7 @@ def _train(cache: MapCache, cfg: Config, order, context: MapContext | None) -> O
 def _categorize(som: OLARFDSSOM, built, context: MapContext | None) -> np.ndarray:
     pred = som.predict(built.node_objects)
     if context is not None and context.self_weight is not None:
-        pred = neighbour_vote(pred, built.edges, context.self_weight)
+        pred = neighbour_vote(pred, built.edges, context.self_weight, context.hops, context.decay)
     return pred
 
 
@@ -98,17 +102,6 @@ def draw_labels(cache: MapCache, cfg: Config, condition: int, repetition: int, s
     return [places[i] for i in chosen], cats[np.array(chosen)]
 
 
-def _cluster_names(label_clusters: np.ndarray, label_cats: np.ndarray) -> dict:
-    """Cluster id -> the category most of its labels give (ties: the most recent label)."""
-    names = {}
-    for c in np.unique(label_clusters):
-        given = label_cats[label_clusters == c]
-        values, counts = np.unique(given, return_counts=True)
-        top = set(values[counts == counts.max()].tolist())
-        names[int(c)] = next(int(v) for v in given[::-1] if int(v) in top)
-    return names
-
-
 def run_condition(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int,
                   context: MapContext | None, ks=NAMING_K) -> dict:
     """One repetition of one condition with one categorizer (None: the paper's
@@ -125,13 +118,14 @@ def run_condition(cache: MapCache, cfg: Config, condition: int, repetition: int,
     relevances = dict(zip(som.cluster_ids_.tolist(), som.relevances_))
     out = {"accuracy": float(accuracy(true, pred)),
            "ce": float(clustering_error(true, pred, relevances=relevances, threshold=0.5)),
+           "ce_all_dims": float(clustering_error_all_dims(true, pred)),
            "clusters": int(n_clusters(pred))}
     X_test = np.concatenate([cache.get(n, cfg.semmap).node_objects for n in test])
     for k in ks:
         places, cats = draw_labels(cache, cfg, condition, repetition, seed, k)
         anchors = np.stack([cache.get(n, cfg.semmap).node_objects[j] for n, j in places])
         label_categories = np.array([categories[n][j] for n, j in places])
-        names = _cluster_names(label_categories, cats)
+        names = vote(label_categories, cats)
         by_cluster = np.array([names.get(int(c), -1) for c in pred])
         nearest_all = cats[nearest_label(X_test, anchors)]
         by_nearest_in_cluster = np.array([cats[members[nearest_label(x[None], anchors[members])[0]]]
@@ -170,7 +164,8 @@ def _summary(runs: list[dict], keys) -> dict:
 
 # ------------------------------------------------------------------------ tuning
 def _grid() -> list[MapContext]:
-    return [MapContext(alpha=a, self_weight=w) for a, w in itertools.product(GRID["alpha"], GRID["self_weight"])]
+    return [MapContext(alpha=a, self_weight=w, hops=h, decay=d)
+            for a, (w, h, d) in itertools.product(GRID["alpha"], GRID["vote"])]
 
 
 def tune(cache: MapCache, cfg: Config, repetitions: int = 5, seed: int = 0, progress=None) -> dict:
@@ -189,7 +184,7 @@ def tune(cache: MapCache, cfg: Config, repetitions: int = 5, seed: int = 0, prog
         cats = _categories(cache, condition)
         ok = [r for r in rows[site] if r["clusters_mean"] <= cats] or rows[site]
         best = max(ok, key=lambda r: (round(r["accuracy_mean"], 12), round(r["ce_mean"], 12), -r["index"]))
-        chosen[site] = {"alpha": best["alpha"], "self_weight": best["self_weight"],
+        chosen[site] = {**{k: best[k] for k in ("alpha", "self_weight", "hops", "decay")},
                         "tuned_on": "/".join(ALL_DATA_CONDITIONS[condition])}
     # the parameters shipped as CATEGORIZERS["mapcontext"], for environments of
     # neither site: the best mean accuracy over both tuning conditions
@@ -247,7 +242,7 @@ def _baseline_runs(cache: MapCache, cfg: Config, method: str, params: dict, cond
             run = {"accuracy": float(accuracy(true, pred)), "clusters": int(n_clusters(pred))}
             for k in ks:
                 places, cats = draw_labels(cache, cfg, condition, r, seed, k)
-                names = _cluster_names(np.array([found[n][j] for n, j in places]), cats)
+                names = vote(np.array([found[n][j] for n, j in places]), cats)
                 run[f"naming_k{k}"] = float(np.mean(np.array([names.get(int(c), -1) for c in pred]) == true))
             out.append(run)
     return out
@@ -282,11 +277,11 @@ def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext
     tuned = _load_tuned() if tuned == "shipped" else tuned
     tuning = tune(cache, cfg, tune_repetitions, seed, progress)
     conditions, tests = {}, {}
-    keys = ["accuracy", "ce", "clusters", *[f"{rule}_k{k}" for k in NAMING_K for rule in
+    keys = ["accuracy", "ce", "ce_all_dims", "clusters", *[f"{rule}_k{k}" for k in NAMING_K for rule in
                                              ("naming", "cluster_naming", "nearest_in_cluster", "unnamed")]]
     for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
         key = f"{train}/{test}"
-        ctx = MapContext(**{k: tuning["chosen"][test][k] for k in ("alpha", "self_weight")})
+        ctx = MapContext(**{k: tuning["chosen"][test][k] for k in ("alpha", "self_weight", "hops", "decay")})
         paper = _runs(cache, cfg, ci, repetitions, seed, None)
         ours = _runs(cache, cfg, ci, repetitions, seed, ctx)
         if progress is not None:
@@ -382,7 +377,8 @@ def categorizer_tables(res: dict) -> str:
 def report_section(res: dict) -> list[str]:
     """The ``report.md`` section of ``semmap reproduce categorizer``."""
     chosen = res["tuning"]["chosen"]
-    tuned = "; ".join(f"tested on {site}: alpha={c['alpha']}, self_weight={c['self_weight']} "
+    tuned = "; ".join(f"tested on {site}: alpha={c['alpha']}, self_weight={c['self_weight']}, hops={c['hops']}, "
+                      f"decay={c['decay']} "
                       f"(tuned on {c['tuned_on']})" for site, c in chosen.items())
     baseline = ("the best tuned on-line baseline of `semmap reproduce baselines` per condition"
                 if any(v["best_baseline"] for v in res["conditions"].values())

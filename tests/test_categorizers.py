@@ -43,6 +43,24 @@ def test_neighbour_vote_keeps_found_ids_and_isolated_nodes(case, self_weight):
     assert np.array_equal(strong, pred)
 
 
+@given(edge_lists, st.integers(1, 4), st.floats(0.1, 1.0))
+def test_a_wider_vote_reaches_only_connected_nodes(case, hops, decay):
+    labels, edges = case
+    pred = np.array(labels)
+    edges = np.array(edges, dtype=np.int64).reshape(-1, 2)
+    voted = neighbour_vote(pred, edges, 0.5, hops, decay)
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = pred.size
+    _, comp = connected_components(csr_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)),
+                                   directed=False)
+    for j in range(n):  # a node's new category is one found in its own part of the map
+        assert voted[j] in set(pred[comp == comp[j]].tolist())
+    if hops == 1:
+        assert np.array_equal(voted, neighbour_vote(pred, edges, 0.5))
+
+
 def test_neighbour_vote_takes_the_majority_of_neighbours():
     # node 1 (a doorway) has neighbours 0, 2 (category 5) and 3 (9): 5 gets 2, its own 9
     # gets 0.5 + 1; the leaves (own weight 0.5) take their one neighbour's category
@@ -50,6 +68,11 @@ def test_neighbour_vote_takes_the_majority_of_neighbours():
     assert neighbour_vote(np.array([5, 9, 5, 9]), edges, 0.5).tolist() == [9, 5, 9, 9]
     assert neighbour_vote(np.array([5, 9, 5, 7]), edges, 0.5).tolist() == [9, 5, 9, 9]
     assert neighbour_vote(np.array([5, 9, 5, 7]), edges, 1.5).tolist() == [5, 5, 5, 7]
+    # three hops, decay 0.5: node 3 sees node 1 (9, weight 1), nodes 0, 2 (5, 0.5 each) and its own 7 (0.5);
+    # 9 and 5 tie, the lowest id wins
+    assert neighbour_vote(np.array([5, 9, 5, 7]), edges, 0.5, 3, 0.5).tolist() == [5, 5, 5, 5]
+    chain = np.array([[0, 1], [1, 2], [2, 3], [3, 4]])
+    assert neighbour_vote(np.array([1, 1, 2, 2, 2]), chain, 0.5, 2, 0.5).tolist() == [1, 1, 2, 2, 2]
     with pytest.raises(InputError, match="self_weight"):
         neighbour_vote(np.array([5, 9]), edges[:1], 0.0)
 
@@ -72,6 +95,12 @@ def test_categorizer_names_and_parameters_are_checked():
     for bad in (float("nan"), 0.0, -1.0):
         with pytest.raises(InputError, match="self_weight"):
             MapContext(self_weight=bad)
+    for bad in (0, 1.5, True):
+        with pytest.raises(InputError, match="hops"):
+            MapContext(hops=bad)
+    for bad in (0.0, 1.5):
+        with pytest.raises(InputError, match="decay"):
+            MapContext(decay=bad)
     with pytest.raises(InputError, match="categorizer 'nope'"):
         SemanticMapper(categorizer="nope").new_environment("lab")
 
@@ -103,10 +132,27 @@ def test_default_categorizer_is_the_papers_olarfdssom_bit_for_bit(cache, cold_se
             assert np.array_equal(sm.categories(n), som.predict(cache.get(n, CFG.semmap).node_objects))
 
 
+def test_shipped_mapcontext_learns_what_olarfdssom_learns_and_votes_over_the_map(cache, cold_sequences, tmp_path):
+    names = rs.training_order(0, 2, 0)[:4]
+    sm = _stream(SemanticMapper("A", categorizer="mapcontext"), cold_sequences, names)
+    plain = _stream(SemanticMapper("A"), cold_sequences, names)
+    for key, value in plain.model_.get_state().items():
+        assert np.array_equal(sm.model_.get_state()[key], value), key
+    ctx = CATEGORIZERS["mapcontext"]
+    changed = 0
+    for n in names:
+        built = cache.get(n, CFG.semmap)
+        assert np.array_equal(sm.categories(n), rs._categorize(plain.model_, built, ctx))
+        changed += int(np.sum(sm.categories(n) != plain.categories(n)))
+    assert changed > 0
+    back = SemanticMapper.load(sm.save(tmp_path / "shipped.semmap"))
+    assert back.categorizer == "mapcontext" and np.array_equal(back.categories(names[0]), sm.categories(names[0]))
+
+
 def test_mapcontext_in_the_mapper_equals_the_research_loop(cache, cold_sequences, tmp_path):
     names = rs.training_order(3, 1, 0)[:6]
-    ctx = CATEGORIZERS["mapcontext"]
-    sm = _stream(SemanticMapper("A", categorizer="mapcontext"), cold_sequences, names)
+    ctx = MapContext(alpha=0.5, self_weight=0.5, hops=2, decay=0.5)
+    sm = _stream(SemanticMapper("A", categorizer=ctx), cold_sequences, names)
     som = rs._train(cache, CFG, names, ctx)
     assert np.array_equal(sm.model_.centers_, som.centers_)
     assert np.array_equal(sm.model_.cluster_ids_, som.cluster_ids_)
@@ -122,7 +168,7 @@ def test_mapcontext_in_the_mapper_equals_the_research_loop(cache, cold_sequences
     # saved and loaded, it goes on exactly as the original (the path context included)
     path = sm.save(tmp_path / "m.semmap")
     back = SemanticMapper.load(path)
-    assert back.categorizer == "mapcontext" and "mapcontext" in repr(back)
+    assert back.categorizer == ctx and "MapContext" in repr(back)
     s = next(x for x in cold_sequences if x.name == names[0])
     for model in (sm, back):
         model.switch_environment(names[-1])
@@ -182,7 +228,7 @@ def test_research_run_of_the_paper_equals_the_all_data_protocol(cache):
     for condition, repetition in ((0, 0), (4, 2)):
         ours = rs.run_condition(cache, CFG, condition, repetition, 0, None, ks=(1,))
         theirs = ex.all_data_run(cache, CFG, condition, repetition, 0)
-        assert {k: ours[k] for k in ("accuracy", "ce", "clusters")} == theirs
+        assert {k: ours[k] for k in ("accuracy", "ce", "ce_all_dims", "clusters")} == theirs
 
 
 def test_label_draws_are_per_category_of_the_training_environments(cache):
@@ -201,7 +247,7 @@ def test_nearest_label_ties_go_to_the_latest_label():
 
 
 def test_categorizer_experiment_writes_the_results_form(cache, tmp_path, monkeypatch):
-    monkeypatch.setattr(rs, "GRID", {"alpha": (0.0, 0.5), "self_weight": (None, 0.5)})
+    monkeypatch.setattr(rs, "GRID", {"alpha": (0.0, 0.5), "vote": ((None, 1, 1.0), (0.5, 3, 0.75))})
     res = rs.categorizer_experiment(cache, CFG, repetitions=3, tune_repetitions=1)
     assert res["name"] == "mapcontext"
     assert list(res["conditions"]) == [f"{a}/{b}" for a, b in ex.ALL_DATA_CONDITIONS]
@@ -237,3 +283,19 @@ def test_best_baseline_uses_the_same_orders_and_labels(cache):
                               1, 1, 0)
     assert again == runs  # seeded: same result
     assert rs.best_baseline(cache, CFG, 1, 1, 0, None) == (None, None)
+
+
+def test_place_queries_and_names_follow_the_categorizer(cold_sequences):
+    names = ["freiburg_1_cloudy_1", "freiburg_2_cloudy_1"]
+    sm = _stream(SemanticMapper("A", categorizer="mapcontext"), cold_sequences, names)
+    env = names[-1]
+    found = sm.categories(env)
+    counts = {c["id"]: c["nodes"] for c in sm.clusters(env)}
+    for cid in np.unique(found).tolist():
+        assert sm.places(cid, env) == np.flatnonzero(found == cid).tolist()
+        assert counts[cid] == int(np.sum(found == cid))
+    node = int(np.flatnonzero(found == found[0])[-1])
+    sm.label(int(found[0]), "corridor")
+    assert sm.name_at(env, node) == "corridor"
+    nodes, _ = sm.path(env, node, "corridor")
+    assert found[nodes[-1]] == found[0]
