@@ -23,6 +23,8 @@ from ._version import __version__
 from .exceptions import InputError
 
 EXPERIMENTS = ("topology", "comparison", "all-data", "over-time")
+#: research experiments, run only when named (not part of "all")
+RESEARCH = ("categorizer",)
 
 
 def _add_config(p: argparse.ArgumentParser, default: str | None = "A") -> None:
@@ -126,6 +128,18 @@ def cmd_reproduce(args) -> int:
         from . import baselines
 
         results["baselines"], figures = baselines.reproduce(args, out, echo=_print)
+        _print()
+    if "categorizer" in wanted:
+        from tqdm import tqdm
+
+        from . import research
+
+        steps = len(research.TUNING_CONDITIONS) * len(research._grid()) + len(ex.ALL_DATA_CONDITIONS)
+        with tqdm(total=steps, desc="categorizer", unit="step", disable=None, file=sys.stderr) as bar:
+            results["categorizer"] = research.categorizer_experiment(cache, cfg, repetitions=args.repetitions,
+                                                                     seed=args.seed, progress=bar)
+        _print(f"Categorizer (config {cfg.name}, {args.repetitions} repetitions)")
+        _print(research.categorizer_tables(results["categorizer"]))
         _print()
     if not args.no_figures:
         figures.update(_reproduce_figures(out, results, cache, cfg, args.seed))
@@ -310,10 +324,14 @@ def _map(args, live: contextlib.ExitStack) -> int:
                 + (f" {list(known)}" if known is not None else "")
                 + f"; this input gives {len(object_names)}: {list(object_names)}. "
                   "Use the same objects (--objects) or another --model")
+        if args.categorizer is not None and args.categorizer != mapper.categorizer:
+            raise InputError(f"{model_path} categorizes with {mapper.categorizer!r}, not {args.categorizer!r}; "
+                             "leave out --categorizer or use another --model")
         _print(f"continuing {model_path}: {mapper.model_.n_clusters_} place categories, "
                f"environments {list(mapper.maps_)}")
     else:
-        mapper = SemanticMapper(args.config, object_names=list(object_names) if object_names else None)
+        mapper = SemanticMapper(args.config, object_names=list(object_names) if object_names else None,
+                                categorizer=args.categorizer or "olarfdssom")
     env = args.environment or Path(str(args.bag or args.images or args.vectors)).stem
     if env in getattr(mapper, "maps_", {}):
         # a second tour of the same place: its map grows on (use another --environment for a new map)
@@ -574,9 +592,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("reproduce", help="run the published evaluation on COLD-semCTG (topology, comparison, all data, over time)")
-    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all", "baselines"),
-                   help="an experiment, all of them, or baselines: OLARFDSSOM against stock on-line "
-                        "clusterers (needs the sklearn and river extras; not part of all)")
+    p.add_argument("experiment", nargs="?", default="all", choices=EXPERIMENTS + ("all", "baselines") + RESEARCH,
+                   help="an experiment, all of them, baselines: OLARFDSSOM against stock on-line "
+                        "clusterers (needs the sklearn and river extras), or categorizer: the map-context "
+                        "categorizer against the paper's method, the baselines and nearest-named naming "
+                        "(docs/categorizer.md); the last two are not part of all")
     p.add_argument("--data", metavar="DIR", help="COLD-semCTG folder (default: $SEMMAP_DATA, then the user cache)")
     p.add_argument("--repetitions", type=_at_least_one, default=30, metavar="R",
                    help="repetitions of the all-data experiment (default 30)")
@@ -612,6 +632,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_recognizer(p)
     _add_config(p)
     p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap)")
+    p.add_argument("--categorizer", choices=["olarfdssom", "mapcontext"], default=None,
+                   help="place categorizer of a new model: olarfdssom (the paper's, default) or mapcontext "
+                        "(with the map's context, docs/categorizer.md); a saved model keeps its own")
     p.add_argument("--environment", metavar="NAME",
                    help="environment (map) name, default: the input's name. A name the model already has "
                         "continues that map (a second tour of the same floor); a new name starts a new map")
