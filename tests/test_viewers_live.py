@@ -221,11 +221,11 @@ def test_ctrl_c_while_recording_leaves_complete_files(tmp_path, cold_run):
     proc = start("map", "--vectors", path, "--out", tmp_path / "out", "--mcap", tmp_path / "long.mcap",
                  "--ros2-bag", tmp_path / "bag", cwd=tmp_path)
     try:
-        deadline = time.monotonic() + 120
-        while not list(tmp_path.glob(".semmap-partial-*")) and proc.poll() is None:
-            assert time.monotonic() < deadline, "the recording never started"
+        # well inside the mapping loop: the MCAP writer has written its first chunk of messages
+        deadline = time.monotonic() + 180
+        while not any(p.stat().st_size > 10_000 for p in tmp_path.glob(".semmap-partial-*/long.mcap")):
+            assert proc.poll() is None and time.monotonic() < deadline, "the recording never got going"
             time.sleep(0.05)
-        time.sleep(1.5)  # well inside the mapping loop
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)

@@ -119,11 +119,8 @@ def stamp_ns(seconds: float) -> int:
 
 
 def cluster_names(mapper) -> dict[int, str]:
-    """The current name of every named cluster of ``mapper``."""
-    names = getattr(mapper, "names", None)
-    if callable(names):
-        return {int(k): str(v) for k, v in names().items()}
-    return {int(k): str(v) for k, v in getattr(mapper, "labels_", {}).items()}
+    """The current name of every named cluster of ``mapper`` (``mapper.names()``)."""
+    return {int(k): str(v) for k, v in mapper.names().items()}
 
 
 def _environment(mapper, environment: str | None) -> str:
