@@ -90,7 +90,8 @@ def expected_map(sm: SemanticMapper, env: str) -> dict:
     categories = sm.categories(env).tolist()
     colors = cluster_colors(sm.model_.cluster_ids_.tolist(),
                             {c: sm.name_of(c) for c in sm.model_.cluster_ids_.tolist() if sm.name_of(c)})
-    names = sorted({sm.name_of(c) for c in categories if sm.name_of(c)})
+    # a text per named cluster present (two clusters of one name get a text each)
+    names = sorted(sm.name_of(c) for c in set(categories) if sm.name_of(c))
     return {"centers": m.centers_, "edges": [tuple(e) for e in m.edges_.tolist()],
             "rgb": [hex_to_rgb(colors[c]) for c in categories], "names": names,
             "categories": categories, "text_rgb": {sm.name_of(c): hex_to_rgb(colors[c])
@@ -343,3 +344,46 @@ def test_importing_semmap_and_its_viewers_loads_no_viewer_package():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[1])
     assert out.stdout.strip() == "[]"
+
+
+# --------------------------------------------------------------------------- any map
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+from semmap.viewers._foxglove import FoxgloveChannels  # noqa: E402
+from semmap.viewers.ros2 import markers  # noqa: E402
+from semmap.viewers.scene import scene_of  # noqa: E402
+
+
+@st.composite
+def walks(draw):
+    """A robot walk (steps of up to 2 m) seeing 3 objects, and names for some clusters."""
+    n = draw(st.integers(2, 60))
+    steps = draw(st.lists(st.tuples(st.floats(-2, 2), st.floats(-2, 2)), min_size=n, max_size=n))
+    seen = draw(st.lists(st.sampled_from([(0.9, 0, 0), (0, 0.8, 0), (0, 0, 0.7), (0, 0, 0)]), min_size=n,
+                         max_size=n))
+    names = draw(st.lists(st.sampled_from(["kitchen", "corridor", "lab", "attic"]), max_size=4))
+    return np.cumsum(np.array(steps), axis=0), np.array(seen, dtype=float), names
+
+
+@settings(max_examples=30, deadline=None)
+@given(walks())
+def test_the_foxglove_and_rviz_messages_of_any_map_equal_the_model(walk):
+    positions, objects, names = walk
+    sm = SemanticMapper("A")
+    sm.new_environment("walk")
+    sm.observe_many(positions, objects)
+    if sm.model_.n_clusters_ == 0:
+        return  # the robot never left its first place: no category to show yet
+    ids = sm.model_.cluster_ids_.tolist()
+    for k, text in enumerate(names):
+        sm.label(ids[k % len(ids)], text)
+    scene = scene_of(sm)
+    update = SceneUpdate()
+    update.ParseFromString(FoxgloveChannels().scene_update(scene, 12.5).encode())
+    check_scene_update(update, expected_map(sm, "walk"))
+    array = JAZZY.deserialize_cdr(JAZZY.serialize_cdr(markers(scene, 12.5, JAZZY),
+                                                      "visualization_msgs/msg/MarkerArray"),
+                                  "visualization_msgs/msg/MarkerArray")
+    check_marker_array(array, expected_map(sm, "walk"))
