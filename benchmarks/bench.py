@@ -15,16 +15,26 @@ Figures (targets in the README's Performance section):
   (``olarfdssom_marginal_ns_per_node_dim``: the cost of one more node x dimension);
 * ``semmap_step_ns`` -- one SEMMAP step with 100, 10^4 and 10^5 map nodes;
 * ``stream`` -- memory over a 10^6-sample stream with node limits;
+* whole processes, each a fresh interpreter (median of several runs after one
+  untimed run): ``import_seconds`` (``import semmap``), ``cold_pass_seconds``
+  (import, load the 18 sequences, SemanticMapper over all of them, the category of
+  every node) and ``reproduce_all_data_seconds`` (``semmap reproduce all-data``,
+  report and figure included);
+* ``perception`` -- the recognizer's images/s per runtime, ``semmap map``'s
+  frames/s on a bag of 640x480 frames, their ratio and the command's fixed start-up
+  (see benchmarks/perception.py; skipped without torch);
 * ``targets`` -- each target of the Performance issue, its figure and whether it is met.
 """
 from __future__ import annotations
 
 import argparse
 import gc
+import importlib.util
 import json
 import os
 import resource
 import statistics
+import subprocess
 import sys
 import time
 import tracemalloc
@@ -34,6 +44,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(1, str(Path(__file__).resolve().parent))  # perception.py
 
 import semmap  # noqa: E402
 from semmap import OLARFDSSOM, SemanticMapper, TopologicalMap, get_config  # noqa: E402
@@ -112,6 +123,45 @@ def compile_seconds(data) -> float:
     return float(res.stdout.strip().splitlines()[-1])
 
 
+COLD_PASS = """
+import sys
+import semmap
+from semmap.datasets import load_cold
+sequences = load_cold(sys.argv[1])
+mapper = semmap.SemanticMapper("A")
+for s in sequences:
+    mapper.new_environment(s.name)
+    mapper.observe_many(s.positions, s.objects)
+categories = [mapper.categories(s.name) for s in sequences]
+assert sum(len(c) for c in categories) == 695
+"""
+
+
+def process_seconds(argv, runs: int) -> float:
+    """Median wall time of ``argv`` as a fresh process, after one untimed run (which
+    fills the disk cache and numba's cache, as any earlier use on the machine has)."""
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    times = []
+    for i in range(runs + 1):
+        t0 = time.perf_counter()
+        subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        if i:
+            times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def whole_process(data: str, runs: int) -> dict:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as out:
+        return {
+            "import_seconds": process_seconds([sys.executable, "-c", "import semmap"], runs),
+            "cold_pass_seconds": process_seconds([sys.executable, "-c", COLD_PASS, data], runs),
+            "reproduce_all_data_seconds": process_seconds(
+                [sys.executable, "-m", "semmap.cli", "reproduce", "all-data", "--data", data, "--out", out], runs),
+        }
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", help="COLD-semCTG folder (default: $SEMMAP_DATA, ../shared/data/cold-semctg, cache)")
@@ -119,6 +169,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a shorter stream (smoke run)")
     ap.add_argument("--skip-compile", action="store_true",
                     help="do not measure the compile time (a fresh process with an empty numba cache)")
+    ap.add_argument("--skip-perception", action="store_true",
+                    help="do not measure the recognizer and semmap map on images (minutes; needs torch)")
     args = ap.parse_args(argv)
     data = args.data or os.environ.get("SEMMAP_DATA")
     if data is None and (REPO.parent / "shared/data/cold-semctg").is_dir():
@@ -132,6 +184,7 @@ def main(argv=None) -> dict:
            "cold_samples": n_samples}
 
     out["numba_compile_seconds"] = compile_seconds(data) if JIT_ENABLED and not args.skip_compile else None
+    out.update(whole_process(str(cold_data_dir(data)), 3 if args.quick else 7))
     t0 = time.perf_counter()
     mapper = pipeline(seqs, cfg)  # first call: numba loads its on-disk cache
     out["warmup_seconds"] = time.perf_counter() - t0
@@ -219,6 +272,11 @@ def main(argv=None) -> dict:
                      "traced_mb_after_first_chunk": peaks[0], "traced_mb_at_end": peaks[-1],
                      "traced_peak_mb": peak / 2 ** 20,
                      "process_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    out["perception"] = None
+    if not args.skip_perception and importlib.util.find_spec("torch") and importlib.util.find_spec("rosbags"):
+        from perception import perception
+
+        out["perception"] = perception(quick=args.quick)
     out["targets"] = targets(out)
     return out
 
@@ -236,6 +294,15 @@ def targets(out: dict) -> dict:
         "olarfdssom marginal ns per node x dim, max/min over dimensions <= 2": (spread, spread <= 2.0),
         "stream memory end / first chunk <= 1.5": (growth, growth <= 1.5),
     }
+    # whole processes (Performance II); Java's figures: cold pass 0.38 s, reproduce all-data 2.6 s
+    for key, limit in (("import_seconds", 0.3), ("cold_pass_seconds", 0.5), ("reproduce_all_data_seconds", 1.3)):
+        if out.get(key) is not None:
+            rows[f"{key} <= {limit}"] = (out[key], out[key] <= limit)
+    seen = out.get("perception")
+    if seen:
+        rows["map_vs_recognizer >= 0.95"] = (seen["map_vs_recognizer"], seen["map_vs_recognizer"] >= 0.95)
+        fastest = max(seen["recognizer_speedup_vs_torch"].values())
+        rows["fastest CPU runtime / torch images per s >= 2"] = (fastest, fastest >= 2.0)
     return {k: {"value": v, "met": bool(ok)} for k, (v, ok) in rows.items()}
 
 

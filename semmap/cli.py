@@ -109,11 +109,17 @@ def cmd_reproduce(args) -> int:
         _print(report.comparison_table(results["comparison"]))
         _print()
     if "all-data" in wanted:
-        from tqdm import tqdm
+        bar = None
+        if sys.stderr.isatty():  # tqdm shows nothing elsewhere: not worth its import there
+            from tqdm import tqdm
 
-        with tqdm(total=args.repetitions * len(ex.ALL_DATA_CONDITIONS), desc="all-data", unit="run",
-                  disable=None, file=sys.stderr) as bar:
+            bar = tqdm(total=args.repetitions * len(ex.ALL_DATA_CONDITIONS), desc="all-data", unit="run",
+                       file=sys.stderr)
+        try:
             results["all_data"] = ex.all_data(cache, cfg, args.repetitions, args.seed, progress=bar)
+        finally:
+            if bar is not None:
+                bar.close()
         _print(f"All data (config {cfg.name}, {args.repetitions} repetitions)")
         _print(report.all_data_table(results["all_data"]))
         if results["all_data"]["tests"]:

@@ -201,16 +201,15 @@ def _mean_std(x: np.ndarray) -> tuple[float, float]:
 
 
 def _stat_tests(a: np.ndarray, b: np.ndarray) -> dict:
-    from scipy import stats
+    from ._stats import mann_whitney_u, welch_t  # scipy.stats' formulas, without its 0.5 s import
 
     if np.all(a == a[0]) and np.all(b == b[0]):
         return {"mannwhitney_p": 1.0 if a[0] == b[0] else 0.0, "welch_t_p": 1.0 if a[0] == b[0] else 0.0}
-    mw = stats.mannwhitneyu(a, b, alternative="two-sided")
+    u, u_p = mann_whitney_u(a, b)
     # Welch's t-test from the samples' statistics: one sample may be constant (all its
     # repetitions scored the same), which the test allows (its variance is 0)
-    tt = stats.ttest_ind_from_stats(*_mean_std(a), a.size, *_mean_std(b), b.size, equal_var=False)
-    return {"mannwhitney_u": float(mw.statistic), "mannwhitney_p": float(mw.pvalue),
-            "welch_t": float(tt.statistic), "welch_t_p": float(tt.pvalue)}
+    t, t_p = welch_t(*_mean_std(a), a.size, *_mean_std(b), b.size)
+    return {"mannwhitney_u": u, "mannwhitney_p": u_p, "welch_t": t, "welch_t_p": t_p}
 
 
 def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None) -> dict:

@@ -4,15 +4,19 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench.py"
 
 
 def test_bench_quick_run_reports_all_figures(cold_dir):
-    res = subprocess.run([sys.executable, str(BENCH), "--data", str(cold_dir), "--quick", "--skip-compile"],
+    res = subprocess.run([sys.executable, str(BENCH), "--data", str(cold_dir), "--quick", "--skip-compile",
+                          "--skip-perception"],
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
     out = json.loads(res.stdout)
@@ -24,7 +28,10 @@ def test_bench_quick_run_reports_all_figures(cold_dir):
     assert set(out["olarfdssom_marginal_ns_per_node_dim"]) == {"18", "128", "1024"}
     assert set(out["semmap_step_ns"]) == {"100", "10000", "100000"}
     assert out["stream"]["samples"] == 200_000 and out["stream"]["map_nodes"] == 2000
-    assert len(out["targets"]) == 5
+    for key in ("import_seconds", "cold_pass_seconds", "reproduce_all_data_seconds"):
+        assert 0 < out[key] < 60, key
+    assert out["perception"] is None
+    assert len(out["targets"]) == 8
     assert all(isinstance(t["met"], bool) and t["value"] > 0 for t in out["targets"].values())
 
 
@@ -40,3 +47,19 @@ def test_targets_are_judged_on_the_figures():
                    "semmap_step_ratio_1e5_vs_100 <= 3": False,
                    "olarfdssom marginal ns per node x dim, max/min over dimensions <= 2": True,
                    "stream memory end / first chunk <= 1.5": True}
+
+
+def test_perception_figures(tmp_path):
+    """The perception part on a few frames, torch only: every figure is there and
+    the ratio is the two rates'."""
+    pytest.importorskip("torch")
+    pytest.importorskip("rosbags")
+    sys.path.insert(0, str(BENCH.parent))
+    from perception import perception
+
+    out = perception(quick=True, runtimes=("torch",))
+    assert out["frame_size"] == [640, 480]
+    assert set(out["recognizer_images_per_s_by_runtime"]) == {"torch"}
+    assert out["recognizer_images_per_s"] > 0 and out["map_frames_per_s"] > 0
+    assert out["map_vs_recognizer"] == out["map_frames_per_s"] / out["recognizer_images_per_s"]
+    assert set(out["map_seconds"]) == {"4", "12"} and math.isfinite(out["map_startup_seconds"])

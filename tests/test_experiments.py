@@ -5,6 +5,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from semmap import SemanticMapper, get_config
 from semmap import experiments as ex
@@ -119,3 +121,26 @@ def test_reproduce_rejects_bad_arguments(cold_dir, tmp_path, capsys):
     assert "nowhere" in capsys.readouterr().err
     assert main(["reproduce", "all-data", "--data", str(cold_dir), "--config", "Z", "--out", str(tmp_path)]) == 2
     assert "unknown configuration" in capsys.readouterr().err
+
+
+@given(st.lists(st.floats(-10, 10, allow_nan=False), min_size=2, max_size=40),
+       st.lists(st.floats(-10, 10, allow_nan=False), min_size=2, max_size=40),
+       st.sampled_from([None, 0, 1]))
+@settings(deadline=None)
+def test_all_data_tests_are_scipy_stats(a, b, digits):
+    """The Mann-Whitney U and Welch t of the all-data comparison, computed without
+    importing scipy.stats, are scipy.stats' (ties included; exact U for small samples
+    without ties is scipy's own)."""
+    from scipy import stats
+
+    from semmap._stats import mann_whitney_u, welch_t
+
+    a, b = np.array(a), np.array(b)
+    if digits is not None:
+        a, b = np.round(a, digits), np.round(b, digits)
+    mw = stats.mannwhitneyu(a, b, alternative="two-sided")
+    assert mann_whitney_u(a, b) == (float(mw.statistic), float(mw.pvalue))
+    stats_of = (*ex._mean_std(a), a.size, *ex._mean_std(b), b.size)
+    tt = stats.ttest_ind_from_stats(*stats_of, equal_var=False)
+    t, p = welch_t(*stats_of)
+    assert np.array_equal([t, p], [tt.statistic, tt.pvalue], equal_nan=True)
