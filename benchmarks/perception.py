@@ -100,8 +100,8 @@ def perception(quick: bool = False, runtimes=("torch", "onnxruntime", "openvino"
 
     from semmap.recognition import ImageNetRecognizer
 
-    n_images, repeats = (8, 1) if quick else (32, 3)
-    short, long_ = (4, 12) if quick else (8, 40)
+    n_images, repeats = (8, 1) if quick else (16, 3)
+    short, long_ = (4, 12) if quick else (8, 32)
     runs = 1 if quick else 3
     out: dict = {"frame_size": [WIDTH, HEIGHT]}
     with tempfile.TemporaryDirectory() as tmp:

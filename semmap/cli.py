@@ -461,14 +461,10 @@ def _recognized(args, source):
 
 
 def _every(args) -> float:
-    if args.every is not None and args.max_rate is not None:
-        raise InputError("give --every or --max-rate, not both")
+    """Seconds between kept frames, 0 to keep them all (argparse has checked that the
+    number is positive and that only one of the two options is given)."""
     if args.max_rate is not None:
-        if not args.max_rate > 0:
-            raise InputError(f"--max-rate: must be positive, got {args.max_rate}")
         return 1.0 / args.max_rate
-    if args.every is not None and not args.every >= 0:
-        raise InputError(f"--every: must be zero or more seconds, got {args.every}")
     return args.every or 0.0
 
 

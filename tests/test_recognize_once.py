@@ -20,7 +20,10 @@ from semmap.sources import Frame, ObjectVectorSource, subsample  # noqa: E402
 
 def cli(capsys, *argv) -> tuple[int, str, str]:
     capsys.readouterr()
-    code = main([str(a) for a in argv])
+    try:
+        code = main([str(a) for a in argv])
+    except SystemExit as exc:  # argparse's own checks of the numbers
+        code = exc.code
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -79,13 +82,14 @@ def test_recognize_errors_leave_files_alone(tmp_path, capsys, fast_weights):
     target = tmp_path / "kept.csv"
     target.write_text("someone's table\n")
     recognizer = ["--recognizer", FAST, "--weights", fast_weights]
-    for extra, message in ((["--max-rate", 0], "--max-rate: must be positive"),
-                           (["--every", -1], "--every: must be zero or more"),
+    for extra, message in ((["--max-rate", 0], "--max-rate: must be a positive number"),
+                           (["--every", -1], "--every: must be a positive number"),
+                           (["--every", 1, "--max-rate", 2], "not allowed with argument"),
                            (["--image-topic", "/nope"], "image topic '/nope' is not in the bag"),
                            (["--runtime", "onnxruntime", "--device", "cuda"], "device")):
         code, out, err = cli(capsys, "recognize", bag, *recognizer, *extra, "--out", target)
         assert code == 2, (extra, err)
-        assert err.startswith("semmap: error: ") and message in err and err.count("\n") == 1, err
+        assert "semmap" in err and "error: " in err and message in err, err
         assert target.read_text() == "someone's table\n"
         assert not (tmp_path / "kept.csv.part").exists()
     code, out, err = cli(capsys, "recognize", tmp_path / "missing.bag", *recognizer, "--out", target)
