@@ -15,6 +15,7 @@ import functools
 import hashlib
 import importlib.util
 import os
+import threading
 from pathlib import Path
 
 __all__ = ["njit", "njit_inline", "JIT_ENABLED", "kernel_sources_stamp"]
@@ -55,6 +56,7 @@ JIT_ENABLED = _jit_wanted() and importlib.util.find_spec("numba") is not None
 # that name them, so compiled callers see real dispatchers to inline or call.
 _pending: list["_LazyKernel"] = []
 _numba = None  # the numba module once loaded
+_compile_lock = threading.RLock()
 _OPTIONS = {"cache": True, "nogil": True, "fastmath": False}
 
 
@@ -147,28 +149,32 @@ class _LazyKernel:
 
 def _compile_pending() -> None:
     global _pending
-    try:
-        _load_numba()
+    with _compile_lock:  # a second thread's first call waits for these dispatchers
         kernels, _pending = _pending, []
+        try:
+            _load_numba()
+
+            def make(kernel):
+                return _compile(kernel.py_func, kernel._options)
+        except ImportError:  # pragma: no cover - numba present but broken: run as Python
+            def make(kernel):
+                return kernel.py_func
         for kernel in kernels:
-            kernel._dispatcher = _compile(kernel.py_func, kernel._options)
-    except ImportError:  # pragma: no cover - numba present but broken: run as Python
-        kernels, _pending = _pending, []
+            kernel._dispatcher = make(kernel)
         for kernel in kernels:
-            kernel._dispatcher = kernel.py_func
-    for kernel in kernels:
-        namespace = kernel.py_func.__globals__
-        for name, value in list(namespace.items()):
-            if type(value) is _LazyKernel and value._dispatcher is not None:
-                namespace[name] = value._dispatcher
+            namespace = kernel.py_func.__globals__
+            for name, value in list(namespace.items()):
+                if type(value) is _LazyKernel and value._dispatcher is not None:
+                    namespace[name] = value._dispatcher
 
 
 def _kernel(fn, **options):
-    if _numba is not None:  # numba already loaded: a module imported late
-        return _compile(fn, options)
-    kernel = _LazyKernel(fn, options)
-    _pending.append(kernel)
-    return kernel
+    with _compile_lock:
+        if _numba is not None:  # numba already loaded: a module imported late
+            return _compile(fn, options)
+        kernel = _LazyKernel(fn, options)
+        _pending.append(kernel)
+        return kernel
 
 
 if JIT_ENABLED:

@@ -135,3 +135,31 @@ def test_cached_kernel_is_recompiled_when_an_inlined_helper_changes(tmp_path):
     assert run() == (20.0, 1, 0)   # loaded from the cache
     helper.write_text(helper.read_text().replace("x + 1.0", "x + 2.0"))  # caller.py unchanged
     assert run() == (30.0, 0, 1)   # the caller's stale entry is not used
+
+
+def test_first_calls_from_several_threads_at_once():
+    """Kernels compile (or load) on their first call: threads that all make a first
+    call at once wait for the one compiling and then run compiled code."""
+    pytest.importorskip("numba")
+    import semmap
+
+    code = textwrap.dedent("""
+        import json, threading, numpy as np, semmap
+        P = np.c_[np.arange(300.0) * 0.3, np.zeros(300)]; R = np.zeros((300, 18)); R[::7, 3] = 0.5
+        start, out = threading.Barrier(4), {}
+        def run(i):
+            m = semmap.SemanticMapper("A"); m.new_environment("e")
+            start.wait()
+            m.observe_many(P, R)
+            out[i] = (m.maps_["e"].n_nodes, m.model_.n_clusters_)
+        threads = [threading.Thread(target=run, args=(i,)) for i in range(4)]
+        [t.start() for t in threads]; [t.join() for t in threads]
+        from semmap.topological_map import semmap_step
+        print(json.dumps([sorted(out.values()), type(semmap_step).__name__]))
+    """)
+    env = dict(_env(False), PYTHONPATH=os.path.dirname(os.path.dirname(semmap.__file__)))
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    results, kind = json.loads(res.stdout)
+    assert kind == "CPUDispatcher"  # the module global now names numba's dispatcher
+    assert len(results) == 4 and all(r == results[0] for r in results) and results[0][0] > 10
