@@ -510,9 +510,9 @@ def _add_recognizer(p: argparse.ArgumentParser) -> None:
                    help="what runs the network: torch (default) or its ONNX export on ONNX Runtime or "
                         "OpenVINO, CPU only (pip install 'semmap[onnx]' / 'semmap[openvino]')")
     rate = p.add_mutually_exclusive_group()
-    rate.add_argument("--every", type=float, metavar="S",
+    rate.add_argument("--every", type=_positive_float, metavar="S",
                       help="keep one frame every S seconds of time stamps (recognize fewer frames)")
-    rate.add_argument("--max-rate", type=float, metavar="HZ", help="keep at most HZ frames per second")
+    rate.add_argument("--max-rate", type=_positive_float, metavar="HZ", help="keep at most HZ frames per second")
 
 
 # --------------------------------------------------------------------------- serve
