@@ -109,11 +109,17 @@ def cmd_reproduce(args) -> int:
         _print(report.comparison_table(results["comparison"]))
         _print()
     if "all-data" in wanted:
-        from tqdm import tqdm
+        bar = None
+        if sys.stderr.isatty():  # tqdm shows nothing elsewhere: not worth its import there
+            from tqdm import tqdm
 
-        with tqdm(total=args.repetitions * len(ex.ALL_DATA_CONDITIONS), desc="all-data", unit="run",
-                  disable=None, file=sys.stderr) as bar:
+            bar = tqdm(total=args.repetitions * len(ex.ALL_DATA_CONDITIONS), desc="all-data", unit="run",
+                       file=sys.stderr)
+        try:
             results["all_data"] = ex.all_data(cache, cfg, args.repetitions, args.seed, progress=bar)
+        finally:
+            if bar is not None:
+                bar.close()
         _print(f"All data (config {cfg.name}, {args.repetitions} repetitions)")
         _print(report.all_data_table(results["all_data"]))
         if results["all_data"]["tests"]:
@@ -455,14 +461,10 @@ def _recognized(args, source):
 
 
 def _every(args) -> float:
-    if args.every is not None and args.max_rate is not None:
-        raise InputError("give --every or --max-rate, not both")
+    """Seconds between kept frames, 0 to keep them all (argparse has checked that the
+    number is positive and that only one of the two options is given)."""
     if args.max_rate is not None:
-        if not args.max_rate > 0:
-            raise InputError(f"--max-rate: must be positive, got {args.max_rate}")
         return 1.0 / args.max_rate
-    if args.every is not None and not args.every >= 0:
-        raise InputError(f"--every: must be zero or more seconds, got {args.every}")
     return args.every or 0.0
 
 
@@ -508,9 +510,9 @@ def _add_recognizer(p: argparse.ArgumentParser) -> None:
                    help="what runs the network: torch (default) or its ONNX export on ONNX Runtime or "
                         "OpenVINO, CPU only (pip install 'semmap[onnx]' / 'semmap[openvino]')")
     rate = p.add_mutually_exclusive_group()
-    rate.add_argument("--every", type=float, metavar="S",
+    rate.add_argument("--every", type=_positive_float, metavar="S",
                       help="keep one frame every S seconds of time stamps (recognize fewer frames)")
-    rate.add_argument("--max-rate", type=float, metavar="HZ", help="keep at most HZ frames per second")
+    rate.add_argument("--max-rate", type=_positive_float, metavar="HZ", help="keep at most HZ frames per second")
 
 
 # --------------------------------------------------------------------------- serve
