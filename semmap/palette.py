@@ -50,20 +50,26 @@ def category_color(name: str) -> str:
 
 def cluster_colors(cluster_ids: Iterable[int], names: Mapping[int, str] | None = None) -> dict[int, str]:
     """Colour of each cluster: the colour of its name where it has one, else the
-    extra colours in order of cluster id (the same in every view of one model).
+    extra colours in order of cluster id (the same in every view of one model),
+    skipping those a named cluster has (an unnamed cluster never looks named).
 
     >>> cluster_colors([7, 3, 9], {9: "kitchen"})
     {3: '#e6194b', 7: '#3cb44b', 9: '#d62728'}
+    >>> category_color("hall") == EXTRA_COLORS[1]
+    True
+    >>> cluster_colors([1, 2, 3], {3: "hall"}) == {1: EXTRA_COLORS[0], 2: EXTRA_COLORS[2], 3: EXTRA_COLORS[1]}
+    True
     """
     names = names or {}
-    out, k = {}, 0
-    for cid in sorted(int(c) for c in cluster_ids):
-        if cid in names:
-            out[cid] = category_color(names[cid])
-        else:
-            out[cid] = EXTRA_COLORS[k % len(EXTRA_COLORS)]
+    ids = sorted(int(c) for c in cluster_ids)
+    out = {cid: category_color(names[cid]) for cid in ids if cid in names}
+    free = [c for c in EXTRA_COLORS if c not in set(out.values())] or list(EXTRA_COLORS)
+    k = 0
+    for cid in ids:
+        if cid not in out:
+            out[cid] = free[k % len(free)]
             k += 1
-    return out
+    return dict(sorted(out.items()))
 
 
 def hex_to_rgb(color: str) -> tuple[float, float, float]:

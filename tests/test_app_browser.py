@@ -154,3 +154,70 @@ def test_a_path_query_draws_the_path(browser, cold_model, tmp_path):
             time.sleep(0.2)
             screenshot(browser, tmp_path, f"path-{width}x{height}")
             assert console_errors(browser) == []
+
+
+def test_demo_serve_fills_in_live_in_the_browser(browser, tmp_path):
+    """The issue's "done when": `semmap demo --serve` in Chromium, buildings filling
+    in live, a category named in the page is in the saved model."""
+    import os
+    import queue
+    import signal
+    import subprocess
+    import sys
+    import threading
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    out = tmp_path / "demo"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(repo), os.environ.get("PYTHONPATH")])))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "semmap.cli", "demo", "--serve", "127.0.0.1:0", "--buildings", "2", "--runs", "1",
+         "--rate", "2500", "--no-figures", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(line) for line in proc.stdout] and None, daemon=True).start()
+    try:
+        first = lines.get(timeout=120)
+        assert first.startswith("semantic map page: "), first + proc.stderr.read()
+        set_viewport(browser, 1280, 800)
+        browser.get(first.split(": ", 1)[1].strip())
+        wait(browser, lambda d: node_count(d) >= 10, timeout=120)
+        seen = [(Select(browser.find_element(By.ID, "env")).first_selected_option.get_attribute("value"),
+                 node_count(browser))]
+        screenshot(browser, tmp_path, "demo-live-first-building")
+        deadline = time.monotonic() + 120
+        while not seen[-1][0].startswith("L-1/") and time.monotonic() < deadline:
+            time.sleep(0.3)
+            seen.append((Select(browser.find_element(By.ID, "env")).first_selected_option.get_attribute("value"),
+                         node_count(browser)))
+        first_building = [n for e, n in seen if e.startswith("linear-0/")]
+        assert len(set(first_building)) >= 3 and first_building == sorted(first_building), seen
+        wait(browser, lambda d: node_count(d) >= 10, timeout=120)
+        screenshot(browser, tmp_path, "demo-live-second-building")
+        # name the largest category of the second building from the page
+        item = browser.find_elements(By.CSS_SELECTOR, "#legend li")[0]
+        cluster = int(item.get_attribute("data-cluster"))
+        item.find_element(By.CSS_SELECTOR, "button.name-cluster").click()
+        field = browser.find_element(By.CSS_SELECTOR, "#legend li input")
+        field.send_keys("hallway")
+        field.submit()
+        wait(browser, lambda d: "hallway" in [e.text for e in d.find_elements(By.CSS_SELECTOR, "#labels .text")]
+             or d.find_element(By.ID, "error").is_displayed())
+        named = not browser.find_element(By.ID, "error").is_displayed()  # the cluster may have just vanished
+        deadline = time.monotonic() + 180
+        while True:
+            line = lines.get(timeout=max(deadline - time.monotonic(), 0.01))
+            if "serving until Ctrl-C" in line:
+                break
+        screenshot(browser, tmp_path, "demo-live-done")
+        assert console_errors(browser) == []
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(60)
+    assert proc.returncode == 0, proc.stderr.read()
+    saved = SemanticMapper.load(out / "model.semmap")
+    assert list(saved.maps_) == ["linear-0/run-1", "L-1/run-1"]
+    if named:
+        assert [(l["text"], l["kind"]) for l in saved.labels()] == [("hallway", "cluster")]
+        assert cluster in {c["id"] for c in saved.clusters()} or saved.labels()[0]["cluster"] != cluster

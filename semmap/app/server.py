@@ -45,6 +45,9 @@ EVENT_INTERVAL = 0.25
 #: Seconds between keep-alive comments on an idle event stream.
 KEEPALIVE = 15.0
 
+#: The state before the mapping starts (``semmap demo --serve`` opens the page first).
+EMPTY_STATE = {"environments": [], "current_environment": None, "n_transitions": 0, "clusters": [], "labels": []}
+
 _SECURITY_HEADERS = {
     "content-security-policy": "default-src 'self'; img-src 'self' data:; frame-ancestors 'none'; base-uri 'none'",
     "x-content-type-options": "nosniff",
@@ -110,8 +113,7 @@ class LiveHub:
             self._changed.set()
 
     def _build(self) -> bytes:
-        data = {"environments": [], "current_environment": None, "n_transitions": 0, "clusters": [],
-                "labels": [], "map": None} if self.mapper is None else snapshot(self.mapper)
+        data = dict(EMPTY_STATE, map=None) if self.mapper is None else snapshot(self.mapper)
         data["version"] = self.version + 1
         return json.dumps(data, separators=(",", ":")).encode()
 
@@ -286,7 +288,7 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         return FileResponse(STATIC / "index.html", media_type="text/html")
 
     def get_state(request: Request):
-        return JSONResponse(state_view(current()))
+        return JSONResponse(EMPTY_STATE if hub.mapper is None else state_view(hub.mapper))
 
     def get_map(request: Request):
         return JSONResponse(map_view(current(), environment_of(request.path_params["environment"])))

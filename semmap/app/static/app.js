@@ -56,6 +56,10 @@ async function api(method, url, body) {
   return data;
 }
 
+// Event handlers that call the API: a failed request is already shown to the person
+// (showError), so it must not also surface as an unhandled rejection.
+const safely = (handler) => (...args) => { handler(...args).catch(() => {}); };
+
 const mapUrl = (env) => "/api/map/" + env.split("/").map(encodeURIComponent).join("/");
 
 // ------------------------------------------------------------------ categories
@@ -169,65 +173,102 @@ function drawNodePanel() {
   $("node-objects").replaceChildren(...(n.objects.length ? n.objects : [["no object seen", NaN]]).map(
     ([o, v]) => el("li", {}, Number.isNaN(v) ? o : `${o.replace(/_/g, " ")}: ${v.toFixed(2)}`)));
   const select = $("path-to");
-  const keep = select.value;
-  const options = [];
-  for (const cl of (view.state ? view.state.clusters : [])) {
-    options.push(el("option", {value: cl.name || String(cl.id)}, clusterTitle(cl)));
+  const targets = (view.state ? view.state.clusters : []).map((cl) => [cl.name || String(cl.id), clusterTitle(cl)]);
+  if (JSON.stringify(targets) !== select.dataset.shown) {  // rebuilt only when they change (an open menu stays open)
+    const keep = select.value;
+    select.replaceChildren(...targets.map(([value, text]) => el("option", {value}, text)));
+    select.dataset.shown = JSON.stringify(targets);
+    if (targets.some(([value]) => value === keep)) select.value = keep;
   }
-  select.replaceChildren(...options);
-  if ([...select.options].some((o) => o.value === keep)) select.value = keep;
   const p = view.path;
   $("path-result").textContent = p && p.env === view.env && p.from === n.id
     ? `${p.to}: ${p.length.toFixed(1)} m, ${p.nodes.length - 1} steps` : "";
+}
+
+// The legend and the label list are updated in place (elements are kept, their
+// text is changed): live snapshots arrive 4 times a second, and rebuilding a
+// button between a person's mouse-down and mouse-up would swallow the click.
+const legendItems = new Map();  // cluster id -> its <li>
+
+function legendItem(id) {
+  let li = legendItems.get(id);
+  if (li) return li;
+  li = el("li", {"data-cluster": id});
+  const button = el("button", {class: "link name-cluster", type: "button"});
+  const actions = el("span", {class: "actions"});
+  actions.append(button);
+  li.append(el("span", {class: "swatch"}), el("span", {class: "title"}),
+            el("span", {class: "count", title: "nodes in this map / in all maps"}), el("span", {class: "objs"}), actions);
+  button.addEventListener("click", () => openNameForm(id));
+  legendItems.set(id, li);
+  return li;
+}
+
+function openNameForm(id) {
+  const li = legendItems.get(id);
+  const cluster = clusterById().get(id);
+  if (!li || li.querySelector("form")) return;
+  const form = el("form", {class: "row"});
+  const input = el("input", {maxlength: 60, placeholder: "e.g. kitchen", "aria-label": "category name", required: ""});
+  input.value = (cluster && cluster.name) || "";
+  const cancel = el("button", {type: "button", title: "cancel"}, "\u00d7");
+  form.append(input, el("button", {type: "submit"}, "Save"), cancel);
+  const close = () => { form.remove(); li.querySelector(".actions").hidden = false; drawLegend(); };
+  cancel.addEventListener("click", close);
+  input.addEventListener("keydown", (event) => { if (event.key === "Escape") close(); });
+  form.addEventListener("submit", safely(async (event) => {
+    event.preventDefault();
+    try {
+      await api("POST", "/api/labels", {cluster: id, text: input.value});
+    } finally {
+      close();
+    }
+    await refresh();
+  }));
+  li.querySelector(".actions").hidden = true;
+  li.append(form);
+  input.focus();
 }
 
 function drawLegend() {
   const clusters = view.state ? view.state.clusters : [];
   const here = new Map();
   for (const n of (view.map ? view.map.nodes : [])) here.set(n.cluster, (here.get(n.cluster) || 0) + 1);
-  const sorted = [...clusters].sort((a, b) => (here.get(b.id) || 0) - (here.get(a.id) || 0) || b.nodes - a.nodes || a.id - b.id);
   $("cluster-count").textContent = clusters.length ? `(${clusters.length})` : "";
-  const items = sorted.map((c) => {
-    const li = el("li", {"data-cluster": c.id});
-    const swatch = el("span", {class: "swatch"});
-    swatch.style.background = c.color;
-    li.append(swatch, el("span", {class: "title" + (c.name ? "" : " unnamed")}, clusterTitle(c)),
-              el("span", {class: "count", title: "nodes in this map / in all maps"},
-                 `${here.get(c.id) || 0} here · ${c.nodes} in all`));
-    li.append(el("span", {class: "objs"}, c.objects.length ? objectsText(c.objects) : "no characteristic object"));
-    const actions = el("span", {class: "actions"});
-    const button = el("button", {class: "link name-cluster", type: "button"}, c.name ? "rename" : "name it");
-    button.addEventListener("click", () => {
-      const form = el("form", {class: "row"});
-      const input = el("input", {maxlength: 60, placeholder: "e.g. kitchen", "aria-label": "category name", required: ""});
-      input.value = c.name || "";
-      form.append(input, el("button", {type: "submit"}, "Save"));
-      form.addEventListener("submit", async (event) => {
-        event.preventDefault();
-        await api("POST", "/api/labels", {cluster: c.id, text: input.value});
-        await refresh();
-      });
-      actions.replaceWith(form);
-      input.focus();
-    });
-    actions.append(button);
-    li.append(actions);
-    return li;
-  });
-  $("legend").replaceChildren(...items);
+  const ids = new Set(clusters.map((c) => c.id));
+  for (const id of [...legendItems.keys()]) if (!ids.has(id)) { legendItems.get(id).remove(); legendItems.delete(id); }
+  for (const c of clusters) {
+    const li = legendItem(c.id);
+    const set = (selector, text) => { const e = li.querySelector(selector); if (e.textContent !== text) e.textContent = text; };
+    li.querySelector(".swatch").style.background = c.color;
+    set(".title", clusterTitle(c));
+    li.querySelector(".title").classList.toggle("unnamed", !c.name);
+    set(".count", `${here.get(c.id) || 0} here · ${c.nodes} in all`);
+    set(".objs", objectsText(c.objects) || "no characteristic object");
+    set(".name-cluster", c.name ? "rename" : "name it");
+  }
+  const list = $("legend");
+  if (list.querySelector("form")) return;  // keep the order while a person types a name
+  const sorted = [...clusters].sort((a, b) => (here.get(b.id) || 0) - (here.get(a.id) || 0) || b.nodes - a.nodes || a.id - b.id);
+  const order = sorted.map((c) => legendItems.get(c.id));
+  if (order.length !== list.children.length || order.some((li, k) => list.children[k] !== li)) list.replaceChildren(...order);
 }
 
+let labelsShown = "";
 function drawLabels() {
   const labels = view.state ? view.state.labels : [];
+  const key = JSON.stringify(labels.map((l) => [l.index, l.text, l.kind, l.environment, l.node, l.cluster, l.status]));
+  if (key === labelsShown) return;  // unchanged: keep the buttons
+  labelsShown = key;
   $("label-count").textContent = labels.length ? `(${labels.length})` : "";
   $("labels").replaceChildren(...labels.map((l) => {
     const where = l.kind === "place" ? `place ${l.environment} #${l.node}` : "category";
     const li = el("li", {class: l.status});
     const remove = el("button", {class: "link", type: "button", title: "remove this label"}, "remove");
-    remove.addEventListener("click", async () => {
+    remove.addEventListener("click", safely(async () => {
       await api("DELETE", "/api/labels/" + l.index);
       await refresh();
-    });
+    }));
     li.append(el("span", {class: "text"}, l.text),
               el("span", {class: "meta"}, `${where} → category ${l.cluster}${l.status === "outvoted" ? " (outvoted)" : ""}`),
               remove);
@@ -283,7 +324,7 @@ function onSnapshot(data) {
     drawAll();
   } else if (view.env !== null && !fetching) {  // another map: its categories may have changed too
     fetching = true;
-    loadMap(view.env).then(drawAll).finally(() => { fetching = false; });
+    loadMap(view.env).then(drawAll).catch(() => {}).finally(() => { fetching = false; });
   }
 }
 
@@ -295,15 +336,15 @@ function listen() {
 }
 
 // ---------------------------------------------------------------------- forms
-$("env").addEventListener("change", async () => {
+$("env").addEventListener("change", safely(async () => {
   view.env = $("env").value;
   view.follow = view.env === (view.state && view.state.current_environment) && view.follow;
   $("follow").checked = view.follow;
   view.node = null;
   await loadMap(view.env);
   drawAll();
-});
-$("follow").addEventListener("change", async () => {
+}));
+$("follow").addEventListener("change", safely(async () => {
   view.follow = $("follow").checked;
   if (view.follow && view.state && view.state.current_environment) {
     view.env = view.state.current_environment;
@@ -311,14 +352,14 @@ $("follow").addEventListener("change", async () => {
     await loadMap(view.env);
     drawAll();
   }
-});
-$("place-form").addEventListener("submit", async (event) => {
+}));
+$("place-form").addEventListener("submit", safely(async (event) => {
   event.preventDefault();
   await api("POST", "/api/labels", {environment: view.env, node: view.node, text: $("place-text").value});
   $("place-text").value = "";
   await refresh();
-});
-$("path-form").addEventListener("submit", async (event) => {
+}));
+$("path-form").addEventListener("submit", safely(async (event) => {
   event.preventDefault();
   const to = $("path-to").value, from = view.node, env = view.env;
   const url = "/api/path/" + env.split("/").map(encodeURIComponent).join("/") +
@@ -328,7 +369,7 @@ $("path-form").addEventListener("submit", async (event) => {
   view.path = {...result, env, from, to: option ? option.textContent : to};
   drawMap();
   drawNodePanel();
-});
+}));
 window.addEventListener("resize", () => drawMap());
 
-refresh().then(listen);
+refresh().catch(() => {}).finally(listen);  // the stream retries by itself when the server is away
