@@ -40,12 +40,17 @@ def notify(outputs: Sequence[LiveOutput], mapper, frame) -> None:
         out.update(mapper, frame.timestamp)
 
 
+#: Seconds a paced replay may fall behind its schedule before the schedule moves.
+_MAX_LAG = 0.2
+
+
 def feed(mapper, positions, objects, outputs: Sequence[LiveOutput], *, stamps=None,
          rate: float | None = None, chunk: int = 32) -> int:
     """Observe ``positions``/``objects`` in chunks of ``chunk`` samples, updating
     every output after each chunk (:func:`notify`, with the chunk's last sample
     and its stamp, None without ``stamps``); with ``rate`` (samples per second) the
-    samples are replayed at that pace, as a robot would stream them. Returns
+    samples are replayed at that pace, as a robot would stream them (after a
+    stall the replay goes on at the pace instead of rushing to catch up). Returns
     the number of transitions (as ``observe_many``)."""
     P = np.asarray(positions)
     R = np.asarray(objects)
@@ -60,6 +65,8 @@ def feed(mapper, positions, objects, outputs: Sequence[LiveOutput], *, stamps=No
             ahead = t0 + stop / rate - time.monotonic()
             if ahead > 0:
                 time.sleep(ahead)
+            elif ahead < -_MAX_LAG:  # after a stall (kernels loading, a save) go on at the pace, not in a rush
+                t0 -= ahead
     return total
 
 

@@ -16,6 +16,7 @@ from semmap import SemanticMapper
 
 pytestmark = needs_names_api
 pytest.importorskip("selenium", reason="the browser tests need selenium (semmap[dev])")
+from selenium.common.exceptions import StaleElementReferenceException  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.support import expected_conditions as ec  # noqa: E402
 from selenium.webdriver.support.select import Select  # noqa: E402
@@ -183,25 +184,29 @@ def test_demo_serve_fills_in_live_in_the_browser(browser, tmp_path):
         set_viewport(browser, 1280, 800)
         browser.get(first.split(": ", 1)[1].strip())
         wait(browser, lambda d: node_count(d) >= 10, timeout=120)
-        seen = [(Select(browser.find_element(By.ID, "env")).first_selected_option.get_attribute("value"),
-                 node_count(browser))]
+        shown = "return [document.getElementById('env').value, document.querySelectorAll('#map circle.node').length]"
+        seen = [tuple(browser.execute_script(shown))]
         screenshot(browser, tmp_path, "demo-live-first-building")
         deadline = time.monotonic() + 120
         while not seen[-1][0].startswith("L-1/") and time.monotonic() < deadline:
             time.sleep(0.3)
-            seen.append((Select(browser.find_element(By.ID, "env")).first_selected_option.get_attribute("value"),
-                         node_count(browser)))
+            seen.append(tuple(browser.execute_script(shown)))
         first_building = [n for e, n in seen if e.startswith("linear-0/")]
         assert len(set(first_building)) >= 3 and first_building == sorted(first_building), seen
         wait(browser, lambda d: node_count(d) >= 10, timeout=120)
         screenshot(browser, tmp_path, "demo-live-second-building")
         # name the largest category of the second building from the page
-        item = browser.find_elements(By.CSS_SELECTOR, "#legend li")[0]
-        cluster = int(item.get_attribute("data-cluster"))
-        item.find_element(By.CSS_SELECTOR, "button.name-cluster").click()
-        field = browser.find_element(By.CSS_SELECTOR, "#legend li input")
-        field.send_keys("hallway")
-        field.submit()
+        for attempt in range(5):  # a category may vanish from the legend while the robot maps
+            try:
+                item = browser.find_elements(By.CSS_SELECTOR, "#legend li")[0]
+                cluster = int(item.get_attribute("data-cluster"))
+                item.find_element(By.CSS_SELECTOR, "button.name-cluster").click()
+                field = browser.find_element(By.CSS_SELECTOR, "#legend li input")
+                field.send_keys("hallway")
+                field.submit()
+                break
+            except StaleElementReferenceException:
+                continue
         wait(browser, lambda d: "hallway" in [e.text for e in d.find_elements(By.CSS_SELECTOR, "#labels .text")]
              or d.find_element(By.ID, "error").is_displayed())
         named = not browser.find_element(By.ID, "error").is_displayed()  # the cluster may have just vanished

@@ -32,6 +32,8 @@ def test_twenty_clients_follow_the_mapping(tmp_path):
     import httpx
 
     recordings = sim.default_recordings(1, runs=2, seed=3)
+    warm = SemanticMapper("A")  # numba loads its kernels here, not while the clients count
+    warm.observe_many(recordings[0].positions[:500], recordings[0].objects[:500])
     mapper = SemanticMapper("A", object_names=list(recordings[0].object_names))
     server = LiveServer(None, tmp_path / "model.semmap", host="127.0.0.1", port=0)
     stop = threading.Event()

@@ -24,8 +24,11 @@ def test_bench_quick_run_reports_all_figures(cold_dir):
     assert set(out["olarfdssom_marginal_ns_per_node_dim"]) == {"18", "128", "1024"}
     assert set(out["semmap_step_ns"]) == {"100", "10000", "100000"}
     assert out["stream"]["samples"] == 200_000 and out["stream"]["map_nodes"] == 2000
-    assert len(out["targets"]) == 5
-    assert all(isinstance(t["met"], bool) and t["value"] > 0 for t in out["targets"].values())
+    live = out["live_page"]
+    assert live["samples_per_s_with_page"] > 0 and live["samples_per_s_without_page"] > 0
+    assert live["events_per_s"] > 0 and live["pairs"] == 2
+    assert len(out["targets"]) == 6 and "live page slowdown <= 10%" in out["targets"]
+    assert all(isinstance(t["met"], bool) and t["value"] >= 0 for t in out["targets"].values())
 
 
 def test_targets_are_judged_on_the_figures():

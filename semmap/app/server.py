@@ -117,17 +117,32 @@ class LiveHub:
         data["version"] = self.version + 1
         return json.dumps(data, separators=(",", ":")).encode()
 
-    async def run(self) -> None:
-        """Publish snapshots until ``close``; started by the app's lifespan."""
+    async def _snapshot(self) -> bytes:
+        """Build a snapshot: right here when the mapper's lock is free (a snapshot
+        takes about a millisecond; a hop to a worker thread can take far longer on a
+        loaded machine), else in a worker thread, so the event loop never waits."""
         from anyio import to_thread
 
+        lock = None if self.mapper is None else self.mapper._lock_obj()
+        if lock is None or lock.acquire(blocking=False):
+            try:
+                return self._build()
+            finally:
+                if lock is not None:
+                    lock.release()
+        return await to_thread.run_sync(self._build)
+
+    async def run(self) -> None:
+        """Publish snapshots until ``close``; started by the app's lifespan. Ticks
+        keep to a fixed schedule, so a late wake-up does not lower the rate."""
         self._cond = asyncio.Condition()
         self._loop = asyncio.get_running_loop()
+        tick = self._loop.time()
         while not self._closing:
             if self._changed.is_set():
                 self._changed.clear()
                 try:
-                    payload = await to_thread.run_sync(self._build)
+                    payload = await self._snapshot()
                 except Exception:  # noqa: BLE001 - a failed snapshot must not end the stream
                     _log.exception("semmap serve: could not build a live snapshot")
                     self._changed.set()
@@ -136,7 +151,11 @@ class LiveHub:
                 async with self._cond:
                     self.payload, self.version = payload, self.version + 1
                     self._cond.notify_all()
-            await asyncio.sleep(self.interval)
+            now = self._loop.time()
+            tick += self.interval
+            if tick < now - self.interval:  # after a long stall, restart the schedule
+                tick = now
+            await asyncio.sleep(max(tick - now, 0.0))
 
     async def close(self) -> None:
         self._closing = True
