@@ -240,6 +240,22 @@ def test_a_failed_save_keeps_nothing(cold_model):
     assert SemanticMapper.load(cold_model).names()[cluster] == "kitchen"
 
 
+def test_a_file_changed_behind_the_server_is_not_overwritten(cold_model, tmp_path):
+    other = SemanticMapper.load(cold_model)
+    cluster = int(other.categories(COLD_NAMES[0])[0])
+    with serving(cold_model) as (server, client):
+        other.label(cluster, "written by someone else")
+        (tmp_path / "other").mkdir()
+        other.save(tmp_path / "other" / "model.semmap")
+        theirs = (tmp_path / "other" / "model.semmap").read_bytes()
+        cold_model.write_bytes(theirs)  # e.g. a copy over the served file
+        response = client.post("/api/labels", json={"cluster": cluster, "text": "kitchen"})
+        assert response.status_code == 409
+        assert "another process" in response.json()["error"] and "not kept" in response.json()["error"]
+        assert client.get("/api/state").json()["labels"] == []
+    assert cold_model.read_bytes() == theirs
+
+
 def test_token_rules(cold_model):
     assert resolve_token("127.0.0.1", None) is None and resolve_token("localhost", None) is None
     assert resolve_token("::1", None) is None

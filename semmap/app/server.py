@@ -20,7 +20,7 @@ import threading
 import unicodedata
 from pathlib import Path
 
-from ..exceptions import InputError
+from ..exceptions import InputError, ModelLockedError
 from .views import map_view, snapshot, state_view
 
 from starlette.applications import Starlette
@@ -280,6 +280,9 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         except OSError as exc:
             undo()
             raise ApiError(503, f"could not save the model ({exc.strerror or exc}); the change was not kept")
+        except ModelLockedError as exc:  # another process wrote or holds the file: its work stays
+            undo()
+            raise ApiError(409, f"{exc}; the change was not kept") from None
 
     def environment_of(value) -> str:
         if not isinstance(value, str) or value not in current().maps_:

@@ -270,7 +270,8 @@ function drawLabels() {
       await refresh();
     }));
     li.append(el("span", {class: "text"}, l.text),
-              el("span", {class: "meta"}, `${where} → category ${l.cluster}${l.status === "outvoted" ? " (outvoted)" : ""}`),
+              el("span", {class: "meta"}, `${where} → ` + (l.cluster === null ? "no category now"
+                 : `category ${l.cluster}${l.status === "outvoted" ? " (outvoted)" : ""}`)),
               remove);
     return li;
   }));
