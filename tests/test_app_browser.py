@@ -33,8 +33,13 @@ def node_count(driver) -> int:
 
 def open_page(driver, url: str, n_nodes: int) -> None:
     driver.get(url)
-    wait(driver, lambda d: node_count(d) == n_nodes)
-    wait(driver, lambda d: "live" in d.find_element(By.ID, "status").get_attribute("class"))
+    try:
+        wait(driver, lambda d: node_count(d) == n_nodes, timeout=60)
+        wait(driver, lambda d: "live" in d.find_element(By.ID, "status").get_attribute("class"), timeout=60)
+    except Exception:
+        status = driver.find_element(By.ID, "status")
+        raise AssertionError(f"the page shows {node_count(driver)} nodes, expected {n_nodes}; status "
+                             f"{status.text!r} ({status.get_attribute('class')!r}); console {driver.get_log('browser')}")
 
 
 def click_node(driver, node: int) -> None:

@@ -101,11 +101,12 @@ function drawMap() {
     const points = view.path.nodes.filter((k) => k < nodes.length).map((k) => `${nodes[k].x},${-nodes[k].y}`);
     svg.append(el("svg:polyline", {class: "path", points: points.join(" "), "stroke-width": px(5)}));
   }
+  const radius = window.innerWidth <= 760 ? 7 : 5;  // a finger needs a larger target than a mouse
   const group = el("svg:g", {class: "nodes", "stroke-width": px(1)});
   for (const n of nodes) {
     const c = clusters.get(n.cluster);
     const dot = el("svg:circle", {class: "node" + (view.node === n.id ? " selected" : ""), cx: n.x, cy: -n.y,
-                                  r: px(view.node === n.id ? 7 : 5), fill: c ? c.color : "#cccccc",
+                                  r: px((view.node === n.id ? 2 : 0) + radius), fill: c ? c.color : "#cccccc",
                                   "data-node": n.id});
     if (view.node === n.id) dot.setAttribute("stroke-width", px(2.5));
     group.append(dot);
