@@ -15,6 +15,8 @@ Figures (targets in the README's Performance section):
   (``olarfdssom_marginal_ns_per_node_dim``: the cost of one more node x dimension);
 * ``semmap_step_ns`` -- one SEMMAP step with 100, 10^4 and 10^5 map nodes;
 * ``stream`` -- memory over a 10^6-sample stream with node limits;
+* ``live_page`` -- the mapping slowdown while the web page of ``semmap serve`` follows
+  it (an event-stream client in another process), COLD sequences fed in chunks of 32;
 * ``targets`` -- each target of the Performance issue, its figure and whether it is met.
 """
 from __future__ import annotations
@@ -110,6 +112,55 @@ def compile_seconds(data) -> float:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(REPO))
         res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     return float(res.stdout.strip().splitlines()[-1])
+
+
+def live_page_slowdown(seqs, cfg, pairs: int, seconds: float) -> dict | None:
+    """Samples/s of ``semmap.live.feed`` over the COLD sequences without and with a
+    live page open (a LiveServer and one event-stream client in another process,
+    as a browser would be), in alternating runs of ``seconds``; medians."""
+    try:
+        from semmap.app.server import LiveServer
+    except ImportError:  # no semmap[app]
+        return None
+    import subprocess
+
+    from semmap.live import feed
+
+    def rate(outputs) -> float:
+        mapped, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            m = SemanticMapper(cfg)
+            for s in seqs:
+                m.new_environment(s.name)
+                feed(m, s.positions, s.objects, outputs)
+                mapped += s.positions.shape[0]
+        return mapped / (time.perf_counter() - t0)
+
+    server = LiveServer(None, None, host="127.0.0.1", port=0)
+    reader = ("import sys, httpx\nwith httpx.stream('GET', sys.argv[1], timeout=None) as r:\n"
+              "    for line in r.iter_lines():\n        if line.startswith('data:'): print(len(line), flush=True)\n")
+    client = subprocess.Popen([sys.executable, "-c", reader, f"http://127.0.0.1:{server.port}/api/events"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        client.stdout.readline()  # connected: the first (empty) snapshot arrived
+        rate([server])  # untimed
+        without, with_page, page_time, events = [], [], 0.0, 0
+        for k in range(pairs):  # adjacent runs, in alternating order: a shared machine drifts
+            for page in ((False, True) if k % 2 == 0 else (True, False)):
+                if not page:
+                    without.append(rate([]))
+                    continue
+                t0, v0 = time.perf_counter(), server.hub.version
+                with_page.append(rate([server]))
+                page_time += time.perf_counter() - t0
+                events += server.hub.version - v0
+    finally:
+        server.close()
+        client.wait(30)
+    ratio = statistics.median(b / a for a, b in zip(without, with_page))
+    return {"samples_per_s_without_page": statistics.median(without),
+            "samples_per_s_with_page": statistics.median(with_page), "slowdown": 1 - ratio,
+            "events_per_s": events / page_time, "pairs": pairs, "seconds_per_run": seconds}
 
 
 def main(argv=None) -> dict:
@@ -219,6 +270,7 @@ def main(argv=None) -> dict:
                      "traced_mb_after_first_chunk": peaks[0], "traced_mb_at_end": peaks[-1],
                      "traced_peak_mb": peak / 2 ** 20,
                      "process_max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    out["live_page"] = live_page_slowdown(seqs, cfg, pairs=2 if args.quick else 15, seconds=0.5 if args.quick else 1.0)
     out["targets"] = targets(out)
     return out
 
@@ -236,6 +288,9 @@ def targets(out: dict) -> dict:
         "olarfdssom marginal ns per node x dim, max/min over dimensions <= 2": (spread, spread <= 2.0),
         "stream memory end / first chunk <= 1.5": (growth, growth <= 1.5),
     }
+    if out.get("live_page"):
+        slowdown = out["live_page"]["slowdown"]
+        rows["live page slowdown <= 10%"] = (max(slowdown, 0.0), slowdown <= 0.10)
     return {k: {"value": v, "met": bool(ok)} for k, (v, ok) in rows.items()}
 
 
