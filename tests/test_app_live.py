@@ -158,3 +158,38 @@ def _lock_is_free(path: Path) -> bool:
 
     with model_lock(path, owner="test"):
         return True
+
+
+def test_map_serve_shows_the_recording_and_keeps_the_labels(tmp_path, cold_dir):
+    import httpx
+
+    name = "freiburg_1_cloudy_1_20_semCTG"
+    out = tmp_path / "map"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "semmap.cli", "map", "--vectors", str(cold_dir / "paths" / f"path_cold_{name}.arff"),
+         "--environment", "freiburg", "--out", str(out), "--serve", "127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=_lines, args=(proc.stdout, lines), daemon=True).start()
+    seen: list = []
+    try:
+        url = _wait_for(lines, "semantic map page:", 120, seen).split(": ", 1)[1].strip()
+        _wait_for(lines, "serving until Ctrl-C", 180, seen)
+        with httpx.Client(base_url=url) as client:
+            state = client.get("/api/state").json()
+            assert state["environments"] == ["freiburg"]
+            nodes = client.get("/api/map/freiburg").json()["nodes"]
+            cluster = max(state["clusters"], key=lambda c: c["nodes"])["id"]
+            response = client.post("/api/labels", json={"environment": "freiburg", "node": 0, "text": "entrance"})
+            assert response.status_code == 201, response.text
+            assert client.post("/api/labels", json={"cluster": cluster, "text": "corridor"}).status_code == 201
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(60)
+    assert proc.returncode == 0, proc.stderr.read()
+    saved = SemanticMapper.load(out / "model.semmap")
+    assert saved.maps_["freiburg"].n_nodes == len(nodes) > 10
+    assert [(l["text"], l["kind"]) for l in saved.labels()] == [("entrance", "place"), ("corridor", "cluster")]
+    assert _lock_is_free(out / "model.semmap")
