@@ -97,10 +97,6 @@ function drawMap() {
     edges.append(el("svg:line", {class: "edge", x1: a.x, y1: -a.y, x2: b.x, y2: -b.y}));
   }
   svg.append(edges);
-  if (view.path && view.path.env === view.env) {
-    const points = view.path.nodes.filter((k) => k < nodes.length).map((k) => `${nodes[k].x},${-nodes[k].y}`);
-    svg.append(el("svg:polyline", {class: "path", points: points.join(" "), "stroke-width": px(5)}));
-  }
   const radius = window.innerWidth <= 760 ? 7 : 5;  // a finger needs a larger target than a mouse
   const group = el("svg:g", {class: "nodes", "stroke-width": px(1)});
   for (const n of nodes) {
@@ -112,6 +108,10 @@ function drawMap() {
     group.append(dot);
   }
   svg.append(group);
+  if (view.path && view.path.env === view.env) {  // over the nodes, so that a short path shows on a phone too
+    const points = view.path.nodes.filter((k) => k < nodes.length).map((k) => `${nodes[k].x},${-nodes[k].y}`);
+    svg.append(el("svg:polyline", {class: "path", points: points.join(" "), "stroke-width": px(4)}));
+  }
   const robotHere = view.state && view.env === view.state.current_environment;
   if (robotHere && map.current_node !== null && map.current_node < nodes.length) {
     const r = nodes[map.current_node];
