@@ -31,8 +31,11 @@ def test_bench_quick_run_reports_all_figures(cold_dir):
     for key in ("import_seconds", "cold_pass_seconds", "reproduce_all_data_seconds"):
         assert 0 < out[key] < 60, key
     assert out["perception"] is None
-    assert len(out["targets"]) == 8
-    assert all(isinstance(t["met"], bool) and t["value"] > 0 for t in out["targets"].values())
+    live = out["live_page"]
+    assert live["samples_per_s_with_page"] > 0 and live["samples_per_s_without_page"] > 0
+    assert live["events_per_s"] > 0 and live["pairs"] == 2
+    assert len(out["targets"]) == 9 and "live page slowdown <= 10%" in out["targets"]
+    assert all(isinstance(t["met"], bool) and t["value"] >= 0 for t in out["targets"].values())
 
 
 def test_targets_are_judged_on_the_figures():

@@ -20,7 +20,7 @@ import threading
 import unicodedata
 from pathlib import Path
 
-from ..exceptions import InputError
+from ..exceptions import InputError, ModelLockedError
 from .views import map_view, snapshot, state_view
 
 from starlette.applications import Starlette
@@ -28,7 +28,7 @@ from starlette.datastructures import MutableHeaders
 from starlette.exceptions import HTTPException
 from starlette.middleware import Middleware
 from starlette.requests import Request
-from starlette.responses import FileResponse, JSONResponse, Response, StreamingResponse
+from starlette.responses import FileResponse, JSONResponse, StreamingResponse
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
@@ -44,6 +44,9 @@ MAX_BODY_BYTES = 2048
 EVENT_INTERVAL = 0.25
 #: Seconds between keep-alive comments on an idle event stream.
 KEEPALIVE = 15.0
+
+#: The state before the mapping starts (``semmap demo --serve`` opens the page first).
+EMPTY_STATE = {"environments": [], "current_environment": None, "n_transitions": 0, "clusters": [], "labels": []}
 
 _SECURITY_HEADERS = {
     "content-security-policy": "default-src 'self'; img-src 'self' data:; frame-ancestors 'none'; base-uri 'none'",
@@ -110,22 +113,36 @@ class LiveHub:
             self._changed.set()
 
     def _build(self) -> bytes:
-        data = {"environments": [], "current_environment": None, "n_transitions": 0, "clusters": [],
-                "labels": [], "map": None} if self.mapper is None else snapshot(self.mapper)
+        data = dict(EMPTY_STATE, map=None) if self.mapper is None else snapshot(self.mapper)
         data["version"] = self.version + 1
         return json.dumps(data, separators=(",", ":")).encode()
 
-    async def run(self) -> None:
-        """Publish snapshots until ``close``; started by the app's lifespan."""
+    async def _snapshot(self) -> bytes:
+        """Build a snapshot: right here when the mapper's lock is free (a snapshot
+        takes about a millisecond; a hop to a worker thread can take far longer on a
+        loaded machine), else in a worker thread, so the event loop never waits."""
         from anyio import to_thread
 
+        lock = None if self.mapper is None else self.mapper._lock_obj()
+        if lock is None or lock.acquire(blocking=False):
+            try:
+                return self._build()
+            finally:
+                if lock is not None:
+                    lock.release()
+        return await to_thread.run_sync(self._build)
+
+    async def run(self) -> None:
+        """Publish snapshots until ``close``; started by the app's lifespan. Ticks
+        keep to a fixed schedule, so a late wake-up does not lower the rate."""
         self._cond = asyncio.Condition()
         self._loop = asyncio.get_running_loop()
+        tick = self._loop.time()
         while not self._closing:
             if self._changed.is_set():
                 self._changed.clear()
                 try:
-                    payload = await to_thread.run_sync(self._build)
+                    payload = await self._snapshot()
                 except Exception:  # noqa: BLE001 - a failed snapshot must not end the stream
                     _log.exception("semmap serve: could not build a live snapshot")
                     self._changed.set()
@@ -134,7 +151,11 @@ class LiveHub:
                 async with self._cond:
                     self.payload, self.version = payload, self.version + 1
                     self._cond.notify_all()
-            await asyncio.sleep(self.interval)
+            now = self._loop.time()
+            tick += self.interval
+            if tick < now - self.interval:  # after a long stall, restart the schedule
+                tick = now
+            await asyncio.sleep(max(tick - now, 0.0))
 
     async def close(self) -> None:
         self._closing = True
@@ -259,6 +280,9 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         except OSError as exc:
             undo()
             raise ApiError(503, f"could not save the model ({exc.strerror or exc}); the change was not kept")
+        except ModelLockedError as exc:  # another process wrote or holds the file: its work stays
+            undo()
+            raise ApiError(409, f"{exc}; the change was not kept") from None
 
     def environment_of(value) -> str:
         if not isinstance(value, str) or value not in current().maps_:
@@ -286,7 +310,7 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         return FileResponse(STATIC / "index.html", media_type="text/html")
 
     def get_state(request: Request):
-        return JSONResponse(state_view(current()))
+        return JSONResponse(EMPTY_STATE if hub.mapper is None else state_view(hub.mapper))
 
     def get_map(request: Request):
         return JSONResponse(map_view(current(), environment_of(request.path_params["environment"])))
