@@ -20,7 +20,7 @@ from ._locking import Lockable
 from ._jit import njit
 from .categorizers import (categorizer_from_json, categorizer_to_json, get_categorizer, neighbour_vote,
                            observe_run_context)
-from .config import Config, get_config
+from .config import CONFIGS, Config, get_config
 from .exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
 from .naming import LabelBook, characteristic_objects, shortest_to, weighted_graph
 from .persistence import holds_lock, model_lock, read_archive, saved_checksum, write_archive
@@ -76,6 +76,12 @@ class SemanticMapper(Lockable):
         ``"mapcontext"``, OLARFDSSOM with the topological map's context, or a
         :class:`~semmap.categorizers.MapContext` with other parameters
         (:mod:`semmap.categorizers`, docs/categorizer.md).
+    autosave_every : int, optional
+        Transitions between auto-saves. A transition is the robot moving on to
+        another node (one vector handed to the place model), not a sample: a
+        robot standing in one place makes none.
+    autosave_seconds : float, optional
+        Seconds between auto-saves, checked at transitions.
 
     Attributes
     ----------
@@ -219,7 +225,8 @@ class SemanticMapper(Lockable):
     # -- learning ------------------------------------------------------------------
     def observe(self, position, objects) -> int:
         """Feed one sample (position, object certainties) of the current
-        environment; returns the node the robot is at now."""
+        environment; returns the node the robot is at now (an index into the
+        environment's map), unlike :meth:`observe_many`, which returns a count."""
         with self._lock_obj():
             self._ensure_state()
             p = as_position(position)
@@ -236,7 +243,9 @@ class SemanticMapper(Lockable):
 
     def observe_many(self, positions, objects) -> int:
         """Feed samples in order (same result as ``observe`` on each, one compiled
-        loop); returns the number of transitions."""
+        loop); returns the number of transitions they made (moves from one node to
+        another, each training the place model once), not a node: ask
+        ``maps_[environment_].current_node_`` for where the robot is."""
         with self._lock_obj():
             self._ensure_state()
             P = as_positions(positions)
@@ -577,7 +586,9 @@ class SemanticMapper(Lockable):
             categorizer = categorizer_from_json(meta.get("categorizer"))
         except (InputError, TypeError) as exc:
             raise ModelFileError(f"model file {path}: inconsistent content ({exc})") from None
-        params = {"config": meta["config"], "object_names": meta.get("object_names"), "categorizer": categorizer}
+        # a published configuration is given by its name again, as it was to the constructor
+        config = next((name for name, c in CONFIGS.items() if c.to_dict() == meta["config"]), meta["config"])
+        params = {"config": config, "object_names": meta.get("object_names"), "categorizer": categorizer}
         params.update(kwargs)  # keywords override what the file says
         sm = cls(**params)
         try:

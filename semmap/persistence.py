@@ -59,6 +59,21 @@ def checksum(arrays: dict[str, np.ndarray], meta: dict | None = None) -> str:
     return h.hexdigest()
 
 
+def _umask() -> int:
+    """The process umask, read without changing it where Linux shows it (os.umask
+    can only be read by setting it, which would race with other threads' files)."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
     """Atomically write ``meta`` and ``arrays`` to ``path``; returns the path."""
     path = Path(path)
@@ -70,6 +85,7 @@ def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
     # the pid in the name lets a later save recognise the leftovers of a killed one
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=directory)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a model file is like any file the user writes
         with os.fdopen(fd, "wb") as fh:
             with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_STORED) as zf:
                 zf.writestr("meta.json", json.dumps(meta, indent=1, sort_keys=True))

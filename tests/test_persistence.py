@@ -5,13 +5,14 @@ from __future__ import annotations
 import io
 import json
 import os
+import stat
 import zipfile
 
 import numpy as np
 import pytest
 
 import semmap.persistence as persistence
-from semmap import InputError, ModelFileError, SemanticMapper
+from semmap import InputError, ModelFileError, SemanticMapper, get_config
 
 from test_mapper import same_bits, snapshot, snapshots_equal, trained_mapper
 
@@ -382,3 +383,28 @@ def test_load_keyword_errors_do_not_blame_the_file(saved):
     with pytest.raises((TypeError, InputError)) as info:
         SemanticMapper.load(path, autosave_evrey=3)
     assert not isinstance(info.value, ModelFileError)
+
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_model_files_follow_the_umask(tmp_path, umask, mode):
+    sm = SemanticMapper("A")
+    sm.new_environment("lab")
+    sm.observe_many([[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]], [[0.9, 0.0], [0.0, 0.9], [0.9, 0.0]])
+    old = os.umask(umask)
+    try:
+        path = sm.save(tmp_path / "m.semmap")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == mode
+
+
+def test_a_loaded_published_configuration_is_shown_by_its_name(tmp_path):
+    for name in ("A", "B"):
+        sm = SemanticMapper(name)
+        sm.new_environment("lab")
+        path = sm.save(tmp_path / f"{name}.semmap")
+        assert repr(SemanticMapper.load(path)) == f"SemanticMapper(config={name!r})"
+    custom = SemanticMapper(get_config("A").replace({"s_t": 3}, name="mine").to_dict())
+    custom.new_environment("lab")
+    loaded = SemanticMapper.load(custom.save(tmp_path / "custom.semmap"))
+    assert isinstance(loaded.config, dict) and loaded.config["semmap"]["s_t"] == 3
