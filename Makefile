@@ -14,8 +14,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev,app]'
 	touch $(STAMP)
 
-# torch/torchvision for the recognizer tests: on these machines pip takes them from
-# local wheels (see the README); elsewhere this is a large download.
+# torch/torchvision (the vision extra) for the recognizer tests. pip takes them from
+# the wheel sources it is configured with: on the project's machines a local folder
+# of CPU wheels (PIP_FIND_LINKS); elsewhere PyPI, a download of 1-3 GB on Linux
+# (CUDA builds). For the CPU builds (about 200 MB) install them first:
+#   .venv/bin/pip install torch torchvision --index-url https://download.pytorch.org/whl/cpu
+# (see "Set-up" in the README).
 $(VISION): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[dev,vision,onnx,openvino,sklearn,river,app]'
 	touch $(VISION)
