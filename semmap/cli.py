@@ -97,6 +97,11 @@ def cmd_reproduce(args) -> int:
                "data": {"checksums": ex.data_checksums(data_dir)}}
     figures = {}
     t0 = time.perf_counter()
+    if set(wanted) - {"topology"}:
+        from .metrics import SCORE_DEFINITION
+
+        _print(f"Scores: accuracy = share of nodes whose cluster stands for their true category; {SCORE_DEFINITION}.")
+        _print()
     if "topology" in wanted:
         results["topology"] = ex.topology(cache, cfg)
         _print("Topology (SEMMAP, %s)" % cfg.name)
@@ -144,7 +149,7 @@ def cmd_reproduce(args) -> int:
     if not args.no_figures:
         figures.update(_reproduce_figures(out, results, cache, cfg, args.seed))
     (out / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True))
-    report.write(out, report.markdown(results, figures))
+    report.write(out, report.markdown(results, figures, sequences=list(sequences.values())))
     _print(f"wrote {out / 'results.json'} and {out / 'report.md'} ({time.perf_counter() - t0:.1f} s)")
     return 0
 
@@ -152,6 +157,7 @@ def cmd_reproduce(args) -> int:
 def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
     from . import experiments as ex
     from . import plot
+    from .datasets import category_names
 
     figures = {}
     name = "freiburg_2_cloudy_1"
@@ -168,7 +174,7 @@ def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
         som = ex.train_condition(cache, cfg, 0, 0, seed)
         found = som.predict(built.node_objects)
         fig = plot.plot_semantic_map(built.centers, built.edges, found, true=seq.node_categories,
-                                     trajectory=seq.positions,
+                                     category_names=category_names(), trajectory=seq.positions,
                                      title=f"Semantic map of {name} (trained on {train}, repetition 1)")
         fig.savefig(out / "semantic_map.png", dpi=120, bbox_inches="tight")
         figures["semantic_map"] = "semantic_map.png"

@@ -64,6 +64,9 @@ __all__ = [
     "load_subset",
     "download_cold",
     "check_arff_rows",
+    "COLD_INFERRED_NAMES",
+    "category_names",
+    "characteristic_objects",
 ]
 
 #: Commit of ygorsousa/SEMMAP-OLARFDSSOM whose ``dataset/`` folder the registry pins.
@@ -84,6 +87,19 @@ OBJECT_NAMES = (
 )
 #: Number of global place categories (ids 0..10) of the vertex files.
 N_CATEGORIES = 11
+
+#: Names of the global category ids that the data itself establishes (the files give
+#: ids only): id -> (name, evidence), the evidence being the category's
+#: characteristic objects (mean certainty over its nodes, :func:`characteristic_objects`),
+#: checked on the data by the tests. The other ids (offices, meeting rooms, labs of
+#: several kinds share desks, monitors and window shades) stay unnamed.
+COLD_INFERRED_NAMES = {
+    0: ("corridor", "the largest category (331 of 695 nodes), in both sites, where little is seen: "
+                    "no object above 0.07 on average"),
+    1: ("printer_area", "photocopier 0.80 on average, every other object below 0.11"),
+    3: ("stairs", "bannister 0.46 (with washbasin 0.33), in Freiburg only"),
+    4: ("bathroom", "washbasin 0.58, toilet_seat 0.41, soap_dispenser 0.10"),
+}
 
 _REGISTRY_RESOURCE = "registry/cold-semctg.txt"
 #: Local sub-folder -> folder of the authors' ``dataset/``.
@@ -195,6 +211,28 @@ class Sequence:
 
 
 # ------------------------------------------------------------------ names, subsets
+
+
+def category_names() -> tuple[str, ...]:
+    """Display name of each global category id 0..10: the inferred name, marked so,
+    or ``"category <id>"``.
+
+    >>> category_names()[:3]
+    ('corridor (inferred)', 'printer_area (inferred)', 'category 2')
+    """
+    return tuple(f"{COLD_INFERRED_NAMES[i][0]} (inferred)" if i in COLD_INFERRED_NAMES else f"category {i}"
+                 for i in range(N_CATEGORIES))
+
+
+def characteristic_objects(sequences, category: int, top: int = 3) -> list[tuple[str, float]]:
+    """The ``top`` objects of largest mean certainty over the nodes of ``category``
+    in ``sequences`` (what a place of that category looks like to the recognizer)."""
+    vectors = np.concatenate([s.node_objects[s.node_categories == category] for s in sequences])
+    if not len(vectors):
+        return []
+    mean = vectors.mean(axis=0)
+    order = np.argsort(-mean, kind="stable")[:top]
+    return [(OBJECT_NAMES[i], float(mean[i])) for i in order]
 
 
 @functools.lru_cache(maxsize=1)

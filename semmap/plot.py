@@ -28,7 +28,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
 from .exceptions import InputError
-from .palette import CATEGORY_COLORS, EXTRA_COLORS as _EXTRA_COLORS, category_color
+from .palette import CATEGORY_COLORS, PALETTE as _PALETTE, category_color, category_colors
 
 __all__ = [
     "CATEGORY_COLORS",
@@ -203,8 +203,8 @@ def plot_floor_plan(building, trajectory=None, ax=None, *, show_objects=True, ti
         present = sorted(set(building.object_classes.tolist()))
         for k, cls in enumerate(present):
             pts = building.object_positions[building.object_classes == cls]
-            color = _EXTRA_COLORS[k % len(_EXTRA_COLORS)]
-            marker = _MARKERS[(k // len(_EXTRA_COLORS)) % len(_MARKERS)]
+            color = _PALETTE[k % len(_PALETTE)]
+            marker = _MARKERS[(k // len(_PALETTE)) % len(_MARKERS)]
             ax.scatter(pts[:, 0], pts[:, 1], s=14, color=color, marker=marker, edgecolors="black",
                        linewidths=0.3, zorder=4)
             handles.append(Line2D([], [], ls="", marker=marker, color=color, mec="black", mew=0.3,
@@ -375,12 +375,18 @@ def plot_semantic_map(
     # Legend and marker order: clusters of the same category next to each other.
     clusters.sort(key=lambda k: (k not in stands_for, rank.get(stands_for.get(k), len(rank)),
                                  str(stands_for.get(k, "")), k))
-    style, used_markers = {}, Counter()
+    # one colour per category shown (true ones and those clusters stand for), all different
+    shown = sorted(set(stands_for.values()) | (set(truth.tolist()) if truth is not None else set()),
+                   key=lambda name: (rank.get(name, len(rank)), str(name)))
+    name_color = category_colors(shown)
+    free = [c for c in _PALETTE if c not in name_color.values()] or list(_PALETTE)
+    style, used_markers, unnamed = {}, Counter(), 0
     for k in clusters:
         if k in stands_for:
-            color = category_color(stands_for[k])
+            color = name_color[stands_for[k]]
         else:
-            color = _EXTRA_COLORS[len(style) % len(_EXTRA_COLORS)]
+            color = free[unnamed % len(free)]
+            unnamed += 1
         style[k] = (color, _MARKERS[used_markers[color] % len(_MARKERS)])
         used_markers[color] += 1
 
@@ -438,9 +444,9 @@ def plot_semantic_map(
         order = sorted(set(truth.tolist()), key=lambda name: (rank.get(name, len(rank)), str(name)))
         for name in order:
             pts = c[truth == name]
-            true_ax.scatter(pts[:, 0], pts[:, 1], s=46, color=category_color(name), marker="o",
+            true_ax.scatter(pts[:, 0], pts[:, 1], s=46, color=name_color[name], marker="o",
                             edgecolors="black", linewidths=0.5, zorder=6)
-            true_handles.append(Line2D([], [], ls="", marker="o", color=category_color(name), mec="black",
+            true_handles.append(Line2D([], [], ls="", marker="o", color=name_color[name], mec="black",
                                        mew=0.5, ms=7, label=f"{_display(name)} - {_nodes(len(pts))}"))
         true_ax.set_title("True categories", fontsize=10)
         true_ax.legend(handles=true_handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7,

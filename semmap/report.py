@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .metrics import SCORE_DEFINITION, SCORE_NAME
+
 
 def _ms(mean: float, std: float, digits: int = 3) -> str:
     return f"{mean:.{digits}f} ({std:.{digits}f})"
@@ -29,7 +31,7 @@ def comparison_table(res: dict) -> str:
         p = v["published"]
         rows.append([k, f"{v['accuracy']:.4f}", f"{v['ce']:.4f}", v["clusters"],
                      f"{p['SPMK']:.4f}", f"{p['SPACT']:.4f}", f"{p['SPMK+SPACT']:.4f}"])
-    return table(["train/test", "accuracy", "CE", "clusters", "SPMK", "SPACT", "SPMK+SPACT"], rows)
+    return table(["train/test", "accuracy", SCORE_NAME, "clusters", "SPMK", "SPACT", "SPMK+SPACT"], rows)
 
 
 def all_data_table(res: dict) -> str:
@@ -39,16 +41,16 @@ def all_data_table(res: dict) -> str:
             continue
         rows.append([k, _ms(v["ce_mean"], v["ce_std"]), _ms(v["accuracy_mean"], v["accuracy_std"]),
                      _ms(v["clusters_mean"], v["clusters_std"], 2), v["categories"], v["repetitions"]])
-    return table(["train/test", "CE mean (std)", "accuracy mean (std)", "clusters mean (std)",
+    return table(["train/test", f"{SCORE_NAME} mean (std)", "accuracy mean (std)", "clusters mean (std)",
                   "true categories (train)", "repetitions"], rows)
 
 
 def tests_table(res: dict) -> str:
     rows = []
     for k, v in res.get("tests", {}).items():
-        for metric in ("ce", "accuracy"):
+        for metric, shown in (("ce", SCORE_NAME), ("accuracy", "accuracy")):
             t = v[metric]
-            rows.append([k, metric, f"{t['mannwhitney_p']:.4g}", f"{t['welch_t_p']:.4g}"])
+            rows.append([k, shown, f"{t['mannwhitney_p']:.4g}", f"{t['welch_t_p']:.4g}"])
     return table(["comparison", "metric", "Mann-Whitney U p", "Welch t p"], rows)
 
 
@@ -79,15 +81,41 @@ def over_time_table(res: dict) -> str:
     rows = [[i + 1, r["name"], f"{r['ce_after_own']:.3f}", f"{r['ce_after_all']:.3f}",
              f"{r['accuracy_after_own']:.3f}", f"{r['accuracy_after_all']:.3f}"]
             for i, r in enumerate(res["sequences"])]
-    return table(["#", "sequence", "CE after own", "CE after all", "accuracy after own", "accuracy after all"], rows)
+    return table(["#", "sequence", f"{SCORE_NAME} after own", f"{SCORE_NAME} after all", "accuracy after own",
+                  "accuracy after all"], rows)
 
 
-def markdown(results: dict, figures: dict[str, str]) -> str:
-    """The report: a results section with tables, figures and tests."""
+def categories_table(sequences) -> str:
+    """COLD's category ids with the names the data establishes (marked inferred) and
+    each category's characteristic objects, the evidence."""
+    from .datasets import COLD_INFERRED_NAMES, N_CATEGORIES, category_names, characteristic_objects
+
+    names = category_names()
+    rows = []
+    for c in range(N_CATEGORIES):
+        nodes = sum(int((s.node_categories == c).sum()) for s in sequences)
+        sites = "/".join(sorted({s.site for s in sequences if c in s.node_categories}))
+        objects = ", ".join(f"{o} {m:.2f}" for o, m in characteristic_objects(sequences, c))
+        rows.append([c, names[c].replace("_", " "), nodes, sites, objects,
+                     COLD_INFERRED_NAMES[c][1] if c in COLD_INFERRED_NAMES else ""])
+    return table(["id", "name", "nodes", "sites", "characteristic objects (mean certainty)", "why this name"], rows)
+
+
+def markdown(results: dict, figures: dict[str, str], sequences=None) -> str:
+    """The report: a results section with tables, figures and tests (and, given the
+    COLD ``sequences``, a table of the place categories)."""
     cfg = results["config"]
     out = ["# semmap: reproduction of the published evaluation on COLD-semCTG", "",
            f"semmap {results['semmap_version']}, configuration `{cfg['name']}` for the categorization "
-           f"experiments, seed {results['seed']}. Raw numbers: `results.json`.", ""]
+           f"experiments, seed {results['seed']}. Raw numbers: `results.json`.", "",
+           f"Scores: accuracy is the share of nodes whose cluster stands for their true category (the "
+           f"true category of most of the cluster's nodes); {SCORE_DEFINITION}. Both are computed over "
+           "every scored node; relevance threshold 0.5.", ""]
+    if sequences is not None:
+        out += ["## Place categories", "",
+                "The files number the categories 0..10. Where a category's characteristic objects make its "
+                "kind plain, the name is shown, marked *inferred*; the others keep their number.", "",
+                categories_table(sequences), ""]
     if "topology" in results:
         t = results["topology"]
         out += ["## Topological maps", "",
@@ -108,25 +136,28 @@ def markdown(results: dict, figures: dict[str, str]) -> str:
         reps = next(v["repetitions"] for k, v in a.items() if k != "tests")
         out += ["## All data", "",
                 f"{reps} repetitions per condition, each with its own shuffled training order; every node "
-                "of the test sub-dataset is categorized by the final model. CE is 1 - clustering error "
-                "(higher is better), relevance threshold 0.5.", "", all_data_table(a), "",
+                "of the test sub-dataset is categorized by the final model.", "", all_data_table(a), "",
                 "Does training on both sites hurt the site's own categorization (Both/X against X/X)?", "",
                 tests_table(a), ""]
         if "semantic_map" in figures:
             out += [f"![Semantic map]({figures['semantic_map']})", "",
-                    "*Figure 2. Semantic map of a Freiburg path-2 sequence: node colour = found category, "
-                    "ring colour = true category.*", ""]
+                    "*Figure 2. Semantic map of a Freiburg path-2 sequence. Left, the categories found: each "
+                    "cluster has the colour of the true category most of its nodes have (clusters standing "
+                    "for the same category differ in marker), and a red ring marks a node whose cluster "
+                    "stands for another category than the node's. Right, the true categories.*", ""]
     if "over_time" in results:
         o = results["over_time"]
         tol = o["similar_tolerance"]
         out += ["## Over time", "",
                 "All 18 sequences in one shuffled order; each is scored right after its own training and "
                 "again after all of them.", "", over_time_table(o), "",
-                f"Similar (at most {tol} lower) or better at the end: CE {o['ce_similar_or_better']:.0%}, "
+                f"Similar (at most {tol} lower) or better at the end: {SCORE_NAME} {o['ce_similar_or_better']:.0%}, "
                 f"accuracy {o['accuracy_similar_or_better']:.0%} of the sequences "
-                f"(better or equal: CE {o['ce_better_or_equal']:.0%}, accuracy {o['accuracy_better_or_equal']:.0%}).", ""]
+                f"(better or equal: {SCORE_NAME} {o['ce_better_or_equal']:.0%}, "
+                f"accuracy {o['accuracy_better_or_equal']:.0%}).", ""]
         if "over_time" in figures:
-            out += [f"![Over time]({figures['over_time']})", "", "*Figure 3. CE and accuracy over time.*", ""]
+            out += [f"![Over time]({figures['over_time']})", "", f"*Figure 3. {SCORE_NAME} and accuracy of each sequence right "
+                    "after its own training and after all sequences.*", ""]
     if "baselines" in results:
         b = results["baselines"]
         t = b["tuning"]

@@ -403,3 +403,24 @@ def test_server_down_raises_download_error(tmp_path):
     with pytest.raises(DownloadError, match=rf"could not download http://127\.0\.0\.1:{port}/dataset/ARFF/") as info:
         download_cold(tmp_path / "cache", base_url=url)
     assert isinstance(info.value, OSError)
+
+
+def test_the_inferred_category_names_follow_from_the_data(sequences):
+    from semmap.datasets import COLD_INFERRED_NAMES, category_names, characteristic_objects
+
+    categories = np.concatenate([s.node_categories for s in sequences])
+    counts = np.bincount(categories, minlength=11)
+    sites = {c: {s.site for s in sequences if c in s.node_categories} for c in range(11)}
+    top = {c: characteristic_objects(sequences, c, top=18) for c in range(11)}
+    # corridor: the largest category, in both sites, where little is seen
+    assert counts.argmax() == 0 and counts[0] == 331 and sites[0] == {"freiburg", "saarbrucken"}
+    assert top[0][0][1] < 0.07
+    # printer area: the photocopier and little else
+    assert top[1][0][0] == "photocopier" and top[1][0][1] > 0.79 and top[1][1][1] < 0.11
+    # stairs: the bannister, in Freiburg only
+    assert top[3][0][0] == "bannister" and sites[3] == {"freiburg"}
+    # bathroom: washbasin, toilet seat, soap dispenser
+    assert [name for name, _ in top[4][:3]] == ["washbasin", "toilet_seat", "soap_dispenser"]
+    assert sorted(COLD_INFERRED_NAMES) == [0, 1, 3, 4]
+    names = category_names()
+    assert len(names) == 11 and names[4] == "bathroom (inferred)" and names[5] == "category 5"
