@@ -382,7 +382,9 @@ def _map(args, live: contextlib.ExitStack) -> int:
     _print(f"{env}: {stats.yielded} frames read, {stats.n_skipped} skipped by the reader"
            + (f" ({dict(stats.skipped)})" if stats.n_skipped else "")
            + f", {rejected} rejected; {m.n_nodes} nodes, {m.n_edges} edges, "
-             f"{mapper.model_.n_clusters_} place categories")
+           + (f"{len(set(mapper.categories(env).tolist()))} place categories in this map "
+              f"({mapper.model_.n_clusters_} in the model)" if m.n_nodes and mapper.model_.n_clusters_
+              else f"{mapper.model_.n_clusters_} place categories"))
     if recorded is not None:
         _print(f"wrote the recognized objects of {recorded.rows} frames to {recorded.path} "
                f"(map them again with --vectors {recorded.path})")

@@ -5,10 +5,10 @@ each several times, as COLD has three runs of each path
 (:func:`semmap.sim.default_recordings`). Every run gets a fresh SEMMAP map;
 all maps feed one OLARFDSSOM place model, which keeps learning from run to run
 and from building to building. Because the simulator knows the walls and the
-rooms, every map can be scored: edge validity (edges that cross no wall), CE
-and accuracy of the found categories against the true room categories, the
-share of the most common category (what labelling every place with it would
-score), and the number of clusters. Every building is scored, over the nodes
+rooms, every map can be scored: edge validity (edges that cross no wall),
+``1 - CE`` and accuracy of the found categories against the true room
+categories, the majority baseline (the share of the most common category: what
+labelling every place with it would score), and the number of clusters. Every building is scored, over the nodes
 of all its runs, with the final model: later buildings must not have made the
 earlier ones worse.
 
@@ -27,13 +27,26 @@ from . import sim
 from .exceptions import InputError
 from .live import feed
 from .mapper import SemanticMapper
-from .metrics import accuracy, clustering_error, n_clusters
+from .metrics import SCORE_DEFINITION, SCORE_NAME, accuracy, clustering_error, n_clusters
 
-__all__ = ["BuildingResult", "run_demo", "HEADERS"]
+__all__ = ["BuildingResult", "run_demo", "HEADERS", "LEGEND"]
 
 #: Columns of the printed table, in order.
-HEADERS = ["building", "runs", "samples", "nodes", "edges", "edge validity", "CE", "accuracy",
-           "majority rate", "clusters"]
+HEADERS = ["building", "runs", "samples", "nodes", "edges", "edge validity", SCORE_NAME, "accuracy",
+           "majority baseline", "clusters"]
+
+#: What the columns mean, printed under the table.
+LEGEND = "\n".join([
+    "nodes, edges and scores: over the nodes of all runs of each building, with the final place model "
+    "(the figures show the first run alone, so their share of agreeing nodes differs from the accuracy here)",
+    "edge validity: share of edges that cross no wall",
+    f"{SCORE_DEFINITION}",
+    "accuracy: share of nodes whose cluster stands for their true room category (the true category of most "
+    "of the cluster's nodes)",
+    "majority baseline: the accuracy of calling every node the building's most common category; "
+    "accuracy must beat it",
+    "clusters: place clusters among the building's nodes",
+])
 
 
 @dataclass
@@ -139,8 +152,9 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
         scored.append((recs[0], *per_run[0]))
     text = table(HEADERS, [r.row() for r in results])
     echo(text)
+    echo(LEGEND)
     echo(f"place model: {mapper.model_.n_clusters_} categories after {mapper.n_transitions_} transitions "
-         f"in {len(results)} buildings, {runs} run{'s' if runs > 1 else ''} each")
+         f"in {len(results)} building{'s' if len(results) > 1 else ''}, {runs} run{'s' if runs > 1 else ''} each")
     written = []
     if out is not None:
         out = Path(out)
@@ -154,7 +168,7 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
                 b = rec.building
                 m = mapper.maps_[rec.name]
                 stem = b.name.replace("/", "_")
-                run = rec.name.rsplit("/", 1)[-1]
+                run = f"run 1 of {runs}" if runs > 1 else "one run"
                 figs = {
                     "floor_plan": plot.plot_floor_plan(b, trajectory=rec.positions),
                     "topological_map": plot.plot_topological_map(

@@ -58,11 +58,11 @@ def _nodes(count: int) -> str:
 
 
 # ------------------------------------------------------------------ helpers
-def _new_axes(ax, figsize, ncols=1):
+def _new_axes(ax, figsize, ncols=1, layout="constrained"):
     """The axes to draw into: ``ax`` itself, or new ones on a fresh Agg figure."""
     if ax is not None:
         return ax.figure, [ax]
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figsize, layout=layout)
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, ncols, squeeze=False)[0]
     return fig, list(axes)
@@ -393,8 +393,13 @@ def plot_semantic_map(
     panels = 2 if truth is not None else 1
     legend_rows = (len(clusters) + 2) // 2  # the legend below the map has two columns
     fig, axes = _new_axes(None, _fit_figsize([c, traj], building, width=7.0, panels=panels, extra_width=0.5,
-                                             extra_height=0.12 * legend_rows), ncols=panels)
+                                             extra_height=0.12 * legend_rows), ncols=panels,
+                          # "compressed": the equal-aspect panels keep no blank bands around them
+                          layout="compressed")
     found_ax = axes[0]
+    # legends hang below the x-axis label: an offset in inches, as a fraction of the panel height
+    panel_height = max(fig.get_figheight() - 0.12 * legend_rows - 1.2, 1.0)
+    below = (0.5, -0.55 / panel_height)
 
     def backdrop(ax):
         if building is not None:
@@ -432,7 +437,7 @@ def plot_semantic_map(
                                   label=f"cluster stands for another category - {_nodes(int(wrong.sum()))}"))
         subtitle += f": {1 - wrong.mean():.0%} of nodes agree"
     found_ax.set_title(subtitle, fontsize=10)
-    found_ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7,
+    found_ax.legend(handles=handles, loc="upper center", bbox_to_anchor=below, fontsize=7,
                     ncol=2 if len(handles) > 6 else 1, frameon=False, title_fontsize=8,
                     title="cluster: share of its nodes in the category it stands for" if truth is not None else None)
     _axis_labels(found_ax)
@@ -449,7 +454,7 @@ def plot_semantic_map(
             true_handles.append(Line2D([], [], ls="", marker="o", color=name_color[name], mec="black",
                                        mew=0.5, ms=7, label=f"{_display(name)} - {_nodes(len(pts))}"))
         true_ax.set_title("True categories", fontsize=10)
-        true_ax.legend(handles=true_handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7,
+        true_ax.legend(handles=true_handles, loc="upper center", bbox_to_anchor=below, fontsize=7,
                        ncol=2 if len(true_handles) > 6 else 1, frameon=False)
         _axis_labels(true_ax)
         true_ax.sharex(found_ax)

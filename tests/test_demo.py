@@ -13,7 +13,7 @@ import pytest
 
 from semmap import SemanticMapper, sim
 from semmap.cli import main
-from semmap.demo import HEADERS, BuildingResult, run_demo
+from semmap.demo import HEADERS, LEGEND, BuildingResult, run_demo
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -45,7 +45,8 @@ def test_prints_one_table_row_per_building(demo):
         assert cells[0] == name == res.name
         assert cells[1] == "3"  # three runs per building, like COLD's three runs per path
         assert float(cells[HEADERS.index("accuracy")]) == pytest.approx(res.accuracy, abs=5e-4)
-    assert "place model:" in lines[1] and "3 runs each" in lines[1]
+    assert lines[1] == LEGEND and "majority baseline: the accuracy of calling every node" in LEGEND
+    assert "place model:" in lines[2] and "3 runs each" in lines[2]
     assert lines[-1].startswith("wrote ")
 
 

@@ -119,3 +119,24 @@ def test_reproduce_rejects_bad_arguments(cold_dir, tmp_path, capsys):
     assert "nowhere" in capsys.readouterr().err
     assert main(["reproduce", "all-data", "--data", str(cold_dir), "--config", "Z", "--out", str(tmp_path)]) == 2
     assert "unknown configuration" in capsys.readouterr().err
+
+
+def test_tests_of_a_constant_sample_are_exact_and_silent():
+    import warnings
+
+    from scipy import stats
+
+    from semmap.experiments import _stat_tests
+
+    varied = np.array([0.26214526, 0.42544493, 0.31457431, 0.31457431, 0.28835979])
+    constant = np.full(5, 0.31457431)  # every repetition scored the same
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # scipy's "precision loss" warning would fail here
+        res = _stat_tests(varied, constant)
+    # Welch's t with a zero variance: t = (mean_a - mean_b) / sqrt(var_a / n_a), n_a - 1 degrees of freedom
+    t = (varied.mean() - constant[0]) / np.sqrt(varied.var(ddof=1) / 5)
+    assert res["welch_t"] == pytest.approx(t, rel=1e-12)
+    assert res["welch_t_p"] == pytest.approx(2 * stats.t.sf(abs(t), 4), rel=1e-12)
+    other = np.array([0.3, 0.35, 0.31, 0.29, 0.4])
+    assert _stat_tests(varied, other)["welch_t_p"] == pytest.approx(
+        stats.ttest_ind(varied, other, equal_var=False).pvalue, rel=1e-12)
