@@ -409,8 +409,9 @@ def cmd_export(args) -> int:
 
     if not (args.mcap or args.ros2_bag):
         raise InputError("export: give --mcap FILE and/or --ros2-bag DIR")
-    if not Path(args.model).is_file():
-        raise InputError(f"{args.model}: model file not found")
+    from .validation import existing_file
+
+    existing_file(args.model, "model file")
     mapper = SemanticMapper.load(args.model)
     env = args.environment or mapper.environment_
     if env is None:
@@ -527,10 +528,11 @@ def cmd_serve(args) -> int:
     from .app import parse_address, require_app, start_page, wait_for_interrupt
     from .mapper import SemanticMapper
     from .persistence import model_lock
+    from .validation import existing_file
 
     require_app()
     host, port = parse_address(f"[{args.host}]:{args.port}" if ":" in args.host else f"{args.host}:{args.port}")
-    model_path = Path(args.model)
+    model_path = existing_file(args.model, "model file")  # before the lock, which would leave MODEL.lock behind
     with model_lock(model_path, owner="semmap serve"):
         mapper = SemanticMapper.load(model_path)
         server = start_page(mapper, model_path, host, port, args.token, _print)
@@ -619,9 +621,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--tuned", metavar="FILE", help="tuned parameters to use (default: the ones shipped with semmap)")
     b.add_argument("--quick", action="store_true",
                    help="for CI: 3 repetitions, and with --tune a tuning budget of 4 samples x 1 repetition")
-    b.add_argument("--samples", type=int, default=100, help="LHS samples per method when tuning (default 100)")
-    b.add_argument("--tune-repetitions", type=int, default=5, help="repetitions per sample when tuning (default 5)")
-    b.add_argument("--workers", type=int, default=None, help="local worker processes (default: CPU count)")
+    b.add_argument("--samples", type=_at_least_one, default=100, metavar="N",
+                   help="LHS samples per method when tuning (default 100)")
+    b.add_argument("--tune-repetitions", type=_at_least_one, default=5, metavar="R",
+                   help="repetitions per sample when tuning (default 5)")
+    b.add_argument("--workers", type=_at_least_one, default=None, metavar="W",
+                   help="local worker processes (default: CPU count)")
     b.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster at ADDRESS")
     p.set_defaults(func=cmd_reproduce)
 
@@ -728,7 +733,7 @@ def _new_folders(path) -> list[Path]:
 def _check_out(args) -> list[Path]:
     """Refuse an --out that is a file; the folders a failed command should not leave behind."""
     out = getattr(args, "out", None)
-    if out is None:
+    if out is None or getattr(args, "out_is_file", False):  # recognize --out names a file
         return []
     if getattr(args, "out_is_file", False):  # `recognize --out FILE`: a file, in folders made for it
         if Path(out).is_dir():
@@ -751,6 +756,41 @@ def _interrupted() -> int:
     return 130
 
 
+class _CtrlC:
+    """While the command runs, Ctrl-C raises KeyboardInterrupt as usual and is also
+    remembered: an extension module interrupted while it loads (numpy) may report it
+    as an ImportError of its own, which must read as the interrupt it was."""
+
+    #: Seconds after a Ctrl-C within which another one is the same press repeated.
+    REPEAT = 1.0
+
+    def __init__(self):
+        self.seen = False
+        self._last = None
+        self._previous = None
+
+    def _handler(self, signum, frame):
+        now = time.monotonic()
+        if self._last is not None and now - self._last < self.REPEAT:
+            return  # the command is stopping already; a quick second press must not break its goodbye
+        self.seen, self._last = True, now
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        import threading
+
+        # only the main thread may set handlers; leave a handler someone else installed
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        if self._previous is not None and signal.getsignal(signal.SIGINT) == self._handler:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
 def main(argv=None) -> int:
     """Run the ``semmap`` command; returns the exit status (0, 2 on an error, 130 on Ctrl-C).
 
@@ -759,26 +799,32 @@ def main(argv=None) -> int:
     ``semmap: interrupted``. A failed command leaves no output folder it created empty.
     """
     created: list[Path] = []
-    try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
-        if not getattr(args, "func", None):
-            parser.print_help()
-            return 0
-        created = _check_out(args)
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        _remove_if_empty(created)
-        return _interrupted()
-    except InputError as exc:
-        _remove_if_empty(created)
-        print(f"semmap: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # the file system refused something (permissions, a full disk, ...)
-        _remove_if_empty(created)
-        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-        print(f"semmap: error: {where}{exc.strerror or exc}", file=sys.stderr)
-        return 2
+    with _CtrlC() as ctrl_c:
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            if not getattr(args, "func", None):
+                parser.print_help()
+                return 0
+            created = _check_out(args)
+            return int(args.func(args) or 0)
+        except KeyboardInterrupt:
+            _remove_if_empty(created)
+            return _interrupted()
+        except InputError as exc:
+            _remove_if_empty(created)
+            print(f"semmap: error: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:  # the file system refused something (permissions, a full disk, ...)
+            _remove_if_empty(created)
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            print(f"semmap: error: {where}{exc.strerror or exc}", file=sys.stderr)
+            return 2
+        except Exception:
+            if not ctrl_c.seen:
+                raise  # a bug: its traceback is what a report needs
+            _remove_if_empty(created)
+            return _interrupted()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -96,6 +96,16 @@ MISTAKES = {
                              ["a-file: is a file, expected a folder"]),
     "data: server down": (["data", "download", "cold", "--dest", "OUT", "--url", "URL", "--quiet"],
                           ["could not download http://127.0.0.1:"]),
+    "recognize: missing bag": (["recognize", "tour.bag", "--out", "objects.csv"], ["tour.bag: bag file not found"]),
+    "recognize: folder without poses": (["recognize", "a-folder", "--out", "objects.csv"],
+                                        ["no pose table given and no poses.csv"]),
+    "serve: missing model": (["serve", "robot.semmap", "--port", "0"], ["robot.semmap: model file not found"]),
+    "serve: a folder for the model": (["serve", "a-folder", "--port", "0"], ["a-folder: is a folder"]),
+    "serve: bad port": (["serve", "vectors.csv", "--port", "-5"], ["port in 0..65535"]),
+    "export: missing model": (["export", "robot.semmap", "--mcap", "map.mcap"], ["robot.semmap: model file not found"]),
+    "export: not a model": (["export", "vectors.csv", "--mcap", "map.mcap"], ["vectors.csv: unreadable"]),
+    "reproduce baselines: zero samples": (["reproduce", "baselines", "--samples", "0"],
+                                          ["--samples: must be at least 1, got 0"]),
     "unknown command": (["mapp"], ["invalid choice: 'mapp'"]),
     "unknown option": (["demo", "--colour", "red"], ["unrecognized arguments: --colour red"]),
 }
@@ -125,7 +135,7 @@ def _subcommands(parser: argparse.ArgumentParser, prefix=()):
 
 def test_every_subcommand_answers_a_bad_option_with_one_line(tmp_path):
     commands = [words for words, _ in _subcommands(build_parser())]
-    assert {"demo", "reproduce", "search", "map", "data"} <= {w[0] for w in commands}
+    assert {"demo", "reproduce", "search", "map", "data", "recognize", "serve", "export"} <= {w[0] for w in commands}
     for words in commands:
         result = run_semmap([*words, "--no-such-option"], cwd=tmp_path)
         assert_one_line_error(result)  # the option, or a missing required argument, is named

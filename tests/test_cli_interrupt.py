@@ -15,19 +15,20 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 # The moments, found by watching which libraries the process has loaded (Linux
-# /proc/PID/maps): while numpy loads (the command's first imports), while numba's
-# LLVM loads (the kernels), and twice during the work.
+# /proc/PID/maps): while numpy loads (the command's first imports), a second later
+# (the simulator at work), while numba's LLVM loads (at the first kernel call) and
+# just after (the mapping).
 MOMENTS = {
     "numpy loading": ("numpy", 0.0),
+    "simulating": ("numpy", 1.0),
     "numba loading": ("llvmlite", 0.0),
-    "working": ("llvmlite", 0.8),
-    "working later": ("llvmlite", 2.5),
+    "mapping": ("llvmlite", 0.3),
 }
 
 
 def start_demo(out: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    return subprocess.Popen([sys.executable, "-m", "semmap.cli", "demo", "--buildings", "6", "--no-figures",
+    return subprocess.Popen([sys.executable, "-m", "semmap.cli", "demo", "--buildings", "12", "--no-figures",
                              "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -85,7 +86,16 @@ def test_ctrl_c_gives_one_line_and_status_130(moment, tmp_path):
 def test_a_second_ctrl_c_while_stopping_changes_nothing(tmp_path):
     process = start_demo(tmp_path / "demo")
     wait_until_loaded(process, "llvmlite")
-    time.sleep(0.8)
+    time.sleep(0.3)
     process.send_signal(signal.SIGINT)
     _, stderr = interrupt(process)
     assert exit_status(process) == 130 and stderr == "semmap: interrupted\n"
+
+
+def test_the_command_starts_without_numpy():
+    """What runs before main's handler (the console script's `from semmap.cli import
+    main`) loads no numpy, scipy or numba: a Ctrl-C then would give a traceback."""
+    code = "import sys, semmap.cli; print(sorted({'numpy', 'scipy', 'numba'} & set(sys.modules)))"
+    result = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(REPO)},
+                            capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
