@@ -397,9 +397,13 @@ def plot_semantic_map(
                           # "compressed": the equal-aspect panels keep no blank bands around them
                           layout="compressed")
     found_ax = axes[0]
-    # legends hang below the x-axis label: an offset in inches, as a fraction of the panel height
-    panel_height = max(fig.get_figheight() - 0.12 * legend_rows - 1.2, 1.0)
-    below = (0.5, -0.55 / panel_height)
+    # legends hang half an inch below each panel (past its tick labels and x label), wherever the
+    # layout puts the panel
+    from matplotlib.transforms import ScaledTranslation
+
+    def below(ax):
+        return {"bbox_to_anchor": (0.5, 0.0),
+                "bbox_transform": ax.transAxes + ScaledTranslation(0.0, -0.5, fig.dpi_scale_trans)}
 
     def backdrop(ax):
         if building is not None:
@@ -437,7 +441,7 @@ def plot_semantic_map(
                                   label=f"cluster stands for another category - {_nodes(int(wrong.sum()))}"))
         subtitle += f": {1 - wrong.mean():.0%} of nodes agree"
     found_ax.set_title(subtitle, fontsize=10)
-    found_ax.legend(handles=handles, loc="upper center", bbox_to_anchor=below, fontsize=7,
+    found_ax.legend(handles=handles, loc="upper center", **below(found_ax), fontsize=7,
                     ncol=2 if len(handles) > 6 else 1, frameon=False, title_fontsize=8,
                     title="cluster: share of its nodes in the category it stands for" if truth is not None else None)
     _axis_labels(found_ax)
@@ -454,7 +458,7 @@ def plot_semantic_map(
             true_handles.append(Line2D([], [], ls="", marker="o", color=name_color[name], mec="black",
                                        mew=0.5, ms=7, label=f"{_display(name)} - {_nodes(len(pts))}"))
         true_ax.set_title("True categories", fontsize=10)
-        true_ax.legend(handles=true_handles, loc="upper center", bbox_to_anchor=below, fontsize=7,
+        true_ax.legend(handles=true_handles, loc="upper center", **below(true_ax), fontsize=7,
                        ncol=2 if len(true_handles) > 6 else 1, frameon=False)
         _axis_labels(true_ax)
         true_ax.sharex(found_ax)
@@ -462,6 +466,11 @@ def plot_semantic_map(
     if building is None:
         for ax in axes:
             ax.autoscale_view()
+            # a straight tour has no extent across it: show at least 2 m each way
+            for get, set_ in ((ax.get_xlim, ax.set_xlim), (ax.get_ylim, ax.set_ylim)):
+                lo, hi = get()
+                if hi - lo < 2.0:
+                    set_((lo + hi) / 2 - 1.0, (lo + hi) / 2 + 1.0)
     fig.suptitle(title)
     return _finish(fig, path)
 
