@@ -28,7 +28,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
 from .exceptions import InputError
-from .palette import CATEGORY_COLORS, EXTRA_COLORS as _EXTRA_COLORS, category_color
+from .palette import CATEGORY_COLORS, PALETTE as _PALETTE, category_color, category_colors
 
 __all__ = [
     "CATEGORY_COLORS",
@@ -58,11 +58,11 @@ def _nodes(count: int) -> str:
 
 
 # ------------------------------------------------------------------ helpers
-def _new_axes(ax, figsize, ncols=1):
+def _new_axes(ax, figsize, ncols=1, layout="constrained"):
     """The axes to draw into: ``ax`` itself, or new ones on a fresh Agg figure."""
     if ax is not None:
         return ax.figure, [ax]
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figsize, layout=layout)
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, ncols, squeeze=False)[0]
     return fig, list(axes)
@@ -203,8 +203,8 @@ def plot_floor_plan(building, trajectory=None, ax=None, *, show_objects=True, ti
         present = sorted(set(building.object_classes.tolist()))
         for k, cls in enumerate(present):
             pts = building.object_positions[building.object_classes == cls]
-            color = _EXTRA_COLORS[k % len(_EXTRA_COLORS)]
-            marker = _MARKERS[(k // len(_EXTRA_COLORS)) % len(_MARKERS)]
+            color = _PALETTE[k % len(_PALETTE)]
+            marker = _MARKERS[(k // len(_PALETTE)) % len(_MARKERS)]
             ax.scatter(pts[:, 0], pts[:, 1], s=14, color=color, marker=marker, edgecolors="black",
                        linewidths=0.3, zorder=4)
             handles.append(Line2D([], [], ls="", marker=marker, color=color, mec="black", mew=0.3,
@@ -375,20 +375,35 @@ def plot_semantic_map(
     # Legend and marker order: clusters of the same category next to each other.
     clusters.sort(key=lambda k: (k not in stands_for, rank.get(stands_for.get(k), len(rank)),
                                  str(stands_for.get(k, "")), k))
-    style, used_markers = {}, Counter()
+    # one colour per category shown (true ones and those clusters stand for), all different
+    shown = sorted(set(stands_for.values()) | (set(truth.tolist()) if truth is not None else set()),
+                   key=lambda name: (rank.get(name, len(rank)), str(name)))
+    name_color = category_colors(shown)
+    free = [c for c in _PALETTE if c not in name_color.values()] or list(_PALETTE)
+    style, used_markers, unnamed = {}, Counter(), 0
     for k in clusters:
         if k in stands_for:
-            color = category_color(stands_for[k])
+            color = name_color[stands_for[k]]
         else:
-            color = _EXTRA_COLORS[len(style) % len(_EXTRA_COLORS)]
+            color = free[unnamed % len(free)]
+            unnamed += 1
         style[k] = (color, _MARKERS[used_markers[color] % len(_MARKERS)])
         used_markers[color] += 1
 
     panels = 2 if truth is not None else 1
     legend_rows = (len(clusters) + 2) // 2  # the legend below the map has two columns
     fig, axes = _new_axes(None, _fit_figsize([c, traj], building, width=7.0, panels=panels, extra_width=0.5,
-                                             extra_height=0.12 * legend_rows), ncols=panels)
+                                             extra_height=0.12 * legend_rows), ncols=panels,
+                          # "compressed": the equal-aspect panels keep no blank bands around them
+                          layout="compressed")
     found_ax = axes[0]
+    # legends hang half an inch below each panel (past its tick labels and x label), wherever the
+    # layout puts the panel
+    from matplotlib.transforms import ScaledTranslation
+
+    def below(ax):
+        return {"bbox_to_anchor": (0.5, 0.0),
+                "bbox_transform": ax.transAxes + ScaledTranslation(0.0, -0.5, fig.dpi_scale_trans)}
 
     def backdrop(ax):
         if building is not None:
@@ -426,7 +441,7 @@ def plot_semantic_map(
                                   label=f"cluster stands for another category - {_nodes(int(wrong.sum()))}"))
         subtitle += f": {1 - wrong.mean():.0%} of nodes agree"
     found_ax.set_title(subtitle, fontsize=10)
-    found_ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7,
+    found_ax.legend(handles=handles, loc="upper center", **below(found_ax), fontsize=7,
                     ncol=2 if len(handles) > 6 else 1, frameon=False, title_fontsize=8,
                     title="cluster: share of its nodes in the category it stands for" if truth is not None else None)
     _axis_labels(found_ax)
@@ -438,12 +453,12 @@ def plot_semantic_map(
         order = sorted(set(truth.tolist()), key=lambda name: (rank.get(name, len(rank)), str(name)))
         for name in order:
             pts = c[truth == name]
-            true_ax.scatter(pts[:, 0], pts[:, 1], s=46, color=category_color(name), marker="o",
+            true_ax.scatter(pts[:, 0], pts[:, 1], s=46, color=name_color[name], marker="o",
                             edgecolors="black", linewidths=0.5, zorder=6)
-            true_handles.append(Line2D([], [], ls="", marker="o", color=category_color(name), mec="black",
+            true_handles.append(Line2D([], [], ls="", marker="o", color=name_color[name], mec="black",
                                        mew=0.5, ms=7, label=f"{_display(name)} - {_nodes(len(pts))}"))
         true_ax.set_title("True categories", fontsize=10)
-        true_ax.legend(handles=true_handles, loc="upper center", bbox_to_anchor=(0.5, -0.12), fontsize=7,
+        true_ax.legend(handles=true_handles, loc="upper center", **below(true_ax), fontsize=7,
                        ncol=2 if len(true_handles) > 6 else 1, frameon=False)
         _axis_labels(true_ax)
         true_ax.sharex(found_ax)
@@ -451,6 +466,11 @@ def plot_semantic_map(
     if building is None:
         for ax in axes:
             ax.autoscale_view()
+            # a straight tour has no extent across it: show at least 2 m each way
+            for get, set_ in ((ax.get_xlim, ax.set_xlim), (ax.get_ylim, ax.set_ylim)):
+                lo, hi = get()
+                if hi - lo < 2.0:
+                    set_((lo + hi) / 2 - 1.0, (lo + hi) / 2 + 1.0)
     fig.suptitle(title)
     return _finish(fig, path)
 
