@@ -7,6 +7,7 @@
     semmap recognize INPUT --out F   the recognized objects of a recording, to map many times
     semmap serve MODEL               the semantic map in a web page, where a person names places
     semmap export MODEL              a saved map for Foxglove (MCAP) or RViz (ROS 2 bag)
+    semmap show | label | query      what a saved model holds, name its categories, ask it the way
     semmap data download cold        fetch the COLD-semCTG files into the user cache
 """
 from __future__ import annotations
@@ -25,6 +26,8 @@ from .exceptions import InputError
 EXPERIMENTS = ("topology", "comparison", "all-data", "over-time")
 #: research experiments, run only when named (not part of "all")
 RESEARCH = ("categorizer",)
+#: Seconds a command waits for another holder of a model file (e.g. a second `semmap label`).
+LOCK_WAIT = 10.0
 
 
 def _add_config(p: argparse.ArgumentParser, default: str | None = "A") -> None:
@@ -37,6 +40,11 @@ def _add_foxglove(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foxglove", action="store_true",
                    help="stream the map live to Foxglove (WebSocket on 127.0.0.1; Ctrl-C to stop)")
     p.add_argument("--port", type=int, default=8765, help="port of --foxglove (default 8765)")
+
+
+def _add_wait(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--wait", type=float, default=LOCK_WAIT, metavar="S",
+                   help=f"seconds to wait while another process changes the model file (default {LOCK_WAIT:g})")
 
 
 def _print(text: str = "") -> None:
@@ -218,7 +226,7 @@ def _live_outputs(args, model_path: Path, owner: str, stack: contextlib.ExitStac
     stack.callback(close_all, outputs)
     if getattr(args, "serve", None):
         from .app import parse_address, require_app, start_page
-        from .persistence import model_lock
+        from .persistence import holds_lock, model_lock
 
         require_app()
         host, port = parse_address(args.serve)
@@ -226,7 +234,8 @@ def _live_outputs(args, model_path: Path, owner: str, stack: contextlib.ExitStac
             raise InputError(f"--serve and --foxglove both want port {port}: give one of them another port "
                              "(--serve [HOST:]PORT, --port PORT)")
         model_path.parent.mkdir(parents=True, exist_ok=True)
-        stack.enter_context(model_lock(model_path, owner=owner))
+        if not holds_lock(model_path):  # semmap map holds it already, from reading to saving
+            stack.enter_context(model_lock(model_path, owner=owner))
         outputs.append(start_page(None, model_path, host, port, args.token, _print))
     return outputs
 
@@ -293,6 +302,7 @@ def _map(args, live: contextlib.ExitStack) -> int:
     from . import plot
     from .live import notify
     from .mapper import SemanticMapper
+    from .persistence import model_lock
     from .sources import open_source
 
     if args.mcap_images and not args.mcap:
@@ -311,6 +321,9 @@ def _map(args, live: contextlib.ExitStack) -> int:
     model_path = Path(args.model) if args.model else out / "model.semmap"
     if model_path.is_dir():
         raise InputError(f"--model {model_path}: is a folder, expected a model file (created when missing)")
+    # held from reading the model to saving it (and while --serve shows it): no other writer in between
+    live.enter_context(model_lock(model_path, owner="semmap map --serve" if getattr(args, "serve", None)
+                                  else "semmap map", timeout=args.wait))
     page = _live_outputs(args, model_path, "semmap map --serve", live)
     if model_path.exists():
         mapper = SemanticMapper.load(model_path)
@@ -543,6 +556,114 @@ def _add_serve(p: argparse.ArgumentParser) -> None:
                    "on 127.0.0.1, generated and printed for any other host)")
 
 
+# ---------------------------------------------------------------- show, label, query
+def cmd_show(args) -> int:
+    from .mapper import SemanticMapper
+    from .summary import describe, format_text
+
+    summary = describe(SemanticMapper.load(args.model), args.environment)
+    if args.json:
+        _print(json.dumps(summary, indent=1))
+    else:
+        _print(format_text(summary, source=args.model))
+    return 0
+
+
+def _place(text: str) -> tuple[str, int]:
+    env, sep, node = text.rpartition(":")
+    if not sep or not env or not node.strip().lstrip("-").isdigit():
+        raise InputError(f"--place {text!r}: expected ENVIRONMENT:NODE, e.g. lab:12")
+    return env, int(node)
+
+
+def cmd_label(args) -> int:
+    from .mapper import SemanticMapper
+    from .persistence import model_lock
+    from .summary import format_label
+
+    place = _place(args.place) if args.place is not None else None
+    with model_lock(args.model, owner="semmap label", timeout=args.wait):
+        mapper = SemanticMapper.load(args.model)
+        if args.remove:
+            done = _remove_labels(mapper, args.cluster, place, args.text)
+        else:
+            if args.cluster is not None:
+                record = mapper.label(args.cluster, args.text)
+            else:
+                record = mapper.label_place(*place, args.text)
+            record = next(r for r in mapper.labels() if r["index"] == record["index"])
+            done = format_label(record, mapper.names())
+        mapper.save(args.model)
+    _print(f"{done}; saved {args.model}")
+    return 0
+
+
+def _remove_labels(mapper, cluster, place, text: str) -> str:
+    """Remove the labels with ``text`` given to that place, or naming (or given to) that cluster."""
+    text = text.strip()
+    if place is not None:
+        chosen = [r for r in mapper.labels() if r["kind"] == "place" and (r["environment"], r["node"]) == place
+                  and r["text"] == text]
+        where = f"place {place[0]}:{place[1]}"
+    else:
+        chosen = [r for r in mapper.labels() if r["text"] == text and cluster in (r["cluster"], r["given_to"])]
+        where = f"cluster {cluster}"
+    if not chosen:
+        listed = [f"{r['index']}: {r['text']!r}" for r in mapper.labels()]
+        raise InputError(f"no label {text!r} on {where} (labels: {', '.join(listed) if listed else 'none'})")
+    for r in chosen:
+        mapper.unlabel(r["index"])
+    return (f"removed {len(chosen)} label{'s' * (len(chosen) != 1)} {text!r} on {where} "
+            f"(number{'s' * (len(chosen) != 1)} {', '.join(str(r['index']) for r in chosen)})")
+
+
+def _position(text: str):
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return [float(parts[0]), float(parts[1])]
+    except ValueError:
+        raise InputError(f"--from {text!r}: expected X,Y in the map's units, e.g. 3.5,-1.2") from None
+
+
+def cmd_query(args) -> int:
+    from .mapper import SemanticMapper
+
+    mapper = SemanticMapper.load(args.model)
+    env = args.environment if args.environment is not None else mapper.environment_
+    if env is None:
+        raise InputError(f"{args.model} has no environment yet")
+    target: str | int = args.to
+    names = set(mapper.names().values())
+    if args.to.strip() not in names and args.to.strip().isdigit():
+        target = int(args.to)  # a cluster id, unless a category carries that name
+    m = mapper._map(env)
+    if args.node is not None:
+        start, leg = args.node, 0.0
+        nodes, length = mapper.path(env, start, target)
+    else:
+        position = _position(args.from_)
+        end, total = mapper.nearest(env, position, target)
+        start = m.nearest_node(position)
+        nodes, length = mapper.path(env, start, target)
+        leg = total - length
+        assert nodes[-1] == end
+    centers = m.centers_
+    answer = {"environment": env, "to": args.to, "path": nodes, "length": leg + length,
+              "start_node": start, "leg_to_start": leg,
+              "positions": [[float(centers[j, 0]), float(centers[j, 1])] for j in nodes],
+              "name": mapper.name_at(env, nodes[-1]), "cluster": mapper.category_of(env, nodes[-1])}
+    if args.json:
+        _print(json.dumps(answer, indent=1))
+        return 0
+    what = f"{answer['name']!r}" if isinstance(target, str) else f"category {target}"
+    start_text = f"node {start}" if args.node is not None else f"({args.from_}), {leg:.2f} m from node {start},"
+    _print(f"{env}: from {start_text} to {what} at node {nodes[-1]}: {' -> '.join(map(str, nodes))}, "
+           f"{leg + length:.2f} m")
+    return 0
+
+
 # -------------------------------------------------------------------------- search
 def cmd_search(args) -> int:
     from .search import run_search
@@ -645,6 +766,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ros2-bag", metavar="DIR", help="record the growing map as RViz markers (a new ROS 2 bag)")
     _add_foxglove(p)
     _add_serve(p)
+    _add_wait(p)
     p.set_defaults(func=cmd_map)
 
     p = sub.add_parser("recognize", help="recognize the objects of a bag or image folder once, into a "
@@ -678,6 +800,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stamp", type=float, default=None, metavar="S",
                    help="time of the messages, s since 1970 (default: the model file's time)")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("show", help="what a saved model holds: environments, categories, names, labels")
+    p.add_argument("model", metavar="MODEL", help="model file (saved by semmap map or the demo)")
+    p.add_argument("--environment", metavar="E", help="count the nodes of this environment only")
+    p.add_argument("--json", action="store_true", help="print JSON for programs")
+    p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("label", help="name a category (or a place) of a saved model, or remove a label")
+    p.add_argument("model", metavar="MODEL")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--cluster", type=int, metavar="ID", help="name this category (its id in semmap show)")
+    which.add_argument("--place", metavar="ENV:NODE", help="say what this place is (a node of an environment)")
+    p.add_argument("text", metavar="TEXT", help="the name, e.g. kitchen")
+    p.add_argument("--remove", action="store_true", help="remove the label(s) TEXT of that cluster or place instead")
+    _add_wait(p)
+    p.epilog = ("A category is named by most of the labels that fall in it (ties: the most recent), "
+                "so names survive further learning. The file is changed under its lock, atomically.")
+    p.set_defaults(func=cmd_label)
+
+    p = sub.add_parser("query", help="the shortest way through a saved map to a named place")
+    p.add_argument("model", metavar="MODEL")
+    p.add_argument("--environment", metavar="E", help="the map to search (default: the model's current one)")
+    start = p.add_mutually_exclusive_group(required=True)
+    start.add_argument("--from", dest="from_", metavar="X,Y", help="start at this position")
+    start.add_argument("--node", type=int, metavar="N", help="start at this node")
+    p.add_argument("--to", required=True, metavar="TEXT", help="a category name (or a category id)")
+    p.add_argument("--json", action="store_true", help="print JSON for programs")
+    p.set_defaults(func=cmd_query)
 
     p = sub.add_parser("search", help="Latin Hypercube parameter search scored by the all-data protocol")
     p.add_argument("--samples", type=_at_least_one, default=100, metavar="N",

@@ -458,8 +458,9 @@ class SemanticMapper(Lockable):
             named = {c for c, n in self.names().items() if n == text}
             if not named:
                 known = sorted(set(self.names().values()))
-                raise InputError(f"no category is named {target!r} (names: "
-                                 + (", ".join(map(repr, known)) if known else "none yet; see label()") + ")")
+                raise InputError(f"no category is named {target!r} ("
+                                 + (f"names: {', '.join(map(repr, known))}" if known else "no category has a name yet")
+                                 + ")")
             return named, f"named {text!r}"
         self._cluster_index(target)
         return {int(target)}, f"of category {int(target)}"

@@ -1,0 +1,86 @@
+"""What a saved model holds, for people (``semmap show``) and programs (``--json``).
+
+:func:`describe` gathers the environments, the place categories with their names,
+node counts and characteristic objects, and every label with what it names now;
+:func:`format_text` lays that out as plain text; :func:`label_note` is the one
+phrase that says what a label does now (shared by ``show``, ``label`` and figures).
+"""
+from __future__ import annotations
+
+__all__ = ["describe", "format_text", "label_note", "format_label"]
+
+
+def describe(mapper, environment: str | None = None) -> dict:
+    """A plain-dict summary of ``mapper`` (of one environment's nodes if given)."""
+    with mapper._lock_obj():
+        mapper._ensure_state()
+        if environment is not None:
+            mapper._map(environment)  # unknown environment: InputError
+        envs = [{"name": name, "nodes": m.n_nodes, "edges": m.n_edges, "current": name == mapper.environment_}
+                for name, m in mapper.maps_.items() if environment in (None, name)]
+        categories = mapper.clusters(environment)
+        current = {c["id"] for c in categories}
+        labels = mapper.labels()
+        for r in labels:
+            r["given_to_gone"] = r["given_to"] is not None and r["given_to"] not in current
+        return {"environments": envs, "categories": categories, "labels": labels,
+                "n_transitions": mapper.n_transitions_, "object_names": mapper.object_names,
+                "scope": environment}
+
+
+def label_note(record: dict, names: dict[int, str]) -> str:
+    """What a label (a record of ``SemanticMapper.labels()``) does now, in words."""
+    if record["status"] == "unanchored":
+        return (f"names nothing: cluster {record['given_to']} was already gone in an older file; "
+                "give it again to a place, or remove it")
+    note = f"names cluster {record['cluster']}"
+    if record["status"] == "outvoted":
+        note += f" (outvoted: that cluster is named {names.get(record['cluster'])!r})"
+    given = record["given_to"]
+    if given is not None and given != record["cluster"]:
+        gone = record.get("given_to_gone")
+        note += f"; given to cluster {given}" + (", which is gone" if gone else "")
+    return note
+
+
+def format_label(record: dict, names: dict[int, str]) -> str:
+    where = (f"place {record['environment']}:{record['node']}" if record["kind"] == "place"
+             else f"cluster {record['given_to']}")
+    return f"label {record['index']}: {record['text']!r} on {where} -- {label_note(record, names)}"
+
+
+def _table(rows: list[list[str]], right: set[int] = frozenset()) -> list[str]:
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return ["  " + "  ".join(c.rjust(w) if i in right else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths))).rstrip()
+            for r in rows]
+
+
+def format_text(summary: dict, source: str = "model") -> str:
+    """The summary as text: environments, categories, labels."""
+    envs, cats, labels = summary["environments"], summary["categories"], summary["labels"]
+    names = {c["id"]: c["name"] for c in cats if c["name"] is not None}
+    lines = [f"{source}: {len(envs)} environment{'s' * (len(envs) != 1)}, {len(cats)} place "
+             f"categor{'ies' if len(cats) != 1 else 'y'}, {len(labels)} label{'s' * (len(labels) != 1)}, "
+             f"{summary['n_transitions']} transitions learned"]
+    lines.append("environments:")
+    if envs:
+        lines += _table([["name", "nodes", "edges", ""]]
+                        + [[e["name"], str(e["nodes"]), str(e["edges"]), "(current)" if e["current"] else ""]
+                           for e in envs], right={1, 2})
+    else:
+        lines.append("  none yet")
+    scope = f"nodes in {summary['scope']}" if summary["scope"] else "nodes"
+    lines.append("categories:")
+    if cats:
+        lines += _table([["id", "name", scope, "characteristic objects (center values)"]]
+                        + [[str(c["id"]), c["name"] or "-", str(c["nodes"]),
+                            ", ".join(f"{o} {v:.2f}" for o, v in c["objects"]) or "-"] for c in cats],
+                        right={0, 2})
+    else:
+        lines.append("  none yet (the robot has not left its first place)")
+    lines.append("labels:")
+    if labels:
+        lines += ["  " + format_label(r, names)[len("label "):] for r in labels]
+    else:
+        lines.append("  none (name a category: semmap label MODEL --cluster ID TEXT)")
+    return "\n".join(lines)
