@@ -23,7 +23,7 @@ from pathlib import Path
 from ._version import __version__
 from .exceptions import InputError
 
-EXPERIMENTS = ("topology", "comparison", "all-data", "over-time")
+EXPERIMENTS = ("topology", "comparison", "all-data", "over-time", "naming")
 #: research experiments, run only when named (not part of "all")
 RESEARCH = ("categorizer",)
 #: Seconds a command waits for another holder of a model file (e.g. a second `semmap label`).
@@ -131,6 +131,16 @@ def cmd_reproduce(args) -> int:
         results["over_time"] = ex.over_time(cache, cfg, args.seed)
         _print(f"Over time (config {cfg.name})")
         _print(report.over_time_table(results["over_time"]))
+        _print()
+    if "naming" in wanted:
+        from tqdm import tqdm
+
+        with tqdm(total=args.repetitions * len(ex.ALL_DATA_CONDITIONS), desc="naming", unit="run",
+                  disable=None, file=sys.stderr) as bar:
+            results["naming"] = ex.naming(cache, cfg, args.repetitions, args.seed, progress=bar)
+        _print(f"Naming (config {cfg.name}, {args.repetitions} repetitions): test nodes named with their "
+               "true category, k labelled places per category")
+        _print(report.naming_table(results["naming"]))
         _print()
     if "baselines" in wanted:
         from . import baselines
@@ -394,7 +404,10 @@ def _map(args, live: contextlib.ExitStack) -> int:
         _print(f"wrote the recognized objects of {recorded.rows} frames to {recorded.path} "
                f"(map them again with --vectors {recorded.path})")
     if m.n_nodes and mapper.model_.n_clusters_:
+        from .summary import label_notes
+
         fig = plot.plot_semantic_map(m.centers_, m.edges_, mapper.categories(env), labels=mapper.labels_,
+                                     label_notes=label_notes(mapper),
                                      trajectory=np.array(trajectory) if trajectory else None,
                                      title=f"Semantic map of {env}")
         fig.savefig(out / "semantic_map.png", dpi=120, bbox_inches="tight")
@@ -720,7 +733,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "(docs/categorizer.md); the last two are not part of all")
     p.add_argument("--data", metavar="DIR", help="COLD-semCTG folder (default: $SEMMAP_DATA, then the user cache)")
     p.add_argument("--repetitions", type=_at_least_one, default=30, metavar="R",
-                   help="repetitions of the all-data experiment (default 30)")
+                   help="repetitions of the all-data and naming experiments (default 30)")
     p.add_argument("--seed", type=int, default=0, help="seed of the training orders (default 0)")
     _add_config(p, default=None)
     p.epilog = "Without --config: A for topology, all-data and over-time, B for the comparison (as published)."

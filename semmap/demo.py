@@ -10,7 +10,9 @@ and accuracy of the found categories against the true room categories, the
 share of the most common category (what labelling every place with it would
 score), and the number of clusters. Every building is scored, over the nodes
 of all its runs, with the final model: later buildings must not have made the
-earlier ones worse.
+earlier ones worse. Then a person names the categories: one labelled place per
+room type of the first run (``SemanticMapper.label_place``), and the demo reports
+how many nodes of the other runs get the name of their true room type.
 
 >>> out = run_demo(seed=0, buildings=1, runs=1, out=None, echo=lambda s: None)
 >>> [r.name for r in out["results"]], out["results"][0].runs
@@ -29,7 +31,7 @@ from .live import feed
 from .mapper import SemanticMapper
 from .metrics import accuracy, clustering_error, n_clusters
 
-__all__ = ["BuildingResult", "run_demo", "HEADERS"]
+__all__ = ["BuildingResult", "run_demo", "name_from_first_run", "HEADERS"]
 
 #: Columns of the printed table, in order.
 HEADERS = ["building", "runs", "samples", "nodes", "edges", "edge validity", "CE", "accuracy",
@@ -82,6 +84,36 @@ def _score(mapper: SemanticMapper, building, recordings) -> tuple[BuildingResult
     return res, per_run
 
 
+def name_from_first_run(mapper: SemanticMapper, recordings) -> dict:
+    """Label one place per room type of the first run (its most typical node: the
+    nearest to the mean object vector of that type's nodes), then score the names of the nodes
+    of every other run: ``labels``, ``nodes``, ``named_right`` (the share of those
+    nodes named with their true room type; a node without a name counts as wrong)
+    and ``unnamed``."""
+    names = recordings[0].category_names
+    first = recordings[0]
+    true = sim.node_categories(mapper.maps_[first.name].centers_, first.building)
+    objects = mapper.maps_[first.name].objects_
+    labels = 0
+    for c in np.unique(true).tolist():
+        # the most typical place of the type: nearest (object space) to the mean of its nodes
+        members = np.flatnonzero(true == c)
+        typical = members[np.argmin(((objects[members] - objects[members].mean(axis=0)) ** 2).sum(axis=1))]
+        mapper.label_place(first.name, int(typical), names[c])
+        labels += 1
+    right = unnamed = nodes = 0
+    for rec in recordings[1:]:
+        m = mapper.maps_[rec.name]
+        truth = sim.node_categories(m.centers_, rec.building)
+        for j in range(m.n_nodes):
+            name = mapper.name_at(rec.name, j)
+            right += name == names[truth[j]]
+            unnamed += name is None
+        nodes += m.n_nodes
+    return {"labels": labels, "nodes": nodes, "named_right": right / nodes if nodes else float("nan"),
+            "unnamed": unnamed}
+
+
 def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/demo", config="A",
              figures: bool = True, echo=print, runs: int = 3, outputs=(), rate: float | None = None) -> dict:
     """Run the demo.
@@ -115,7 +147,8 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
     dict
         ``results`` (one :class:`BuildingResult` per building), ``mapper``
         (the trained :class:`~semmap.SemanticMapper`), ``recordings``,
-        ``table`` (the printed table) and ``files`` (what was written).
+        ``table`` (the printed table), ``naming`` (:func:`name_from_first_run`)
+        and ``files`` (what was written).
     """
     from .report import table
 
@@ -141,6 +174,13 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
     echo(text)
     echo(f"place model: {mapper.model_.n_clusters_} categories after {mapper.n_transitions_} transitions "
          f"in {len(results)} buildings, {runs} run{'s' if runs > 1 else ''} each")
+    naming = name_from_first_run(mapper, recordings)
+    if naming["nodes"]:
+        echo(f"names: one labelled place per room type of {recordings[0].name} ({naming['labels']} labels) "
+             f"name {naming['named_right']:.0%} of the {naming['nodes']} nodes of the other runs with their "
+             f"true room type ({naming['unnamed']} without a name)")
+    else:
+        echo(f"names: {naming['labels']} labels, one per room type of {recordings[0].name} (no other run to name)")
     written = []
     if out is not None:
         out = Path(out)
@@ -149,7 +189,10 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
         if figures:
             from . import plot
 
+            from .summary import label_notes
+
             cat_names = recordings[0].category_names
+            notes = label_notes(mapper)
             for rec, true, found in scored:
                 b = rec.building
                 m = mapper.maps_[rec.name]
@@ -162,11 +205,12 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
                         title=f"Topological map of {b.name} ({run})"),
                     "semantic_map": plot.plot_semantic_map(
                         m.centers_, m.edges_, found, true=true, labels=mapper.labels_, category_names=cat_names,
-                        trajectory=rec.positions, building=b, title=f"Semantic map of {b.name} ({run})"),
+                        label_notes=notes, trajectory=rec.positions, building=b, title=f"Semantic map of {b.name} ({run})"),
                 }
                 for kind, fig in figs.items():
                     path = out / f"{stem}_{kind}.png"
                     fig.savefig(path, dpi=110, bbox_inches="tight")
                     written.append(path)
         echo("wrote " + ", ".join(str(p) for p in written))
-    return {"results": results, "mapper": mapper, "recordings": recordings, "table": text, "files": written}
+    return {"results": results, "mapper": mapper, "recordings": recordings, "table": text, "naming": naming,
+            "files": written}

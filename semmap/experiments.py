@@ -7,7 +7,12 @@
   repetition shuffling the training order; mean (std) of CE, accuracy and
   cluster count, and a test of Both/X against X/X;
 * :func:`over_time` -- one shuffled order of all 18 sequences; each sequence
-  scored right after its own training and again after all (no forgetting).
+  scored right after its own training and again after all (no forgetting);
+* :func:`naming` -- after training as in the all-data protocol, a person names
+  ``k`` places per true category (k = 1, 2, 5) of the training environments; the
+  share of test nodes whose name (the vote of :mod:`semmap.naming`) is their true
+  category, beside the nearest-labelled-place baseline that uses the same labels
+  without any clustering.
 
 No wasted work: a SEMMAP map depends only on (sequence, a_t, e, s_t), so
 :class:`MapCache` builds each map once per process and keeps the object vectors
@@ -35,7 +40,8 @@ from .topological_map import TopologicalMap
 
 __all__ = [
     "BuiltMap", "MapCache", "score", "train_condition", "all_data_run", "topology", "comparison", "all_data", "over_time",
-    "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE",
+    "naming_run", "naming", "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE",
+    "NAMING_K",
 ]
 
 #: (train sub-datasets, test sub-dataset) of the all-data experiment, in report order.
@@ -57,6 +63,8 @@ PUBLISHED_COMPARISON = {
 }
 #: "Similar" in the over-time experiment: the end score is at most this much lower.
 SIMILAR_TOLERANCE = 0.02
+#: Labelled places per true category in the naming experiment.
+NAMING_K = (1, 2, 5)
 
 
 @dataclass(frozen=True)
@@ -242,6 +250,75 @@ def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0,
             tests[f"Both/{site} vs {site}/{site}"] = {"ce": _stat_tests(both[0], own[0]),
                                                        "accuracy": _stat_tests(both[1], own[1])}
     out["tests"] = tests
+    return out
+
+
+# -------------------------------------------------------------------------- naming
+def _nodes(cache: MapCache, cfg: Config, names: Seq[str]) -> tuple[np.ndarray, np.ndarray]:
+    return (np.concatenate([cache.get(n, cfg.semmap).node_objects for n in names]),
+            np.concatenate([cache.sequences[n].node_categories for n in names]))
+
+
+def naming_run(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int,
+               ks: Seq[int] = NAMING_K) -> dict:
+    """One repetition of one all-data condition, named by a person: for each k,
+    ``k`` places per true category drawn at random from the nodes of the training
+    environments are labelled with their category (as ``SemanticMapper.label_place``
+    would: anchored at the node's object vector, in the order drawn); each test node
+    takes the name of its cluster (the vote of :func:`semmap.naming.vote`; none if no
+    label falls in that cluster). Also the baseline without clustering: each test node
+    takes the text of the nearest labelled place in object space (Euclidean)."""
+    from .naming import vote
+
+    train, test = ALL_DATA_CONDITIONS[condition]
+    som = train_condition(cache, cfg, condition, repetition, seed)
+    X_train, y_train = _nodes(cache, cfg, list(sequence_names(train)))
+    X_test, y_test = _nodes(cache, cfg, list(sequence_names(test)))
+    found = som.predict(X_test)
+    truth = np.array([str(c) for c in y_test.tolist()], dtype=object)
+    rng = _rep_rng(seed, 1000 + condition, repetition)
+    out = {"accuracy": float(accuracy(y_test, found)), "test_nodes": int(y_test.size)}
+    for k in ks:
+        chosen = np.concatenate([rng.choice(np.flatnonzero(y_train == c), size=min(k, int(np.sum(y_train == c))),
+                                            replace=False) for c in np.unique(y_train)])
+        chosen = chosen[rng.permutation(chosen.size)]  # the order the person gives them in
+        texts = [str(c) for c in y_train[chosen].tolist()]
+        names = vote(som.predict(X_train[chosen]).tolist(), texts)
+        named = np.array([names.get(c) for c in found.tolist()], dtype=object)
+        d2 = ((X_test[:, None, :] - X_train[chosen][None, :, :]) ** 2).sum(axis=2)
+        nearest = np.array(texts, dtype=object)[np.argmin(d2, axis=1)]
+        out[f"k={k}"] = {"rate": float(np.mean(named == truth)), "unnamed": int(sum(n is None for n in named)),
+                         "baseline_rate": float(np.mean(nearest == truth)), "labels": int(chosen.size),
+                         "named_clusters": len(names)}
+    return out
+
+
+def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, ks: Seq[int] = NAMING_K,
+           progress=None) -> dict:
+    """The naming experiment over every all-data condition x ``repetitions``: mean
+    (std) of the naming rate, of the baseline's rate and of the unnamed test nodes
+    per k, next to the all-data accuracy of the same models."""
+    sd = (lambda a: float(np.std(a, ddof=1)) if repetitions > 1 else 0.0)
+    out = {}
+    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
+        runs = []
+        for r in range(repetitions):
+            runs.append(naming_run(cache, cfg, ci, r, seed, ks))
+            if progress is not None:
+                progress.update(1)
+        acc = np.array([x["accuracy"] for x in runs])
+        row = {"accuracy_mean": float(acc.mean()), "accuracy_std": sd(acc), "test_nodes": runs[0]["test_nodes"],
+               "repetitions": int(repetitions)}
+        for k in ks:
+            rate = np.array([x[f"k={k}"]["rate"] for x in runs])
+            base = np.array([x[f"k={k}"]["baseline_rate"] for x in runs])
+            unnamed = np.array([x[f"k={k}"]["unnamed"] for x in runs], dtype=float)
+            row[f"k={k}"] = {"rate_mean": float(rate.mean()), "rate_std": sd(rate),
+                             "baseline_mean": float(base.mean()), "baseline_std": sd(base),
+                             "unnamed_mean": float(unnamed.mean()), "unnamed_std": sd(unnamed),
+                             "labels": runs[0][f"k={k}"]["labels"],
+                             "baseline_wins": int(np.sum(base > rate))}
+        out[f"{train}/{test}"] = row
     return out
 
 

@@ -296,6 +296,7 @@ def plot_semantic_map(
     building=None,
     *,
     category_names: Sequence[str] | None = None,
+    label_notes: Sequence[str] | None = None,
     title: str = "Semantic map",
     path=None,
 ) -> Figure:
@@ -320,6 +321,10 @@ def plot_semantic_map(
     building : semmap.sim.Building, optional
         Floor plan drawn underneath; also supplies ``category_names``.
     category_names : sequence of str, optional
+    label_notes : sequence of str, optional
+        Labels that are not shown as a name (outvoted, or given to a cluster
+        that is gone), one phrase each (:func:`semmap.summary.label_notes`);
+        listed at the end of the legend so that no name a person gave is hidden.
     title : str
     path : str or Path, optional
 
@@ -415,6 +420,8 @@ def plot_semantic_map(
                          zorder=6)
         handles.append(Line2D([], [], ls="", marker="x", color=_UNASSIGNED_COLOR, ms=7,
                               label=f"not categorized - {_nodes(int(unassigned.sum()))}"))
+    for note in label_notes or ():
+        handles.append(Line2D([], [], ls="", marker="", label=f"label {note}"))
     subtitle = "Found categories"
     if truth is not None:
         meaning = np.array([stands_for.get(k, None) if k >= 0 else None for k in found], dtype=object)

@@ -82,6 +82,22 @@ def over_time_table(res: dict) -> str:
     return table(["#", "sequence", "CE after own", "CE after all", "accuracy after own", "accuracy after all"], rows)
 
 
+def naming_table(res: dict) -> str:
+    """Naming rate (k labelled places per category) beside the nearest-labelled-place
+    baseline, the unnamed test nodes and the all-data accuracy of the same models."""
+    rows = []
+    for key, v in res.items():
+        ks = [k for k in v if k.startswith("k=")]
+        for k in ks:
+            r = v[k]
+            rows.append([key, k[2:], r["labels"], _ms(r["rate_mean"], r["rate_std"]),
+                         _ms(r["baseline_mean"], r["baseline_std"]), _ms(r["unnamed_mean"], r["unnamed_std"], 1),
+                         f"{r['baseline_wins']}/{v['repetitions']}",
+                         _ms(v["accuracy_mean"], v["accuracy_std"]) if k == ks[0] else "", v["test_nodes"]])
+    return table(["train/test", "k", "labels", "named right mean (std)", "nearest labelled place mean (std)",
+                  "unnamed nodes mean (std)", "baseline better", "all-data accuracy", "test nodes"], rows)
+
+
 def markdown(results: dict, figures: dict[str, str]) -> str:
     """The report: a results section with tables, figures and tests."""
     cfg = results["config"]
@@ -127,6 +143,15 @@ def markdown(results: dict, figures: dict[str, str]) -> str:
                 f"(better or equal: CE {o['ce_better_or_equal']:.0%}, accuracy {o['accuracy_better_or_equal']:.0%}).", ""]
         if "over_time" in figures:
             out += [f"![Over time]({figures['over_time']})", "", "*Figure 3. CE and accuracy over time.*", ""]
+    if "naming" in results:
+        out += ["## Naming", "",
+                "After training as in the all-data protocol, a person labels k places per true category, "
+                "drawn at random from the training environments; a cluster is named by most of the labels "
+                "falling in it. Named right: the share of test nodes whose name is their true category (a "
+                "node without a name counts as wrong). Baseline: the same labels without clustering, each "
+                "test node taking the text of the nearest labelled place in object space. The all-data "
+                "accuracy names every cluster with all the ground truth.", "",
+                naming_table(results["naming"]), ""]
     if "baselines" in results:
         b = results["baselines"]
         t = b["tuning"]

@@ -7,7 +7,7 @@ phrase that says what a label does now (shared by ``show``, ``label`` and figure
 """
 from __future__ import annotations
 
-__all__ = ["describe", "format_text", "label_note", "format_label"]
+__all__ = ["describe", "format_text", "label_note", "format_label", "label_notes"]
 
 
 def describe(mapper, environment: str | None = None) -> dict:
@@ -41,6 +41,24 @@ def label_note(record: dict, names: dict[int, str]) -> str:
         gone = record.get("given_to_gone")
         note += f"; given to cluster {given}" + (", which is gone" if gone else "")
     return note
+
+
+def label_notes(mapper) -> list[str]:
+    """One phrase per label that is not shown as a name now (outvoted, unanchored)
+    or whose cluster is gone: for figures, so no name a person gave is hidden."""
+    with mapper._lock_obj():
+        records, names = mapper.labels(), mapper.names()
+        current = set(mapper.model_.cluster_ids_.tolist()) if mapper.model_.n_clusters_ else set()
+    notes = []
+    for r in records:
+        gone = r["given_to"] is not None and r["given_to"] not in current
+        if r["status"] == "outvoted":
+            notes.append(f"{r['text']!r}: outvoted, cluster {r['cluster']} is named {names[r['cluster']]!r}")
+        elif r["status"] == "unanchored":
+            notes.append(f"{r['text']!r}: names nothing, its cluster {r['given_to']} was gone in an older file")
+        elif gone:
+            notes.append(f"{r['text']!r}: given to cluster {r['given_to']} (gone), names cluster {r['cluster']}")
+    return notes
 
 
 def format_label(record: dict, names: dict[int, str]) -> str:

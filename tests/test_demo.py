@@ -129,3 +129,26 @@ def test_rejects_a_bad_number_of_runs():
 
     with pytest.raises(InputError, match="runs"):
         run_demo(runs=0, out=None, echo=lambda line: None)
+
+
+def test_names_from_one_labelled_place_per_room_type_of_the_first_run(demo):
+    result, lines, out = demo
+    mapper, recordings = result["mapper"], result["recordings"]
+    first = recordings[0]
+    room_types = sorted({first.category_names[c]
+                         for c in sim.node_categories(mapper.maps_[first.name].centers_, first.building)})
+    labels = mapper.labels()
+    assert sorted(r["text"] for r in labels) == room_types
+    assert all(r["kind"] == "place" and r["environment"] == first.name for r in labels)
+    naming = result["naming"]
+    assert naming["labels"] == len(room_types)
+    assert naming["nodes"] == sum(mapper.maps_[r.name].n_nodes for r in recordings[1:])
+    named = [(mapper.name_at(r.name, j), r.category_names[t]) for r in recordings[1:]
+             for j, t in enumerate(sim.node_categories(mapper.maps_[r.name].centers_, r.building))]
+    assert naming["named_right"] == sum(a == b for a, b in named) / len(named)
+    assert naming["unnamed"] == sum(a is None for a, _ in named)
+    assert lines[2] == (f"names: one labelled place per room type of {first.name} ({len(room_types)} labels) name "
+                        f"{naming['named_right']:.0%} of the {naming['nodes']} nodes of the other runs with their "
+                        f"true room type ({naming['unnamed']} without a name)")
+    # the saved model keeps the labels
+    assert SemanticMapper.load(out / "model.semmap").labels() == labels

@@ -458,3 +458,21 @@ def test_autosave_respects_a_newer_save(tmp_path):
         sm.observe([44.0, 0.0], [0.5, 0.0, 0.0])
     assert isinstance(sm.autosave_error_, StaleModelError)
     assert [r["text"] for r in SemanticMapper.load(path).labels()] == ["kitchen"]
+
+
+def test_figures_list_the_labels_not_shown_as_names():
+    from semmap import plot
+    from semmap.summary import label_notes
+
+    sm = small_mapper()
+    cid = sm.category_of("lab", 0)
+    sm.label(cid, "kitchen")
+    sm.label_place("lab", 1, "kitchen")
+    sm.label_place("lab", 2, "pantry")
+    assert label_notes(sm) == [f"'pantry': outvoted, cluster {cid} is named 'kitchen'"]
+    m = sm.maps_["lab"]
+    fig = plot.plot_semantic_map(m.centers_, m.edges_, sm.categories("lab"), labels=sm.labels_,
+                                 label_notes=label_notes(sm))
+    texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert f"label 'pantry': outvoted, cluster {cid} is named 'kitchen'" in texts
+    assert any(t.startswith(f"kitchen (cluster {cid})") for t in texts)
