@@ -821,7 +821,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("label", help="name a category (or a place) of a saved model, or remove a label")
-    p.add_argument("model", metavar="MODEL")
+    p.add_argument("model", metavar="MODEL", help="model file to change (saved by semmap map or the demo)")
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--cluster", type=int, metavar="ID", help="name this category (its id in semmap show)")
     which.add_argument("--place", metavar="ENV:NODE", help="say what this place is (a node of an environment)")
@@ -833,7 +833,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_label)
 
     p = sub.add_parser("query", help="the shortest way through a saved map to a named place")
-    p.add_argument("model", metavar="MODEL")
+    p.add_argument("model", metavar="MODEL", help="model file (saved by semmap map or the demo)")
     p.add_argument("--environment", metavar="E", help="the map to search (default: the model's current one)")
     start = p.add_mutually_exclusive_group(required=True)
     start.add_argument("--from", dest="from_", metavar="X,Y", help="start at this position")

@@ -15,6 +15,11 @@ a newer format version is refused with a message saying so.
 Saving writes a temporary file next to the target, flushes and fsyncs it, then
 renames it over the target (``os.replace`` is atomic on POSIX and Windows), so
 a crash at any moment leaves either the previous save or the new one.
+
+One writer at a time: :func:`model_lock` holds a model file exclusively (an OS
+lock on ``<path>.lock`` that names its holder); every semmap writer takes it, and
+:meth:`SemanticMapper.save <semmap.SemanticMapper.save>` also refuses to overwrite
+a file another process saved since the mapper read it (:func:`saved_checksum`).
 """
 from __future__ import annotations
 
@@ -202,10 +207,10 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
     :meth:`SemanticMapper.save <semmap.SemanticMapper.save>` and auto-saves, the
     web app), so no process can overwrite a save another made in between. The
     lock is an OS lock on ``<path>.lock`` (the ``filelock`` library), released
-    when the block ends or the process dies; the lock file names the holder. A
-    second holder, in this or another process, waits up to ``timeout`` seconds,
-    then gets :class:`~semmap.ModelLockedError` naming the holder (owner, pid,
-    command line, since when).
+    when the block ends or the process dies; the lock file names the holder and
+    is removed when the block ends. A second holder, in this or another process,
+    waits up to ``timeout`` seconds, then gets :class:`~semmap.ModelLockedError`
+    naming the holder (owner, pid, command line, since when).
 
     >>> import tempfile, os
     >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
@@ -223,11 +228,17 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
         raise ModelLockedError(f"model file {path} is in use by {_describe(inside)}")
     lock_file.parent.mkdir(parents=True, exist_ok=True)
     lock = FileLock(str(lock_file))
-    try:
-        lock.acquire(timeout=max(float(timeout), 0.0))
-    except Timeout:
-        raise ModelLockedError(f"model file {path} is in use by {_describe(_read_holder(lock_file))}; "
-                               "try again when it has finished") from None
+    deadline = time.monotonic() + max(float(timeout), 0.0)
+    while True:
+        try:
+            lock.acquire(timeout=max(deadline - time.monotonic(), 0.0))
+        except Timeout:
+            raise ModelLockedError(f"model file {path} is in use by {_describe(_read_holder(lock_file))}; "
+                                   "try again when it has finished") from None
+        checkable = getattr(getattr(lock, "_context", None), "lock_file_fd", None) is not None
+        if not checkable or _still_the_lock_file(lock, lock_file):
+            break
+        lock.release()  # we locked a file its last holder had removed: lock the one there now
     holder = {"owner": str(owner), "pid": os.getpid(), "command": " ".join(sys.argv)[:300],
               "since": time.time()}
     try:
@@ -244,12 +255,28 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
         finally:
             with _HELD_GUARD:
                 _HELD.pop(key, None)
-            try:
-                lock_file.write_text("")
-            except OSError:
-                pass
+            if checkable:  # removed while held; a waiter that opened it meanwhile sees that and retries
+                try:
+                    lock_file.unlink()
+                except OSError:
+                    pass
+            else:  # without the check, waiters must all find the same file: leave it
+                try:
+                    lock_file.write_text("")
+                except OSError:
+                    pass
     finally:
         lock.release()
+
+
+def _still_the_lock_file(lock, lock_file: Path) -> bool:
+    """Whether the file ``lock`` holds is the one at ``lock_file`` now (its last
+    holder removes it on release; a waiter may have opened it just before)."""
+    fd = lock._context.lock_file_fd
+    try:
+        return os.path.samestat(os.fstat(fd), os.stat(lock_file))
+    except OSError:
+        return False
 
 
 def saved_checksum(path) -> str | None:

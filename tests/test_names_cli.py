@@ -100,7 +100,7 @@ def test_label_remove_show_and_query_agree_with_the_python_api(model):
     q = json.loads(semmap("query", model, "--environment", "f1", "--node", 0, "--to", str(other), "--json",
                           check=0).stdout)
     assert q["path"] == sm.path("f1", 0, other)[0] and q["cluster"] == other
-    assert sorted(p.name for p in model.parent.iterdir()) == ["model.semmap", "model.semmap.lock"]
+    assert sorted(p.name for p in model.parent.iterdir()) == ["model.semmap"]  # no lock or temporary file left
 
 
 @pytest.mark.parametrize("args,message", [

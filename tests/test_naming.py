@@ -411,6 +411,7 @@ def test_model_lock_names_its_holder_in_this_and_another_process(tmp_path):
             with model_lock(path, owner="second"):
                 pass
     assert not holds_lock(path)
+    assert not (tmp_path / "m.semmap.lock").exists()   # removed once released
     env = dict(os.environ, PYTHONPATH=REPO)
     proc = subprocess.Popen([sys.executable, "-c", HOLD, str(path)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True, env=env)
@@ -425,6 +426,29 @@ def test_model_lock_names_its_holder_in_this_and_another_process(tmp_path):
     assert proc.returncode == 0
     small_mapper().save(path)  # released when the holder ended
     assert path.exists()
+
+
+def test_a_lock_file_removed_by_its_last_holder_is_not_trusted(tmp_path):
+    """A waiter may open the lock file just before the last holder removes it; locking
+    that removed file would let a third process lock a new one beside it. The check
+    that guards against it, and that the lock still works after such a swap:"""
+    from filelock import FileLock
+
+    from semmap.persistence import _still_the_lock_file
+
+    path = tmp_path / "m.semmap.lock"
+    stale = FileLock(str(path))
+    stale.acquire(timeout=0)
+    assert _still_the_lock_file(stale, path)
+    path.unlink()
+    assert not _still_the_lock_file(stale, path)
+    path.write_text("")                              # another file there now
+    assert not _still_the_lock_file(stale, path)
+    stale.release()
+    with model_lock(tmp_path / "m.semmap", owner="after the swap"):
+        with pytest.raises(ModelLockedError, match="after the swap"):
+            with model_lock(tmp_path / "m.semmap"):
+                pass
 
 
 def test_a_stale_save_is_refused_and_nothing_is_lost(tmp_path):

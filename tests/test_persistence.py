@@ -68,9 +68,7 @@ def npy_bytes(a) -> bytes:
 
 
 def files_in(directory) -> list[str]:
-    """The files of a directory but the model files' lock files (``<model>.lock``, which
-    stay in place on purpose: waiting processes must all lock the same file)."""
-    return sorted(f for f in os.listdir(directory) if not f.endswith(".lock"))
+    return sorted(os.listdir(directory))
 
 
 # ------------------------------------------------------------- exact continuation
