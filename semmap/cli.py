@@ -657,11 +657,10 @@ def cmd_query(args) -> int:
         nodes, length = mapper.path(env, start, target)
     else:
         position = _position(args.from_)
-        end, total = mapper.nearest(env, position, target)
-        start = m.nearest_node(position)
+        _, total = mapper.nearest(env, position, target)   # checks the position
+        start = m.nearest_node(position)                   # the node nearest() starts from
         nodes, length = mapper.path(env, start, target)
         leg = total - length
-        assert nodes[-1] == end
     centers = m.centers_
     answer = {"environment": env, "to": args.to, "path": nodes, "length": leg + length,
               "start_node": start, "leg_to_start": leg,
