@@ -101,6 +101,22 @@ def categories_table(sequences) -> str:
     return table(["id", "name", "nodes", "sites", "characteristic objects (mean certainty)", "why this name"], rows)
 
 
+def naming_table(res: dict) -> str:
+    """Naming rate (k labelled places per category) beside the nearest-labelled-place
+    baseline, the unnamed test nodes and the all-data accuracy of the same models."""
+    rows = []
+    for key, v in res.items():
+        ks = [k for k in v if k.startswith("k=")]
+        for k in ks:
+            r = v[k]
+            rows.append([key, k[2:], r["labels"], _ms(r["rate_mean"], r["rate_std"]),
+                         _ms(r["baseline_mean"], r["baseline_std"]), _ms(r["unnamed_mean"], r["unnamed_std"], 1),
+                         f"{r['baseline_wins']}/{v['repetitions']}",
+                         _ms(v["accuracy_mean"], v["accuracy_std"]) if k == ks[0] else "", v["test_nodes"]])
+    return table(["train/test", "k", "labels", "named right mean (std)", "nearest labelled place mean (std)",
+                  "unnamed nodes mean (std)", "baseline better", "all-data accuracy", "test nodes"], rows)
+
+
 def markdown(results: dict, figures: dict[str, str], sequences=None) -> str:
     """The report: a results section with tables, figures and tests (and, given the
     COLD ``sequences``, a table of the place categories)."""
@@ -158,6 +174,15 @@ def markdown(results: dict, figures: dict[str, str], sequences=None) -> str:
         if "over_time" in figures:
             out += [f"![Over time]({figures['over_time']})", "", f"*Figure 3. {SCORE_NAME} and accuracy of each sequence right "
                     "after its own training and after all sequences.*", ""]
+    if "naming" in results:
+        out += ["## Naming", "",
+                "After training as in the all-data protocol, a person labels k places per true category, "
+                "drawn at random from the training environments; a cluster is named by most of the labels "
+                "falling in it. Named right: the share of test nodes whose name is their true category (a "
+                "node without a name counts as wrong). Baseline: the same labels without clustering, each "
+                "test node taking the text of the nearest labelled place in object space. The all-data "
+                "accuracy names every cluster with all the ground truth.", "",
+                naming_table(results["naming"]), ""]
     if "baselines" in results:
         b = results["baselines"]
         t = b["tuning"]

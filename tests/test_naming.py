@@ -411,6 +411,7 @@ def test_model_lock_names_its_holder_in_this_and_another_process(tmp_path):
             with model_lock(path, owner="second"):
                 pass
     assert not holds_lock(path)
+    assert not (tmp_path / "m.semmap.lock").exists()   # removed once released
     env = dict(os.environ, PYTHONPATH=REPO)
     proc = subprocess.Popen([sys.executable, "-c", HOLD, str(path)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True, env=env)
@@ -425,6 +426,29 @@ def test_model_lock_names_its_holder_in_this_and_another_process(tmp_path):
     assert proc.returncode == 0
     small_mapper().save(path)  # released when the holder ended
     assert path.exists()
+
+
+def test_a_lock_file_removed_by_its_last_holder_is_not_trusted(tmp_path):
+    """A waiter may open the lock file just before the last holder removes it; locking
+    that removed file would let a third process lock a new one beside it. The check
+    that guards against it, and that the lock still works after such a swap:"""
+    from filelock import FileLock
+
+    from semmap.persistence import _still_the_lock_file
+
+    path = tmp_path / "m.semmap.lock"
+    stale = FileLock(str(path))
+    stale.acquire(timeout=0)
+    assert _still_the_lock_file(stale, path)
+    path.unlink()
+    assert not _still_the_lock_file(stale, path)
+    path.write_text("")                              # another file there now
+    assert not _still_the_lock_file(stale, path)
+    stale.release()
+    with model_lock(tmp_path / "m.semmap", owner="after the swap"):
+        with pytest.raises(ModelLockedError, match="after the swap"):
+            with model_lock(tmp_path / "m.semmap"):
+                pass
 
 
 def test_a_stale_save_is_refused_and_nothing_is_lost(tmp_path):
@@ -458,3 +482,21 @@ def test_autosave_respects_a_newer_save(tmp_path):
         sm.observe([44.0, 0.0], [0.5, 0.0, 0.0])
     assert isinstance(sm.autosave_error_, StaleModelError)
     assert [r["text"] for r in SemanticMapper.load(path).labels()] == ["kitchen"]
+
+
+def test_figures_list_the_labels_not_shown_as_names():
+    from semmap import plot
+    from semmap.summary import label_notes
+
+    sm = small_mapper()
+    cid = sm.category_of("lab", 0)
+    sm.label(cid, "kitchen")
+    sm.label_place("lab", 1, "kitchen")
+    sm.label_place("lab", 2, "pantry")
+    assert label_notes(sm) == [f"'pantry': outvoted, cluster {cid} is named 'kitchen'"]
+    m = sm.maps_["lab"]
+    fig = plot.plot_semantic_map(m.centers_, m.edges_, sm.categories("lab"), labels=sm.labels_,
+                                 label_notes=label_notes(sm))
+    texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert f"label 'pantry': outvoted, cluster {cid} is named 'kitchen'" in texts
+    assert any(t.startswith(f"kitchen (cluster {cid})") for t in texts)
