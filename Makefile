@@ -5,8 +5,9 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.semmap-installed
 VISION  = $(VENV)/.semmap-vision-installed
+DOCS    = $(VENV)/.semmap-docs-installed
 
-.PHONY: demo test bench reproduce clean
+.PHONY: demo test bench reproduce docs docs-serve clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,10 +20,14 @@ $(STAMP): pyproject.toml
 # of CPU wheels (PIP_FIND_LINKS); elsewhere PyPI, a download of 1-3 GB on Linux
 # (CUDA builds). For the CPU builds (about 200 MB) install them first:
 #   .venv/bin/pip install torch torchvision --index-url https://download.pytorch.org/whl/cpu
-# (see "Set-up" in the README).
+# (see docs/install.md). The docs extra: mkdocs, for the test that builds the site.
 $(VISION): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[dev,vision,onnx,openvino,sklearn,river,app]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,vision,onnx,openvino,sklearn,river,app,docs]'
 	touch $(VISION)
+
+$(DOCS): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $(DOCS)
 
 demo: $(STAMP)
 	$(BIN)/semmap demo
@@ -36,5 +41,13 @@ bench: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/semmap reproduce all --out out/reproduce
 
+# The documentation site into site/ (--strict: a broken link or reference fails).
+docs: $(DOCS)
+	$(BIN)/python -m mkdocs build --strict
+
+# The site on http://127.0.0.1:8000, rebuilt on every edit (Ctrl-C stops it).
+docs-serve: $(DOCS)
+	$(BIN)/python -m mkdocs serve --dev-addr 127.0.0.1:8000
+
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out site .pytest_cache

@@ -1,11 +1,13 @@
 """Named parameter configurations and the parameter-search ranges (docs/method.md, section 6).
 
 A configuration has two parts, ``semmap`` (the topological map, equations (1)-(7) of docs/method.md) and
-``olarfdssom`` (the place clustering, equations (8)-(17))::
+``olarfdssom`` (the place clustering, equations (8)-(17)).
 
-    >>> cfg = get_config("A")
-    >>> cfg.semmap["s_t"], cfg.olarfdssom["maxcomp"]
-    (5, 34.616710667)
+Examples
+--------
+>>> cfg = get_config("A")
+>>> cfg.semmap["s_t"], cfg.olarfdssom["maxcomp"]
+(5, 34.616710667)
 
 A mapping (or JSON file) in the same nested form, or flat with ``semmap_`` /
 ``olarfdssom_`` prefixes, is accepted wherever a configuration name is.

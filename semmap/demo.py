@@ -12,6 +12,8 @@ labelling every place with it would score), and the number of clusters. Every bu
 of all its runs, with the final model: later buildings must not have made the
 earlier ones worse.
 
+Examples
+--------
 >>> out = run_demo(seed=0, buildings=1, runs=1, out=None, echo=lambda s: None)
 >>> [r.name for r in out["results"]], out["results"][0].runs
 (['linear-0'], 1)

@@ -73,6 +73,8 @@ class BuiltMap:
 class MapCache:
     """Builds each (sequence, a_t, e, s_t) map once and keeps it.
 
+    Examples
+    --------
     >>> cache = MapCache({})
     >>> len(cache)
     0

@@ -65,6 +65,8 @@ def _key(name: str) -> str:
 def category_color(name: str) -> str:
     """Colour of a category name: fixed for known names, stable for others.
 
+    Examples
+    --------
     >>> category_color("kitchen")
     '#D55E00'
     >>> category_color("printer area (inferred)") == category_color("printer_area")
@@ -103,6 +105,8 @@ def cluster_colors(cluster_ids: Iterable[int], names: Mapping[int, str] | None =
     colours no named cluster uses, in order of cluster id (the same in every
     view of one model).
 
+    Examples
+    --------
     >>> cluster_colors([7, 3, 9], {9: "kitchen"})
     {3: '#E69F00', 7: '#56B4E9', 9: '#D55E00'}
     """
@@ -123,6 +127,8 @@ def cluster_colors(cluster_ids: Iterable[int], names: Mapping[int, str] | None =
 def hex_to_rgb(color: str) -> tuple[float, float, float]:
     """``"#rrggbb"`` as (r, g, b) in [0, 1] (what Foxglove and RViz markers take).
 
+    Examples
+    --------
     >>> hex_to_rgb("#ff8000")
     (1.0, 0.5019607843137255, 0.0)
     """

@@ -6,6 +6,8 @@ the Agg canvas, never through ``pyplot``: no global state is touched, so
 plots can be drawn from several threads at once and on machines without a
 display. Pass ``ax`` to draw into an axes of a figure of your own.
 
+Examples
+--------
 >>> import numpy as np
 >>> centers = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.5]])
 >>> edges = np.array([[0, 1], [1, 2]])
@@ -186,6 +188,8 @@ def plot_floor_plan(building, trajectory=None, ax=None, *, show_objects=True, ti
     -------
     matplotlib.figure.Figure
 
+    Examples
+    --------
     >>> from semmap.sim import make_building
     >>> fig = plot_floor_plan(make_building(0, "linear"))
     >>> fig.axes[0].get_title()
@@ -239,6 +243,8 @@ def plot_topological_map(centers, edges, trajectory=None, ax=None, *, building=N
     -------
     matplotlib.figure.Figure
 
+    Examples
+    --------
     >>> fig = plot_topological_map([[0, 0], [1, 0], [1, 1]], [[0, 1], [1, 2]], title="three nodes")
     >>> fig.axes[0].get_title()
     'three nodes'
@@ -336,6 +342,8 @@ def plot_semantic_map(
     differ in marker. A node agrees when its cluster stands for its true
     category; the share of agreeing nodes is the accuracy of equation (18) of docs/method.md.
 
+    Examples
+    --------
     >>> fig = plot_semantic_map([[0, 0], [1, 0]], [[0, 1]], found=[0, 1])
     >>> len(fig.axes)
     1
@@ -501,6 +509,8 @@ def plot_over_time(names, ce_after_own, ce_after_all, acc_after_own, acc_after_a
         Two panels (CE above, accuracy below); a point above the dashed
         line of its own training means the sequence was not forgotten.
 
+    Examples
+    --------
     >>> fig = plot_over_time(["a", "b"], [0.5, 0.6], [0.55, 0.6], [0.7, 0.8], [0.72, 0.79])
     >>> [ax.get_ylabel() for ax in fig.axes]
     ['1 - CE', 'accuracy']

@@ -35,6 +35,8 @@ PARAMETERS = ("a_t", "lp", "beta", "maxcomp", "e_b", "e_n", "s", "c", "s_t")
 def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Config]:
     """``n`` configurations from a Latin Hypercube over the ranges of docs/method.md, section 6.
 
+    Examples
+    --------
     >>> cfgs = lhs_configs(3, seed=1)
     >>> [0.8 <= c.olarfdssom["a_t"] <= 0.999 for c in cfgs]
     [True, True, True]

@@ -537,6 +537,8 @@ def timestamp_from_name(name: str) -> float | None:
     The stem must be a number, optionally prefixed with ``t`` and optionally followed
     by ``_`` and anything (the COLD naming ``t<time>_x<x>_y<y>_a<angle>``).
 
+    Examples
+    --------
     >>> timestamp_from_name("1170506396.170189.png")
     1170506396.170189
     >>> timestamp_from_name("t1170506396.170189_x0.016758_y0.005236_a-0.001084.jpeg")

@@ -25,6 +25,8 @@ place), and the next room is seen through its door before the robot enters.
 Everything random comes from a seeded :class:`numpy.random.Generator`: the
 same seeds give the same buildings and recordings.
 
+Examples
+--------
 >>> from semmap import sim
 >>> building = sim.make_building(seed=0, layout="loop")
 >>> rec = sim.simulate_run(building, seed=0)

@@ -14,6 +14,8 @@ their sides:
 * ``"L"`` - two corridors meeting at a right angle;
 * ``"loop"`` - four corridors around a core of rooms (a cycle in the map).
 
+Examples
+--------
 >>> b = make_building(seed=3, layout="L")
 >>> b
 Building('L-3', layout='L', rooms=16, doors=15, walls=35, objects=99)
@@ -56,6 +58,8 @@ _TOL = 1e-9
 class Room:
     """An axis-aligned rectangular room.
 
+    Examples
+    --------
     >>> r = Room("kitchen 1", "kitchen", 0.0, 0.0, 3.0, 4.0)
     >>> r.center, r.area
     ((1.5, 2.0), 12.0)
@@ -95,6 +99,8 @@ class Door:
     boundary. Open junctions between corridors are doors as wide as the
     shared boundary.
 
+    Examples
+    --------
     >>> d = Door(2.0, 0.5, 2.0, 1.5, (0, 1))
     >>> d.center, d.width, d.vertical
     ((2.0, 1.0), 1.0, True)
@@ -166,6 +172,8 @@ class Building:
     room_categories : numpy.ndarray of int, shape (R,)
         Category index of each room.
 
+    Examples
+    --------
     >>> rooms = [Room("a", "corridor", 0, 0, 4, 2), Room("b", "kitchen", 0, 2, 4, 5)]
     >>> b = Building(rooms, [Door(1.0, 2.0, 2.0, 2.0, (0, 1))], [[2.0, 4.0]], [1],
     ...              ("toaster", "stove"), ("corridor", "kitchen"))
@@ -500,6 +508,8 @@ def _place_objects(rooms, doors, categories, object_names, rng):
 def as_rng(seed) -> np.random.Generator:
     """A numpy Generator from a non-negative int, a tuple of them, or a Generator.
 
+    Examples
+    --------
     >>> float(as_rng((3, 1)).random()) == float(as_rng((3, 1)).random())
     True
     """
@@ -551,6 +561,8 @@ def make_building(
     -------
     Building
 
+    Examples
+    --------
     >>> a, b = make_building(0, "linear"), make_building(0, "linear")
     >>> bool(np.array_equal(a.walls, b.walls)), len(a.rooms) > 8
     (True, True)
@@ -624,6 +636,8 @@ def default_buildings(n: int = 3, seed: int = 0, **kwargs) -> list[Building]:
 
     Building ``i`` has layout ``LAYOUTS[i % 3]`` and seed ``seed + i``.
 
+    Examples
+    --------
     >>> [b.name for b in default_buildings(4)]
     ['linear-0', 'L-1', 'loop-2', 'linear-3']
     """

@@ -5,6 +5,8 @@ the data set's order and spelling ("eletric_fan", "bannister"). Each place
 category says how many instances of each object a room of that category holds
 on average, how wide such a room is along its corridor, and how wide its door is.
 
+Examples
+--------
 >>> len(DEFAULT_OBJECTS), DEFAULT_OBJECTS[2]
 (18, 'eletric_fan')
 >>> DEFAULT_CATEGORIES["kitchen"].objects["stove"]
@@ -62,6 +64,8 @@ class PlaceCategory:
         If set, ``objects`` counts instances per ``per_area`` square metres
         instead of per room (used for corridors, whose size varies a lot).
 
+    Examples
+    --------
     >>> PlaceCategory("pantry", {"toaster": 1.0}, width=(2.0, 3.0)).door_width
     1.0
     """
@@ -168,6 +172,8 @@ DEFAULT_SALIENCE: Mapping[str, float] = MappingProxyType({
 def check_object_names(object_names: Sequence[str]) -> tuple[str, ...]:
     """The object list as a tuple of distinct non-empty strings.
 
+    Examples
+    --------
     >>> check_object_names(["desk", "stove"])
     ('desk', 'stove')
     >>> check_object_names(["desk", "desk"])

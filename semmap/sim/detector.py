@@ -17,6 +17,8 @@ highest certainty among that class's objects.
 Because walls occlude but doors do not, the robot sees into a room through
 its door before it enters: the transition effect of the real data.
 
+Examples
+--------
 >>> from semmap.sim.building import Building, Room, Door
 >>> rooms = [Room("hall", "corridor", 0, 0, 10, 2), Room("k", "kitchen", 0, 2, 10, 6)]
 >>> objects = [[4.5, 2.5], [6.3, 4.5]]       # a stove behind the door, a toaster behind the wall

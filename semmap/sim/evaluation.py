@@ -10,6 +10,8 @@
   truth for scoring categorization in simulation; it plays the role of the
   COLD vertex files' categories.
 
+Examples
+--------
 >>> from semmap.sim.building import Building, Room, Door
 >>> rooms = [Room("hall", "corridor", 0, 0, 6, 2), Room("k", "kitchen", 0, 2, 6, 5)]
 >>> b = Building(rooms, [Door(2.0, 2.0, 3.0, 2.0, (0, 1))], [], np.zeros(0, int),

@@ -4,6 +4,8 @@ Everything is vectorized over many segments at once, because the detector asks
 "does the line of sight cross a wall?" for tens of thousands of (robot, object)
 pairs per run.
 
+Examples
+--------
 >>> import numpy as np
 >>> walls = np.array([[0.0, 0.0, 0.0, 2.0]])          # a wall on x = 0
 >>> crosses_walls(np.array([[-1.0, 1.0], [1.0, 1.0]]), np.array([[1.0, 1.0], [2.0, 1.0]]), walls)
@@ -46,6 +48,8 @@ def segments_cross(p0, p1, q0, q1) -> np.ndarray:
     -------
     numpy.ndarray of bool
 
+    Examples
+    --------
     >>> bool(segments_cross([0, 0], [2, 2], [0, 2], [2, 0]))
     True
     >>> bool(segments_cross([0, 0], [1, 0], [2, 0], [3, 0]))   # collinear, apart
@@ -136,6 +140,8 @@ def walls_from_rooms(rects: np.ndarray, openings: np.ndarray) -> np.ndarray:
     numpy.ndarray, shape (W, 4)
         Wall segments x0, y0, x1, y1, horizontal ones first.
 
+    Examples
+    --------
     >>> rooms = np.array([[0, 0, 2, 2], [2, 0, 4, 2]], dtype=float)
     >>> door = np.array([[2, 0.5, 2, 1.5]])
     >>> walls_from_rooms(rooms, door).tolist()
@@ -164,6 +170,8 @@ def walls_from_rooms(rects: np.ndarray, openings: np.ndarray) -> np.ndarray:
 def rect_contains(rects: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Boolean matrix (points x rects): point inside or on the border of rect.
 
+    Examples
+    --------
     >>> rect_contains(np.array([[0, 0, 1, 1.0]]), np.array([[0.5, 0.5], [2, 2]])).ravel().tolist()
     [True, False]
     """

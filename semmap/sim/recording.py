@@ -1,5 +1,7 @@
 """Simulated runs: a robot drives through a building and records what it sees.
 
+Examples
+--------
 >>> from semmap.sim.building import make_building
 >>> rec = simulate_run(make_building(0, "linear"), seed=1)
 >>> rec.positions.shape[1], rec.objects.shape[1], len(rec) == rec.room.shape[0]
@@ -135,6 +137,8 @@ def default_recordings(n_buildings: int = 3, runs: int = 3, seed: int = 0, **kwa
     ``(seed, i, r)`` and named ``"<building>/run-<r + 1>"``. Extra keyword
     arguments go to :func:`simulate_run`.
 
+    Examples
+    --------
     >>> [r.name for r in default_recordings(2, 2)]
     ['linear-0/run-1', 'linear-0/run-2', 'L-1/run-1', 'L-1/run-2']
     """

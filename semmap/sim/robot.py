@@ -13,6 +13,8 @@ heading is the direction of motion, smoothed (a robot turns in finite time);
 the reported positions carry SLAM-like errors: a slowly drifting offset plus
 white noise.
 
+Examples
+--------
 >>> from semmap.sim.building import make_building
 >>> b = make_building(0, "linear")
 >>> motion = drive(b, np.random.default_rng(0))

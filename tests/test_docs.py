@@ -1,0 +1,201 @@
+"""The documentation: the MkDocs site builds with --strict, its tutorials run, its
+examples run, the CLI reference is the parser's, and no file cites the internal
+specification (users never had it: the method is docs/method.md)."""
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO, cold_data_dir
+
+DOCS = REPO / "docs"
+TUTORIALS = DOCS / "tutorials"
+
+
+def _hook():
+    spec = importlib.util.spec_from_file_location("cli_reference", DOCS / "_hooks" / "cli_reference.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _env(**extra) -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env["NO_MKDOCS_2_WARNING"] = "1"
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("site")
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(out)],
+                          cwd=REPO, env=_env(), capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return out
+
+
+def _nav_pages() -> list[str]:
+    text = (REPO / "mkdocs.yml").read_text()
+    nav = text[text.index("\nnav:"):]
+    return re.findall(r"^\s*-\s*(?:[^:\n]+:\s*)?([\w/.-]+\.md)\s*$", nav, flags=re.M)
+
+
+def test_site_builds_strict_with_every_page(site):
+    for page in _nav_pages():
+        html = site / ("index.html" if page == "index.md" else page[: -len(".md")].removesuffix("/index") + "/index.html")
+        assert html.is_file(), page
+    api = (site / "reference" / "api" / "index.html").read_text()
+    assert "SemanticMapper" in api and "observe_many" in api
+    method = (site / "method" / "index.html").read_text()
+    assert "(20)" in method
+
+
+def test_every_page_is_in_the_nav():
+    pages = {str(p.relative_to(DOCS)) for p in DOCS.rglob("*.md")}
+    missing = sorted(pages - set(_nav_pages()))
+    assert not missing, f"pages not in mkdocs.yml's nav (one line each): {missing}"
+
+
+def test_cli_reference_is_the_parsers_help(site):
+    from semmap.cli import build_parser
+
+    hook = _hook()
+    text = hook.cli_markdown()
+    sections = list(hook._sections(build_parser(), 0))
+    assert {p.prog for p, _, _ in sections} >= {"semmap", "semmap demo", "semmap map", "semmap reproduce",
+                                                "semmap search", "semmap data download"}
+    old = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(hook.WIDTH + 2)
+    try:
+        for parser, _, _ in sections:
+            assert parser.format_help().rstrip() in text, parser.prog
+    finally:
+        os.environ.pop("COLUMNS") if old is None else os.environ.__setitem__("COLUMNS", old)
+    page = (site / "reference" / "cli" / "index.html").read_text()
+    assert hook.MARKER not in page and "semmap data download" in page and "--environment" in page
+
+
+def test_no_file_cites_the_internal_specification():
+    pattern = re.compile("SP" + r"EC( |\.md|§)")  # split so that this file does not match itself
+    listed = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"], cwd=REPO,
+                            capture_output=True, text=True, check=True).stdout.split()
+    offenders = []
+    for name in listed:
+        path = REPO / name
+        if path.suffix in {".png", ".npy", ".semmap", ".pt", ".pth"} or not path.is_file():
+            continue
+        for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if pattern.search(line):
+                offenders.append(f"{name}:{number}: {line.strip()}")
+    assert not offenders, "\n".join(offenders)
+
+
+#: Each function that implements an equation of docs/method.md, and the equations its
+#: docstring must name.
+IMPLEMENTATIONS = {
+    "semmap.topological_map._activation": [1],
+    "semmap.topological_map._winner": [2],
+    "semmap.topological_map._object_value": [5],
+    "semmap.topological_map.semmap_step": [1, 7],
+    "semmap.place_clustering._activation_pair": [8, 9],
+    "semmap.place_clustering._activation": [9],
+    "semmap.place_clustering._winner": [10],
+    "semmap.place_clustering._neighbours": [11],
+    "semmap.place_clustering._adapt": [12, 13, 14],
+    "semmap.place_clustering.som_learn_step": [10, 15, 16],
+    "semmap.place_clustering._remove_losers": [16],
+    "semmap.place_clustering.som_predict": [17],
+    "semmap.metrics.accuracy": [18],
+    "semmap.metrics.clustering_error": [19, 20],
+}
+
+
+def test_equations_are_numbered_and_point_both_ways():
+    method = (DOCS / "method.md").read_text()
+    numbers = [int(n) for n in re.findall(r"^\((\d+)\)", method, flags=re.M)]
+    assert numbers == list(range(1, len(numbers) + 1)) and len(numbers) == 20
+    for dotted, equations in IMPLEMENTATIONS.items():
+        module_name, name = dotted.rsplit(".", 1)
+        module = importlib.import_module(module_name)
+        func = getattr(module, name)
+        doc = getattr(func, "py_func", func).__doc__ or ""
+        assert "docs/method.md" in doc, dotted
+        ranges = [range(int(a), int(b) + 1) for a, b in re.findall(r"\((\d+)\)-\((\d+)\)", doc)]
+        for eq in equations:
+            assert f"({eq})" in doc or any(eq in r for r in ranges), (dotted, eq)
+        # and the page names the function (or its module, for the private helpers)
+        assert name in method, (dotted, "not named in docs/method.md")
+
+
+def _python_blocks(page: Path) -> list[str]:
+    return re.findall(r"^```python\n(.*?)^```", page.read_text(), flags=re.M | re.S)
+
+
+@pytest.mark.parametrize("page", ["index.md", "quickstart.md"])
+def test_python_examples_of_the_pages_run(page, tmp_path):
+    blocks = _python_blocks(DOCS / page)
+    assert blocks
+    for code in blocks:
+        done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True,
+                              text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+
+
+def test_every_tutorial_script_is_shown_on_its_page():
+    for script in TUTORIALS.glob("*.py"):
+        page = script.with_suffix(".md")
+        assert f'--8<-- "tutorials/{script.name}"' in page.read_text(), script.name
+
+
+def _run_tutorial(name: str, *args, cwd: Path, timeout: int = 900, **env) -> str:
+    done = subprocess.run([sys.executable, str(TUTORIALS / name), *map(str, args)], cwd=cwd,
+                          env=_env(**env), capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout
+
+
+def test_tutorial_own_stream(tmp_path):
+    out = _run_tutorial("own_stream.py", cwd=tmp_path)
+    assert "3 clusters after 1200 vectors" in out
+    assert "relevant dimensions [0, 1]" in out and "relevant dimensions [2, 3, 4]" in out
+    assert "relevant dimensions [5, 6]" in out
+
+
+def test_tutorial_reproduce(cold_dir, tmp_path):
+    out = _run_tutorial("reproduce.py", cold_dir, 3, cwd=tmp_path)
+    assert "topology: 695 nodes, 710 edges" in out
+    assert "Freiburg1/Saarbrucken2" in out and "Both/Saarbrucken" in out and "over time:" in out
+
+
+def test_tutorial_dask_search(cold_dir, tmp_path):
+    pytest.importorskip("distributed")
+    out = _run_tutorial("dask_search.py", cold_dir, 2, cwd=tmp_path)
+    assert "scheduler at tcp://127.0.0.1:" in out and "best sample:" in out
+
+
+def test_tutorial_bag(tmp_path):
+    for module in ("torch", "torchvision", "rosbags", "PIL"):
+        pytest.importorskip(module)
+    out = _run_tutorial("bag.py", tmp_path / "work", cwd=tmp_path, OMP_NUM_THREADS="1")
+    assert "floor-1: 41 frames read, 0 skipped by the reader, 0 rejected; 11 nodes, 10 edges" in out
+    assert "continuing" in out and (tmp_path / "work" / "out-2" / "semantic_map.png").is_file()
+    lines = [line for line in out.splitlines() if line.startswith(("floor-1: 11", "floor-2: 11"))]
+    assert len(lines) == 2 and len(set(lines[0].split("categories")[1].split(","))) >= 3
+
+
+def test_tutorial_names(tmp_path):
+    from semmap import SemanticMapper
+
+    if not hasattr(SemanticMapper, "label_place"):
+        pytest.skip("the names API (branch names) has not landed yet")
+    out = _run_tutorial("names.py", cwd=tmp_path)
+    assert "names:" in out and "kitchen" in out and "path from the bathroom to the kitchen" in out
+    assert "error:" in out and "garage" in out
