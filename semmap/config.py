@@ -35,7 +35,16 @@ _SEMMAP_E = 0.013933267
 
 @dataclass(frozen=True)
 class Config:
-    """Parameters of one semantic mapper: ``semmap`` and ``olarfdssom`` dicts."""
+    """Parameters of one semantic mapper: ``semmap`` and ``olarfdssom`` dicts.
+
+    Examples
+    --------
+    >>> cfg = Config({"a_t": 0.5, "e": 0.1, "s_t": 3}, CONFIGS["A"].olarfdssom, name="mine")
+    >>> cfg.replace(semmap={"s_t": 4}).semmap["s_t"]
+    4
+    >>> sorted(cfg.to_dict())
+    ['name', 'olarfdssom', 'semmap']
+    """
 
     semmap: dict = field(default_factory=dict)
     olarfdssom: dict = field(default_factory=dict)
@@ -150,7 +159,19 @@ LHS_RANGES: dict[str, tuple[float, float]] = {
 
 
 def get_config(config: "str | Mapping | Config | Path | None" = "A") -> Config:
-    """Resolve a configuration: ``"A"``/``"B"``, a :class:`Config`, a mapping, or a JSON file path."""
+    """Resolve a configuration: ``"A"``/``"B"``, a :class:`Config`, a mapping, or a JSON file path.
+
+    Examples
+    --------
+    >>> get_config("B").semmap["s_t"]
+    7
+    >>> get_config({"base": "A", "olarfdssom": {"a_t": 0.99}}).olarfdssom["a_t"]
+    0.99
+    >>> get_config("Z")
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: unknown configuration 'Z': not one of ['A', 'B'] nor a file
+    """
     if config is None:
         config = "A"
     if isinstance(config, Config):

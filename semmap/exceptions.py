@@ -10,15 +10,48 @@ __all__ = ["InputError", "NotFittedError", "ModelFileError", "ModelLockedError",
 
 class InputError(ValueError):
     """An input was rejected (wrong shape or dimension, NaN/inf, value out of range,
-    empty input, unknown environment or node). The model is unchanged."""
+    empty input, unknown environment or node). The model is unchanged.
+
+    Examples
+    --------
+    >>> import semmap
+    >>> try:
+    ...     semmap.TopologicalMap(a_t=0.5, e=0.1, s_t=3).learn_one([0.0, 0.0], [2.0])
+    ... except semmap.InputError as error:
+    ...     print(error)
+    objects: certainty 2.0 at index (0,) is outside [0, 1]
+    >>> issubclass(semmap.InputError, ValueError)
+    True
+    """
 
 
 class NotFittedError(InputError, AttributeError):
-    """The model has not learned anything yet, so it cannot answer."""
+    """The model has not learned anything yet, so it cannot answer.
+
+    Examples
+    --------
+    >>> import semmap
+    >>> model = semmap.OLARFDSSOM(a_t=0.9, lp=0.1, beta=0.01, maxcomp=10, e_b=0.1, e_n=0.01, s=0.05, c=0.1)
+    >>> try:
+    ...     model.predict_one([0.5, 0.5])
+    ... except semmap.NotFittedError as error:
+    ...     print(type(error).__name__)
+    NotFittedError
+    """
 
 
 class ModelFileError(InputError):
-    """A saved model file is missing, truncated, corrupted or of an unknown version."""
+    """A saved model file is missing, truncated, corrupted or of an unknown version.
+
+    Examples
+    --------
+    >>> import semmap
+    >>> try:
+    ...     semmap.SemanticMapper.load("no-such-file.semmap")
+    ... except semmap.ModelFileError as error:
+    ...     print(error)
+    model file no-such-file.semmap: not found
+    """
 
 
 class ModelLockedError(InputError):

@@ -25,6 +25,30 @@ __all__ = ["LiveOutput", "feed", "notify", "close_all"]
 
 
 class LiveOutput(Protocol):
+    """What follows a mapper live (a web page, a viewer, a log): :func:`feed` calls
+    ``update(mapper, stamp)`` after each chunk of samples (``stamp``: the time of the
+    chunk's last sample, or None) and the owner calls ``close()`` at the end.
+
+    Examples
+    --------
+    Any object with these two methods is one:
+
+    >>> class Printer:
+    ...     def update(self, mapper, stamp):
+    ...         print(f"t={stamp}: {mapper.n_transitions_} transitions")
+    ...     def close(self):
+    ...         print("closed")
+    >>> import semmap
+    >>> mapper = semmap.SemanticMapper("A")
+    >>> mapper.new_environment("lab")
+    'lab'
+    >>> feed(mapper, [[0.0, 0.0], [3.0, 0.0]], [[0.0], [1.0]], [Printer()], stamps=[0.0, 1.0])
+    t=1.0: 1 transitions
+    1
+    >>> Printer().close()
+    closed
+    """
+
     def update(self, mapper, stamp: float | None) -> None: ...
 
     def close(self) -> None: ...
@@ -51,7 +75,26 @@ def feed(mapper, positions, objects, outputs: Sequence[LiveOutput], *, stamps=No
     and its stamp, None without ``stamps``); with ``rate`` (samples per second) the
     samples are replayed at that pace, as a robot would stream them (after a
     stall the replay goes on at the pace instead of rushing to catch up). Returns
-    the number of transitions (as ``observe_many``)."""
+    the number of transitions (as ``observe_many``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import semmap
+    >>> class Printer:
+    ...     def update(self, mapper, stamp):
+    ...         print(f"t={stamp:g}: {mapper.maps_[mapper.environment_].n_nodes} nodes")
+    ...     def close(self):
+    ...         pass
+    >>> mapper = semmap.SemanticMapper("A")
+    >>> mapper.new_environment("lab")
+    'lab'
+    >>> positions = np.column_stack([np.arange(0.0, 4.0, 0.5), np.zeros(8)])
+    >>> feed(mapper, positions, np.zeros((8, 2)), [Printer()], stamps=np.arange(8) * 0.5, chunk=4)
+    t=1.5: 2 nodes
+    t=3.5: 4 nodes
+    3
+    """
     P = np.asarray(positions)
     R = np.asarray(objects)
     total = 0
@@ -71,7 +114,21 @@ def feed(mapper, positions, objects, outputs: Sequence[LiveOutput], *, stamps=No
 
 
 def close_all(outputs: Iterable[LiveOutput]) -> None:
-    """Close every output, even when one of them fails (the first error is raised)."""
+    """Close every output, even when one of them fails (the first error is raised).
+
+    Examples
+    --------
+    >>> class Output:
+    ...     def __init__(self, name):
+    ...         self.name = name
+    ...     def update(self, mapper, stamp):
+    ...         pass
+    ...     def close(self):
+    ...         print("closing", self.name)
+    >>> close_all([Output("web page"), Output("viewer")])
+    closing web page
+    closing viewer
+    """
     error = None
     for out in outputs:
         try:

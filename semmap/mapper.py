@@ -36,7 +36,26 @@ def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit, max
     """Stream samples ``start..`` of (P, R) through SEMMAP, training OLARFDSSOM on
     every emitted vector (docs/method.md, section 1); stops early when either needs more room or after
     ``max_transitions`` transitions (so that an auto-save can run). Returns
-    (index of the first sample not processed, transitions); ``emit`` is scratch."""
+    (index of the first sample not processed, transitions); ``emit`` is scratch.
+
+    Examples
+    --------
+    What :meth:`SemanticMapper.observe_many` runs, over the arrays of the current
+    map and of the place model:
+
+    >>> import numpy as np
+    >>> sm = SemanticMapper("A")
+    >>> sm.new_environment("lab")
+    'lab'
+    >>> sm.observe([0.0, 0.0], [1.0, 0.0])  # the first node; allocates the arrays
+    0
+    >>> m, som = sm.maps_["lab"], sm.model_
+    >>> P, R = np.array([[2.0, 0.0], [4.0, 0.0]]), np.array([[0.0, 1.0], [0.0, 1.0]])
+    >>> observe_run(P, R, 0, m._arrays, m._prm, som._arrays, som._prm, np.empty(2), 10)
+    (2, 2)
+    >>> m.n_nodes, som.n_clusters_
+    (3, 2)
+    """
     som_capacity = som_arrays[0].shape[0]
     som_state = som_arrays[6]
     transitions = 0

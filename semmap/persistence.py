@@ -46,7 +46,17 @@ FORMAT_VERSION = 1
 
 def checksum(arrays: dict[str, np.ndarray], meta: dict | None = None) -> str:
     """SHA-256 over the arrays (name, dtype, shape, bytes, in name order) and the
-    meta data other than the checksum itself (canonical JSON)."""
+    meta data other than the checksum itself (canonical JSON).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a = checksum({"x": np.zeros(3)}, {"kind": "demo"})
+    >>> len(a), a == checksum({"x": np.zeros(3)}, {"kind": "demo", "checksum": "ignored"})
+    (64, True)
+    >>> a == checksum({"x": np.ones(3)}, {"kind": "demo"})
+    False
+    """
     h = hashlib.sha256()
     if meta is not None:
         h.update(json.dumps({k: v for k, v in meta.items() if k != "checksum"}, sort_keys=True).encode())
@@ -75,7 +85,18 @@ def _umask() -> int:
 
 
 def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
-    """Atomically write ``meta`` and ``arrays`` to ``path``; returns the path."""
+    """Atomically write ``meta`` and ``arrays`` to ``path``; returns the path.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "demo.semmap"
+    >>> write_archive(path, {"kind": "demo"}, {"x": np.arange(3)}) == path
+    True
+    >>> meta, arrays = read_archive(path)
+    >>> meta["kind"], meta["format"], arrays["x"].tolist()
+    ('demo', 'semmap-model', [0, 1, 2])
+    """
     path = Path(path)
     meta = dict(meta)
     meta.update(format=FORMAT_NAME, version=FORMAT_VERSION, semmap_version=__version__)
@@ -138,7 +159,19 @@ def _remove_stale_temporaries(path: Path) -> None:
 
 
 def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
-    """Read and verify a model file; raises :class:`ModelFileError` on any problem."""
+    """Read and verify a model file; raises :class:`ModelFileError` on any problem.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> bad = pathlib.Path(tempfile.mkdtemp()) / "bad.semmap"
+    >>> _ = bad.write_bytes(b"not a zip file")
+    >>> try:
+    ...     read_archive(bad)
+    ... except ModelFileError as error:
+    ...     print(str(error).split(": ", 1)[1][:33])
+    unreadable, truncated or corrupte
+    """
     path = existing_file(path, "model file", ModelFileError)
     try:
         with zipfile.ZipFile(path) as zf:

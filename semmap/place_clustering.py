@@ -207,7 +207,23 @@ def _remove_losers(centers, delta, w, wins, ids, adj, istate, prm):
 @njit_inline
 def som_learn_step(x, arrays, prm):
     """Train on one pattern: equations (10), (15) and (16) of docs/method.md. Returns the index of the node that won or
-    was inserted, before any removal. The caller guarantees room for one node."""
+    was inserted, before any removal. The caller guarantees room for one node.
+
+    Examples
+    --------
+    The estimator :class:`OLARFDSSOM` holds the arrays and calls this for each
+    pattern (its ``learn_one``):
+
+    >>> import numpy as np
+    >>> som = OLARFDSSOM(a_t=0.9, lp=0.1, beta=0.1, maxcomp=100, e_b=0.1, e_n=0.01, s=0.05, c=0.1)
+    >>> som.learn_one([0.0, 0.0])  # the first node; allocates the arrays
+    >>> som_learn_step(np.array([1.0, 1.0]), som._arrays, som._prm)  # far: a new node (15)
+    1
+    >>> som_learn_step(np.array([0.95, 1.0]), som._arrays, som._prm)  # near node 1: it adapts
+    1
+    >>> som.cluster_ids_.tolist(), som.wins_.tolist()
+    ([0, 1], [0, 1])
+    """
     centers, delta, w, wins, ids, adj, istate = arrays
     n = istate[I_NODES]
     if n == 0:
@@ -244,7 +260,18 @@ def som_learn_step(x, arrays, prm):
 @njit
 def som_learn_run(X, start, arrays, prm):
     """Train on rows ``start..`` of X until done or out of room; returns the
-    index of the first row not processed."""
+    index of the first row not processed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> som = OLARFDSSOM(a_t=0.9, lp=0.1, beta=0.1, maxcomp=100, e_b=0.1, e_n=0.01, s=0.05, c=0.1)
+    >>> som.learn_one([0.0, 0.0])
+    >>> som_learn_run(np.array([[1.0, 1.0], [0.0, 0.1]]), 0, som._arrays, som._prm)
+    2
+    >>> som.n_clusters_
+    2
+    """
     capacity = arrays[0].shape[0]
     istate = arrays[6]
     for t in range(start, X.shape[0]):
@@ -257,7 +284,18 @@ def som_learn_run(X, start, arrays, prm):
 @njit
 def som_predict(X, arrays, prm, out):
     """Cluster ids of the rows of X (the winner's id, equation (17) of docs/method.md);
-    nothing adapts."""
+    nothing adapts.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> som = OLARFDSSOM(a_t=0.9, lp=0.1, beta=0.1, maxcomp=100, e_b=0.1, e_n=0.01, s=0.05, c=0.1)
+    >>> _ = som.partial_fit([[0.0, 0.0], [1.0, 1.0]])
+    >>> out = np.empty(2, dtype=np.int64)
+    >>> som_predict(np.array([[0.9, 1.0], [0.1, 0.0]]), som._arrays, som._prm, out)
+    >>> out.tolist()
+    [1, 0]
+    """
     centers, delta, w, wins, ids, adj, istate = arrays
     for t in range(X.shape[0]):
         s, _ = _winner(X[t], centers, w, istate[I_NODES], prm[Q_EPS])

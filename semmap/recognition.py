@@ -96,6 +96,21 @@ class ObjectRecognizer(Protocol):
     __call__(images)
         For a batch of N images (PIL images or ``(H, W, 3)`` uint8 arrays) return an
         ``(N, n)`` float array of certainties in [0, 1].
+
+    Examples
+    --------
+    Any object with ``object_names`` and this ``__call__`` will do, e.g. a fixed rule:
+
+    >>> import numpy as np
+    >>> class Brightness:
+    ...     object_names = ("light", "dark")
+    ...     def __call__(self, images):
+    ...         level = np.array([np.asarray(im).mean() / 255.0 for im in images])
+    ...         return np.column_stack([level, 1.0 - level])
+    >>> isinstance(Brightness(), ObjectRecognizer)
+    True
+    >>> Brightness()([np.full((4, 4, 3), 255, np.uint8)]).tolist()
+    [[1.0, 0.0]]
     """
 
     object_names: tuple[str, ...]
@@ -118,6 +133,18 @@ def recognize_frames(
     InputError
         A frame with neither image nor objects, or a recognizer answer of the wrong
         shape or outside [0, 1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semmap.sources import Frame
+    >>> class Brightness:
+    ...     object_names = ("light",)
+    ...     def __call__(self, images):
+    ...         return np.array([[np.asarray(im).mean() / 255.0] for im in images])
+    >>> frames = [Frame(0.0, np.zeros(2), image=np.full((4, 4, 3), 51, np.uint8))]
+    >>> [(f.objects.tolist(), f.image) for f in recognize_frames(frames, Brightness())]
+    [([0.2], None)]
     """
     if not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
         raise InputError(f"batch_size must be a positive integer, got {batch_size!r}")
@@ -315,6 +342,20 @@ class ImageNetRecognizer:
         ImageNet class index read by each column.
     categories : tuple of str
         The model's 1000 ImageNet class names.
+
+    Examples
+    --------
+    Online, torchvision downloads the pretrained weights; here a local file of
+    (untrained) weights stands in for them:
+
+    >>> import tempfile, pathlib, numpy as np, torch, torchvision
+    >>> weights = pathlib.Path(tempfile.mkdtemp()) / "shufflenet.pt"
+    >>> torch.save(torchvision.models.shufflenet_v2_x0_5(weights=None).state_dict(), weights)
+    >>> recognizer = ImageNetRecognizer("shufflenet_v2_x0_5", objects=["toaster", "desk"], weights=weights)
+    >>> recognizer.object_names
+    ('toaster', 'desk')
+    >>> recognizer([np.zeros((64, 64, 3), np.uint8)]).shape
+    (1, 2)
     """
 
     def __init__(

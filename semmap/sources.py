@@ -120,6 +120,12 @@ class Frame:
     origin : str
         Where the frame came from (file name, ``topic[index]`` or ``file:line``),
         for messages.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Frame(12.5, np.array([1.0, 2.0]), objects=np.array([0.9, 0.0]))
+    Frame(t=12.5, position=(1, 2), objects=(2,), origin='')
     """
 
     timestamp: float
@@ -208,7 +214,19 @@ class SourceStats:
 
 
 class PoseLookupError(InputError):
-    """No position is known at the requested time. ``reason`` is a skip reason."""
+    """No position is known at the requested time. ``reason`` is a skip reason.
+
+    Examples
+    --------
+    >>> track, _ = PoseTrack.from_samples([0.0, 1.0], [[0.0, 0.0], [1.0, 0.0]])
+    >>> track.at(0.5).tolist()
+    [0.5, 0.0]
+    >>> try:
+    ...     track.at(2.0)
+    ... except PoseLookupError as error:
+    ...     print(error)
+    time 2 is outside the pose time range [0, 1]
+    """
 
     def __init__(self, message: str, reason: str):
         super().__init__(message)
@@ -368,6 +386,15 @@ class Source(abc.ABC):
         Names of the object vector components (object-vector sources only).
     stats : SourceStats
         Counts of the current or last pass; reset at the start of each pass.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> table = pathlib.Path(tempfile.mkdtemp()) / "tour.csv"
+    >>> _ = table.write_text("x,y,stove,desk\\n0.0,0.0,0.9,0.0\\n0.5,0.0,0.8,0.1\\n")
+    >>> source = ObjectVectorSource(table)   # one of the Source kinds
+    >>> [frame.timestamp for frame in source], source.stats.yielded
+    ([0.0, 1.0], 2)
     """
 
     kind: Literal["images", "objects"]
@@ -490,6 +517,15 @@ def read_pose_table(path: str | Path) -> PoseTable:
     InputError
         Missing file or column, a row with the wrong number of fields, an empty or
         non-numeric ``x``, ``y`` or ``timestamp``, or no rows.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "poses.csv"
+    >>> _ = path.write_text("file,x,y\\na.png,0.0,0.0\\nb.png,0.3,0.1\\n")
+    >>> table = read_pose_table(path)
+    >>> table.files, table.positions.tolist(), table.times
+    (['a.png', 'b.png'], [[0.0, 0.0], [0.3, 0.1]], None)
     """
     path = Path(path)
     header, rows = _read_csv(path)
@@ -601,6 +637,18 @@ class ImageFolderSource(Source):
     -----
     Images are read lazily during iteration. An image that cannot be decoded is
     skipped, logged and counted in :attr:`stats` (reason ``"unreadable image"``).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from PIL import Image
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> for name in ("a.png", "b.png"):
+    ...     Image.fromarray(np.zeros((8, 8, 3), np.uint8)).save(folder / name)
+    >>> _ = (folder / "poses.csv").write_text("file,x,y\\na.png,0.0,0.0\\nb.png,0.3,0.1\\n")
+    >>> [(f.origin, f.position.tolist(), f.image.shape) for f in ImageFolderSource(folder)]
+    [('a.png', [0.0, 0.0], (8, 8, 3)), ('b.png', [0.3, 0.1], (8, 8, 3))]
     """
 
     kind = "images"
@@ -873,6 +921,15 @@ class RosbagSource(Source):
     (``"corrupt message"``), images whose data do not decode (``"corrupt image data"``),
     images before the first or after the last pose (``"image outside pose time
     range"``) or in a pose gap longer than ``max_gap``.
+
+    Examples
+    --------
+    With a bag of your robot (``tests/test_sources.py`` and the tutorial
+    ``docs/tutorials/bag.py`` write small ones with rosbags):
+
+    >>> source = RosbagSource("tour.bag", image_topic="/camera/image/compressed")  # doctest: +SKIP
+    >>> for frame in source:  # doctest: +SKIP
+    ...     print(frame.timestamp, frame.position, frame.image.shape)
     """
 
     kind = "images"
@@ -1091,6 +1148,15 @@ class ObjectVectorSource(Source):
         Missing or unreadable file, missing ``x``/``y``, no object column, a
         non-numeric column, or a missing, non-numeric or out-of-[0, 1] value (the
         message names the row and column).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> table = pathlib.Path(tempfile.mkdtemp()) / "tour.csv"
+    >>> _ = table.write_text("x,y,stove,desk\\n0.0,0.0,0.9,0.0\\n0.5,0.0,0.8,0.1\\n")
+    >>> frames = list(ObjectVectorSource(table))
+    >>> frames[1].position.tolist(), frames[1].objects.tolist()
+    ([0.5, 0.0], [0.8, 0.1])
     """
 
     kind = "objects"
@@ -1312,6 +1378,19 @@ def open_source(
     InputError
         No input or more than one, an argument that does not apply to the chosen
         input, or any error of the chosen source.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> table = pathlib.Path(tempfile.mkdtemp()) / "tour.csv"
+    >>> _ = table.write_text("x,y,stove,desk\\n0.0,0.0,0.9,0.0\\n0.5,0.0,0.8,0.1\\n")
+    >>> source = open_source(vectors=table)
+    >>> source.kind, source.object_names, len(list(source))
+    ('objects', ('stove', 'desk'), 2)
+    >>> open_source()
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: no input: give a bag file, an image folder (with a pose table) or a vector file
     """
     given = [name for name, value in (("bag", bag), ("images", images), ("vectors", vectors))
              if value is not None]

@@ -360,7 +360,24 @@ def _new_node(p, r, arrays, prm):
 @njit_inline
 def semmap_step(p, r, arrays, prm, emit):
     """Process one sample: equations (1)-(7) of docs/method.md. Returns 1 and fills ``emit`` with o_u on a
-    transition, else 0. The caller guarantees room for one node and one edge."""
+    transition, else 0. The caller guarantees room for one node and one edge.
+
+    Examples
+    --------
+    The estimator :class:`TopologicalMap` holds the arrays and calls this for each
+    sample (its ``learn_one``); called directly, it needs room for one more node:
+
+    >>> import numpy as np
+    >>> m = TopologicalMap(a_t=0.5, e=0.1, s_t=3)
+    >>> m.learn_one([0.0, 0.0], [1.0, 0.0])  # the first node; allocates the arrays
+    >>> emit = np.empty(2)
+    >>> semmap_step(np.array([5.0, 0.0]), np.array([0.0, 1.0]), m._arrays, m._prm, emit)
+    1
+    >>> emit.tolist()  # o_u of the place left: log_4(1 + 1) = 0.5, equation (5)
+    [0.5, 0.0]
+    >>> m.n_nodes, m.edges_.tolist()
+    (2, [[0, 1]])
+    """
     centers, acc, obj, edges, links, head, cell_next, node_slot, slot_key, slot_head, sq, state = arrays
     n_nodes = state[S_NODES]
     if n_nodes == 0:
@@ -427,7 +444,23 @@ def semmap_run(P, R, start, arrays, prm, emits, n_emitted, emit):
     """Feed samples ``start..`` of (P, R) until done or out of room; returns the
     index of the first sample not processed. Emitted vectors are appended to
     ``emits`` (one row per transition; ``n_emitted[0]`` counts them); ``emit``
-    is a scratch vector of length n."""
+    is a scratch vector of length n.
+
+    Examples
+    --------
+    What :meth:`TopologicalMap.learn_many` runs, growing the arrays whenever it
+    stops for room:
+
+    >>> import numpy as np
+    >>> m = TopologicalMap(a_t=0.5, e=0.1, s_t=3)
+    >>> m.learn_one([0.0, 0.0], [1.0])
+    >>> P, R = np.array([[0.5, 0.0], [5.0, 0.0]]), np.array([[0.0], [1.0]])
+    >>> emits, n_emitted = np.empty((2, 1)), np.zeros(1, dtype=np.int64)
+    >>> semmap_run(P, R, 0, m._arrays, m._prm, emits, n_emitted, np.empty(1))
+    2
+    >>> int(n_emitted[0]), emits[0].tolist()
+    (1, [0.5])
+    """
     for t in range(start, P.shape[0]):
         if not has_room(arrays, prm):
             return t

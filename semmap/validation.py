@@ -52,7 +52,17 @@ def _check_finite(arr: np.ndarray, what: str) -> None:
 
 
 def as_vector(x, what: str, dim: int | None = None, check_finite: bool = True) -> np.ndarray:
-    """``x`` as a finite 1-D float64 array, of length ``dim`` when given."""
+    """``x`` as a finite 1-D float64 array, of length ``dim`` when given.
+
+    Examples
+    --------
+    >>> as_vector((1, 2), "x")
+    array([1., 2.])
+    >>> as_vector([1.0, float("nan")], "x")
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: x: contains NaN or inf (first at index (1,))
+    """
     arr = _numeric(x, what)
     if arr.ndim != 1:
         raise InputError(f"{what}: expected a 1-D vector, got shape {arr.shape}")
@@ -67,7 +77,17 @@ def as_vector(x, what: str, dim: int | None = None, check_finite: bool = True) -
 
 def as_matrix(X, what: str, dim: int | None = None, allow_empty: bool = False,
               check_finite: bool = True) -> np.ndarray:
-    """``X`` as a finite 2-D float64 C-contiguous array with ``dim`` columns when given."""
+    """``X`` as a finite 2-D float64 C-contiguous array with ``dim`` columns when given.
+
+    Examples
+    --------
+    >>> as_matrix([[1, 2], [3, 4]], "X", dim=2).flags.c_contiguous
+    True
+    >>> as_matrix([1, 2], "X")
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: X: expected a 2-D array (samples x dimensions), got shape (2,)
+    """
     arr = _numeric(X, what)
     if arr.ndim != 2:
         raise InputError(f"{what}: expected a 2-D array (samples x dimensions), got shape {arr.shape}")
@@ -102,20 +122,56 @@ def _check_certainties(arr: np.ndarray, what: str) -> None:
 
 
 def as_position(p) -> np.ndarray:
+    """A position: a finite float64 vector of length 2.
+
+    Examples
+    --------
+    >>> as_position([1, 2.5])
+    array([1. , 2.5])
+    >>> as_position([1.0, 2.0, 3.0])
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: position: expected dimension 2, got 3
+    """
     return as_vector(p, "position", dim=2)
 
 
 def as_positions(P) -> np.ndarray:
+    """Positions: a finite float64 matrix of shape (samples, 2).
+
+    Examples
+    --------
+    >>> as_positions([[0, 0], [0.5, 1]]).shape
+    (2, 2)
+    """
     return as_matrix(P, "positions", dim=2)
 
 
 def as_certainties(r, dim: int | None = None) -> np.ndarray:
+    """Object certainties: a float64 vector (of length ``dim`` when given) in [0, 1].
+
+    Examples
+    --------
+    >>> as_certainties([0.0, 0.25, 1.0])
+    array([0.  , 0.25, 1.  ])
+    >>> as_certainties([0.5, 1.5])
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: objects: certainty 1.5 at index (1,) is outside [0, 1]
+    """
     arr = as_vector(r, "objects", dim=dim, check_finite=False)
     _check_certainties(arr, "objects")
     return arr
 
 
 def as_certainty_matrix(R, dim: int | None = None) -> np.ndarray:
+    """Object certainties of many samples: a float64 matrix (samples, ``dim``) in [0, 1].
+
+    Examples
+    --------
+    >>> as_certainty_matrix([[0.0, 1.0], [0.5, 0.5]], dim=2).shape
+    (2, 2)
+    """
     arr = as_matrix(R, "objects", dim=dim, check_finite=False)
     _check_certainties(arr, "objects")
     return arr
