@@ -117,15 +117,41 @@ MIRROR_LAYOUT = (
 
 
 class DataError(InputError):
-    """COLD-semCTG data is missing, incomplete or malformed."""
+    """COLD-semCTG data is missing, incomplete or malformed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> try:
+    ...     load_sequence("freiburg_1_cloudy_1", tempfile.mkdtemp())
+    ... except DataError as error:
+    ...     print(str(error)[:25])
+    COLD-semCTG file missing:
+    """
 
 
 class DownloadError(DataError, OSError):
-    """A data file could not be downloaded (network failure, HTTP error, unwritable folder)."""
+    """A data file could not be downloaded (network failure, HTTP error, unwritable folder).
+
+    Examples
+    --------
+    >>> issubclass(DownloadError, DataError), issubclass(DownloadError, OSError)
+    (True, True)
+    >>> download_cold(dest="cold", base_url="http://127.0.0.1:9/nothing-here")  # doctest: +SKIP
+    Traceback (most recent call last):
+    ...
+    semmap.datasets.DownloadError: ...
+    """
 
 
 class ChecksumError(DownloadError):
-    """A downloaded file does not match its registered SHA-256; it was not kept."""
+    """A downloaded file does not match its registered SHA-256; it was not kept.
+
+    Examples
+    --------
+    >>> issubclass(ChecksumError, DownloadError)
+    True
+    """
 
 
 # ------------------------------------------------------------------------- records
@@ -141,6 +167,13 @@ class TrueCluster:
         Relevant dimensions (all of them for COLD).
     members : ndarray of shape (k,), int64
         Indices of the member nodes (rows of ``Sequence.node_objects``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cluster = TrueCluster(np.ones(18, dtype=bool), np.array([0, 1, 5]))
+    >>> int(cluster.relevant_dims.sum()), cluster.members.tolist()
+    (18, [0, 1, 5])
     """
 
     relevant_dims: np.ndarray
@@ -178,6 +211,16 @@ class Sequence:
         Ground-truth category of each node, a global id in 0..10.
     true_clusters : tuple of TrueCluster
         The same ground truth as subspace clusters (from the ``.true`` file).
+
+    Examples
+    --------
+    With the COLD-semCTG data:
+
+    >>> seq = load_sequence("freiburg_1_cloudy_1")  # doctest: +SKIP
+    >>> seq.site, seq.path, seq.weather, seq.run, seq.n_nodes  # doctest: +SKIP
+    ('freiburg', 1, 'cloudy', 1, 33)
+    >>> seq.positions.shape[1], seq.objects.shape[1]  # doctest: +SKIP
+    (2, 18)
     """
 
     name: str
@@ -304,7 +347,13 @@ def _files_of(name: str) -> tuple[str, str, str]:
 
 
 def default_cache_dir() -> Path:
-    """The user cache folder for the data, ``pooch.os_cache("semmap") / "cold-semctg"``."""
+    """The user cache folder for the data, ``pooch.os_cache("semmap") / "cold-semctg"``.
+
+    Examples
+    --------
+    >>> default_cache_dir().name
+    'cold-semctg'
+    """
     import pooch
 
     return Path(pooch.os_cache("semmap")) / "cold-semctg"
@@ -372,6 +421,16 @@ def check_arff_rows(path, n_attributes: int, error: type[InputError] = DataError
     DataError (or ``error``, an InputError subclass)
         A data line with another number of fields; the message names the file, the
         line number and both counts.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "a.arff"
+    >>> _ = path.write_text("@relation r\\n@attribute x numeric\\n@attribute y numeric\\n@data\\n1,2\\n3\\n")
+    >>> check_arff_rows(path, 2)
+    Traceback (most recent call last):
+    ...
+    semmap.datasets.DataError: ...
     """
     delimiter = None
     in_data = False
@@ -645,6 +704,13 @@ def load_subset(subset: str, data_dir=None) -> list[Sequence]:
     """Load the sequences of a sub-dataset (``"Both"``, ``"Freiburg"`` or ``"Saarbrucken"``).
 
     Equivalent to ``load_cold(data_dir, sequence_names(subset))``.
+
+    Examples
+    --------
+    >>> sequence_names("Freiburg")[:2]
+    ('freiburg_1_cloudy_1', 'freiburg_1_night_1')
+    >>> [s.name for s in load_subset("Freiburg")][:2]  # doctest: +SKIP
+    ['freiburg_1_cloudy_1', 'freiburg_1_night_1']
     """
     return load_cold(data_dir, sequence_names(subset))
 
@@ -710,6 +776,12 @@ def download_cold(dest=None, base_url: str | None = None, progress: bool = False
         error the layout the mirror must have) or written.
     ChecksumError
         A downloaded file does not match the registry; it was discarded.
+
+    Examples
+    --------
+    >>> path = download_cold(progress=True)  # doctest: +SKIP
+    >>> sorted(p.name for p in path.iterdir())  # doctest: +SKIP
+    ['paths', 'vertices']
     """
     import pooch
     import requests

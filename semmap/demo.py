@@ -53,7 +53,15 @@ LEGEND = "\n".join([
 
 @dataclass
 class BuildingResult:
-    """Scores of one building, over the map nodes of all its runs."""
+    """Scores of one building, over the map nodes of all its runs.
+
+    Examples
+    --------
+    >>> r = BuildingResult("linear-0", runs=3, samples=900, nodes=120, edges=130, edge_validity=1.0,
+    ...                    ce=0.71, accuracy=0.83, majority_rate=0.4, clusters=9)
+    >>> r.row()[:2], r.row()[-1]
+    (['linear-0', 3], 9)
+    """
 
     name: str
     runs: int
@@ -131,6 +139,13 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
         ``results`` (one :class:`BuildingResult` per building), ``mapper``
         (the trained :class:`~semmap.SemanticMapper`), ``recordings``,
         ``table`` (the printed table) and ``files`` (what was written).
+
+    Examples
+    --------
+    >>> out = run_demo(seed=0, buildings=1, runs=1, out=None, echo=lambda line: None)
+    >>> result = out["results"][0]
+    >>> result.name, result.nodes > 10, 0.0 <= result.ce <= 1.0
+    ('linear-0', True, True)
     """
     from .report import table
 

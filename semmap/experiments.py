@@ -61,7 +61,19 @@ SIMILAR_TOLERANCE = 0.02
 
 @dataclass(frozen=True)
 class BuiltMap:
-    """A SEMMAP map of one sequence and the object vectors it emitted, in order."""
+    """A SEMMAP map of one sequence and the object vectors it emitted, in order.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> built = cache.get("freiburg_1_cloudy_1", get_config("A").semmap)  # doctest: +SKIP
+    >>> built.node_objects.shape, built.emitted.shape[0] >= built.centers.shape[0] - 1  # doctest: +SKIP
+    ((33, 18), True)
+    """
 
     name: str
     emitted: np.ndarray        # (transitions, n)
@@ -115,7 +127,19 @@ def score(som: OLARFDSSOM, cache: MapCache, cfg: Config, names: Seq[str], thresh
     ``som`` may be any clusterer with ``predict(X)``; without ``relevances_``
     and ``cluster_ids_`` (no subspaces) its CE counts every dimension as
     relevant. ``ce_all_dims`` always does, so that subspace and full-space
-    clusterers can be compared like for like."""
+    clusterers can be compared like for like.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> som = train_condition(cache, get_config("A"), 0, 0, seed=0)  # doctest: +SKIP
+    >>> sorted(score(som, cache, get_config("A"), ["freiburg_1_cloudy_1"]))  # doctest: +SKIP
+    ['accuracy', 'ce', 'ce_all_dims', 'clusters', 'pred', 'true']
+    """
     X = np.concatenate([cache.get(n, cfg.semmap).node_objects for n in names])
     true = np.concatenate([cache.sequences[n].node_categories for n in names])
     pred = np.asarray(som.predict(X))
@@ -140,7 +164,19 @@ def _public(result: dict) -> dict:
 
 # ----------------------------------------------------------------------- topology
 def topology(cache: MapCache, cfg: Config) -> dict:
-    """Nodes and edges of every map, edge-length outliers (docs/method.md, section 4)."""
+    """Nodes and edges of every map, edge-length outliers (docs/method.md, section 4).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = topology(cache, get_config("A"))  # doctest: +SKIP
+    >>> res["nodes"], res["edges"], res["outlier_edges"]  # doctest: +SKIP
+    (695, 710, 0)
+    """
     per = {}
     for name in cache.sequences:
         built = cache.get(name, cfg.semmap)
@@ -159,7 +195,19 @@ def topology(cache: MapCache, cfg: Config) -> dict:
 
 # ---------------------------------------------------------------------- comparison
 def comparison(cache: MapCache, cfg: Config) -> dict:
-    """Train on sequence 1 then sequence 2 (unlabelled), categorize sequence 2."""
+    """Train on sequence 1 then sequence 2 (unlabelled), categorize sequence 2.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = comparison(cache, get_config("B"))  # doctest: +SKIP
+    >>> round(res["Freiburg1/Freiburg2"]["accuracy"], 4), res["Freiburg1/Freiburg2"]["published"]["SPMK"]  # doctest: +SKIP
+    (0.6977, 0.781)
+    """
     out = {}
     for key, (first, second) in COMPARISON_PAIRS.items():
         som = _train(cache, cfg, [first, second])
@@ -180,7 +228,21 @@ def train_condition(cache: MapCache, cfg: Config, condition: int, repetition: in
     sequences in the repetition's own shuffled order.
 
     ``model`` replaces the OLARFDSSOM of ``cfg`` by another fresh clusterer with
-    ``partial_fit(X)`` (one call per sequence, in order) and ``predict(X)``."""
+    ``partial_fit(X)`` (one call per sequence, in order) and ``predict(X)``.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> ALL_DATA_CONDITIONS[0]
+    ('Both', 'Freiburg')
+    >>> som = train_condition(cache, get_config("A"), 0, 0, seed=0)  # doctest: +SKIP
+    >>> som.n_clusters_ > 1  # doctest: +SKIP
+    True
+    """
     train, _ = ALL_DATA_CONDITIONS[condition]
     train_names = list(sequence_names(train))
     order = [train_names[i] for i in _rep_rng(seed, condition, repetition).permutation(len(train_names))]
@@ -189,7 +251,18 @@ def train_condition(cache: MapCache, cfg: Config, condition: int, repetition: in
 
 def all_data_run(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int, model=None) -> dict:
     """One repetition of one all-data condition (pure function of its arguments);
-    ``model`` as in :func:`train_condition`."""
+    ``model`` as in :func:`train_condition`.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> sorted(all_data_run(cache, get_config("A"), 0, 0, seed=0))  # doctest: +SKIP
+    ['accuracy', 'ce', 'ce_all_dims', 'clusters']
+    """
     som = train_condition(cache, cfg, condition, repetition, seed, model)
     return _public(score(som, cache, cfg, list(sequence_names(ALL_DATA_CONDITIONS[condition][1]))))
 
@@ -215,7 +288,19 @@ def _stat_tests(a: np.ndarray, b: np.ndarray) -> dict:
 
 
 def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None) -> dict:
-    """The all-data experiment: every condition x ``repetitions`` (docs/method.md, section 7)."""
+    """The all-data experiment: every condition x ``repetitions`` (docs/method.md, section 7).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = all_data(cache, get_config("A"), repetitions=30, seed=0)  # doctest: +SKIP
+    >>> round(res["Both/Freiburg"]["ce_mean"], 3), res["Both/Freiburg"]["categories"]  # doctest: +SKIP
+    (0.603, 11)
+    """
     out = {}
     raw = {}
     for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
@@ -248,7 +333,19 @@ def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0,
 
 # ----------------------------------------------------------------------- over time
 def over_time(cache: MapCache, cfg: Config, seed: int = 0) -> dict:
-    """Score each sequence right after its training and after all 18 (docs/method.md, section 7)."""
+    """Score each sequence right after its training and after all 18 (docs/method.md, section 7).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = over_time(cache, get_config("A"), seed=0)  # doctest: +SKIP
+    >>> len(res["sequences"]), round(res["ce_similar_or_better"], 2)  # doctest: +SKIP
+    (18, 0.94)
+    """
     names = list(sequence_names("Both"))
     order = [names[i] for i in _rep_rng(seed, 99).permutation(len(names))]
     som = OLARFDSSOM.from_config(cfg.olarfdssom)

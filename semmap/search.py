@@ -90,7 +90,17 @@ def _cache_for(data_dir: str, origin: str | None = None):
 
 
 def score_config(cfg: Config, repetitions: int, seed: int, data_dir: str) -> dict:
-    """All-data protocol for one configuration: mean CE and accuracy over conditions."""
+    """All-data protocol for one configuration: mean CE and accuracy over conditions.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/dask_search.py`` runs a search):
+
+    >>> from semmap import get_config
+    >>> result = score_config(get_config("A"), repetitions=30, seed=0, data_dir="cold-semctg")  # doctest: +SKIP
+    >>> round(result["score"], 3), sorted(result["conditions"])[:2]  # doctest: +SKIP
+    (0.517, ['Both/Freiburg', 'Both/Saarbrucken'])
+    """
     from .experiments import all_data
 
     res = all_data(_cache_for(str(data_dir)), cfg, repetitions, seed)
@@ -155,7 +165,19 @@ def _write_results(out: Path, records: list[dict]) -> tuple[Path, Path]:
 
 
 def run_search(args) -> int:
-    """``semmap search``: run (or resume) a search and write its results."""
+    """``semmap search``: run (or resume) a search and write its results.
+
+    Examples
+    --------
+    ``args`` holds the options of ``semmap search`` (what the command passes):
+
+    >>> from semmap.cli import build_parser
+    >>> args = build_parser().parse_args(["search", "--samples", "4", "--out", "out/search"])
+    >>> args.samples, args.repetitions, args.scheduler
+    (4, 5, None)
+    >>> run_search(args)  # doctest: +SKIP
+    0
+    """
     from .datasets import cold_data_dir
     from .report import table
 

@@ -199,3 +199,33 @@ def test_tutorial_names(tmp_path):
     out = _run_tutorial("names.py", cwd=tmp_path)
     assert "names:" in out and "kitchen" in out and "path from the bathroom to the kitchen" in out
     assert "error:" in out and "garage" in out
+
+
+def _public_callables():
+    """(dotted name, object) of every class and function a semmap module exports."""
+    import inspect
+    import pkgutil
+
+    import semmap
+
+    modules = ["semmap"] + [m.name for m in pkgutil.walk_packages(semmap.__path__, "semmap.")
+                            if not any(part.startswith("_") for part in m.name.split("."))]
+    seen = set()
+    for name in modules:
+        module = importlib.import_module(name)
+        for attr in getattr(module, "__all__", []):
+            obj = getattr(module, attr)
+            obj = getattr(obj, "py_func", obj)  # a compiled kernel: its Python function
+            if not (inspect.isclass(obj) or inspect.isfunction(obj)):
+                continue
+            key = (obj.__module__, obj.__qualname__)
+            if key not in seen:
+                seen.add(key)
+                yield f"{obj.__module__}.{obj.__qualname__}", obj
+
+
+def test_every_public_name_has_a_docstring_with_an_example():
+    import inspect
+
+    missing = [name for name, obj in _public_callables() if ">>>" not in (inspect.getdoc(obj) or "")]
+    assert not missing, "public names without a docstring example (>>>): " + ", ".join(missing)

@@ -86,6 +86,11 @@ class DetectorModel:
         (default :data:`~semmap.sim.catalogue.DEFAULT_SALIENCE`; classes not
         in it get ``default_salience``).
     default_salience : float
+
+    Examples
+    --------
+    >>> DetectorModel().range_m, DetectorModel(range_m=3.0).range_m
+    (5.0, 3.0)
     """
 
     range_m: float = 5.0
@@ -152,6 +157,15 @@ def visible_objects(building: Building, positions, headings, model: DetectorMode
         Sample index and object index of each visible pair.
     distance, off_axis : numpy.ndarray, shape (M,)
         Distance (m) and absolute angle from the optical axis (radians).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semmap.sim import make_building
+    >>> b = make_building(0, "linear")
+    >>> pairs = visible_objects(b, b.spine[:1], np.zeros(1))
+    >>> isinstance(pairs, tuple)
+    True
     """
     model = model or DetectorModel()
     pos, head = _pose_arrays(building, positions, headings)
@@ -189,6 +203,15 @@ def detect(building: Building, positions, headings, rng: np.random.Generator,
     -------
     numpy.ndarray, shape (T, n_objects)
         Certainties in [0, 1]; 0 means "not reported".
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semmap.sim import make_building
+    >>> b = make_building(0, "linear")
+    >>> seen = detect(b, b.spine, np.zeros(len(b.spine)), np.random.default_rng(0))
+    >>> seen.shape == (len(b.spine), len(b.object_names)), bool(((seen >= 0) & (seen <= 1)).all())
+    (True, True)
     """
     model = model or DetectorModel()
     pos, _ = _pose_arrays(building, positions, headings)

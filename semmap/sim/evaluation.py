@@ -71,6 +71,17 @@ def invalid_edges(centers, edges, building: Building) -> np.ndarray:
     -------
     numpy.ndarray of bool, shape (E,)
         True where the segment between the two centers touches a wall.
+
+    Examples
+    --------
+    >>> from semmap.sim import make_building, simulate_run
+    >>> import semmap
+    >>> b = make_building(0, "linear")
+    >>> run = simulate_run(b, 0)
+    >>> m = semmap.TopologicalMap(a_t=0.553947076, e=0.013933267, s_t=5)
+    >>> _ = m.learn_many(run.positions, run.objects)
+    >>> int(invalid_edges(m.centers_, m.edges_, b).sum()) <= m.n_edges
+    True
     """
     c, e = _centers_edges(centers, edges)
     return crosses_walls(c[e[:, 0]], c[e[:, 1]], building.walls)
@@ -90,6 +101,17 @@ def edge_validity(centers, edges, building: Building) -> float:
     Returns
     -------
     float in [0, 1]
+
+    Examples
+    --------
+    >>> from semmap.sim import make_building, simulate_run
+    >>> import semmap
+    >>> b = make_building(0, "linear")
+    >>> run = simulate_run(b, 0)
+    >>> m = semmap.TopologicalMap(a_t=0.553947076, e=0.013933267, s_t=5)
+    >>> _ = m.learn_many(run.positions, run.objects)
+    >>> 0.9 <= edge_validity(m.centers_, m.edges_, b) <= 1.0
+    True
     """
     bad = invalid_edges(centers, edges, building)
     return 1.0 if bad.size == 0 else float(1.0 - bad.mean())
@@ -107,6 +129,14 @@ def node_categories(centers, building: Building) -> np.ndarray:
     -------
     numpy.ndarray of int, shape (N,)
         Indices into ``building.category_names``.
+
+    Examples
+    --------
+    >>> from semmap.sim import make_building
+    >>> b = make_building(0, "linear")
+    >>> cats = node_categories(b.spine[:2], b)
+    >>> [b.category_names[c] for c in cats]
+    ['corridor', 'corridor']
     """
     c, _ = _centers_edges(centers, np.zeros((0, 2), dtype=np.int64))
     return building.category_at(c)

@@ -84,6 +84,13 @@ def crosses_walls(starts: np.ndarray, ends: np.ndarray, walls: np.ndarray) -> np
     Returns
     -------
     numpy.ndarray of bool, shape (M,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> wall = np.array([[[1.0, -1.0], [1.0, 1.0]]])     # one wall along x = 1
+    >>> crosses_walls(np.array([[0.0, 0.0], [0.0, 0.0]]), np.array([[2.0, 0.0], [0.5, 0.0]]), wall).tolist()
+    [True, False]
     """
     starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
     ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2)

@@ -50,6 +50,13 @@ class Recording:
     waypoints : numpy.ndarray, shape (P, 2)
         The planned route.
     name : str
+
+    Examples
+    --------
+    >>> from semmap.sim import make_building
+    >>> run = simulate_run(make_building(0, "linear"), 0, name="linear-0/run-1")
+    >>> run.name, run.positions.shape[1], run.objects.shape[1] == len(run.object_names)
+    ('linear-0/run-1', 2, True)
     """
 
     positions: np.ndarray
@@ -101,6 +108,14 @@ def simulate_run(
     Returns
     -------
     Recording
+
+    Examples
+    --------
+    >>> from semmap.sim import make_building
+    >>> b = make_building(0, "linear")
+    >>> a, c = simulate_run(b, 0), simulate_run(b, 0)
+    >>> bool((a.positions == c.positions).all()), len(a) > 100
+    (True, True)
     """
     if not isinstance(building, Building):
         raise InputError(f"building: expected a Building, got {type(building).__name__}")

@@ -78,6 +78,11 @@ class RobotModel:
         inside a room, in a random direction (0: it does not stop).
     turn_rate_deg : float
         Speed of that turn in place, degrees per second.
+
+    Examples
+    --------
+    >>> RobotModel().speed, RobotModel(speed=0.3).speed
+    (0.4, 0.3)
     """
 
     speed: float = 0.4
@@ -116,7 +121,16 @@ class RobotModel:
 @dataclass(frozen=True)
 class Motion:
     """Samples of one drive: times (T,), true and reported positions (T, 2),
-    headings (T,) in radians, and the route's waypoints (P, 2)."""
+    headings (T,) in radians, and the route's waypoints (P, 2).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semmap.sim import make_building
+    >>> motion = drive(make_building(0, "linear"), np.random.default_rng(0))
+    >>> motion.positions.shape == motion.true_positions.shape, motion.times.shape == motion.headings.shape
+    (True, True)
+    """
 
     times: np.ndarray
     true_positions: np.ndarray
@@ -197,6 +211,14 @@ def plan_route(building: Building, rng: np.random.Generator, robot: RobotModel |
         anticlockwise) the robot turns in place on reaching each waypoint;
         non-zero at the points it visits inside rooms
         (``robot.look_around_deg``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semmap.sim import make_building
+    >>> route = plan_route(make_building(0, "linear"), np.random.default_rng(0))
+    >>> route.shape[1], len(route) > 10
+    (2, True)
     """
     robot = robot or RobotModel()
     if building.spine is None:
@@ -270,6 +292,14 @@ def drive(building: Building, rng: np.random.Generator, robot: RobotModel | None
     Returns
     -------
     Motion
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semmap.sim import make_building
+    >>> motion = drive(make_building(0, "linear"), np.random.default_rng(0), RobotModel(rate_hz=4.0))
+    >>> float(np.round(np.diff(motion.times[:2])[0], 6))
+    0.25
     """
     robot = robot or RobotModel()
     if waypoints is None:
