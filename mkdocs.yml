@@ -78,4 +78,6 @@ nav:
       - Simulator: reference/sim.md
       - Command line: reference/cli.md
       - File formats: reference/formats.md
+      - Limits: reference/limits.md
+      - Performance: performance.md
       - Reliability: reliability.md
