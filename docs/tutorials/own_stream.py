@@ -29,8 +29,6 @@ def sample(source: int) -> np.ndarray:
     return x
 
 
-
-
 def train(a_t: float) -> OLARFDSSOM:
     """A model trained on the stream: the sources take turns, in blocks, as the places
     of a robot's tour do. learn_one trains on one vector at a time (river style);
