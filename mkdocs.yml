@@ -65,6 +65,8 @@ nav:
   - Quickstart: quickstart.md
   - Method: method.md
   - Fidelity: fidelity.md
+  - The map in a web page: serve.md
+  - Foxglove and RViz: viewers.md
   - Tutorials:
       - tutorials/index.md
       - Reproduce the paper: tutorials/reproduce.md
@@ -78,6 +80,9 @@ nav:
       - Data, sources and recognition: reference/data.md
       - Experiments and metrics: reference/experiments.md
       - Figures, colours and live outputs: reference/figures.md
+      - Names and place queries: reference/naming.md
+      - Web page, viewers, runtimes: reference/outputs.md
+      - Baselines and estimators: reference/baselines.md
       - Simulator: reference/sim.md
       - Command line: reference/cli.md
       - File formats: reference/formats.md

@@ -18,6 +18,8 @@ The place queries work on a map's graph (:func:`weighted_graph`): node centers
 joined by the map's edges, each edge weighted by the distance between its
 nodes' centers, in metres when positions are.
 
+Examples
+--------
 >>> vote([3, 3, 4, 3], ["kitchen", "office", "hall", "office"])
 {3: 'office', 4: 'hall'}
 >>> vote([3, 3], ["kitchen", "office"])          # a tie: the most recent label wins
@@ -214,6 +216,8 @@ def characteristic_objects(center: np.ndarray, object_names: Sequence[str] | Non
     a category lacks are as relevant to OLARFDSSOM as those it has, so relevance
     alone does not tell them apart; the center value does.)
 
+    Examples
+    --------
     >>> characteristic_objects(np.array([0.9, 0.02, 0.4]), ["sink", "bed", "tv"])
     [['sink', 0.9], ['tv', 0.4]]
     """

@@ -256,6 +256,8 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
     then gets :class:`~semmap.ModelLockedError` naming the holder (owner, pid,
     command line, since when).
 
+    Examples
+    --------
     >>> import tempfile, os
     >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
     >>> with model_lock(path, owner="my robot"):

@@ -63,6 +63,8 @@ def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Confi
 def lhs_unit(n: int, d: int, seed: int = 0) -> np.ndarray:
     """``n`` points of a seeded Latin Hypercube in the unit cube [0, 1)^d.
 
+    Examples
+    --------
     >>> u = lhs_unit(4, 2, seed=0)
     >>> u.shape, sorted((u[:, 0] * 4).astype(int).tolist())
     ((4, 2), [0, 1, 2, 3])

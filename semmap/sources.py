@@ -1276,6 +1276,8 @@ def subsample(frames, every: float) -> Iterator[Frame]:
     stamps). A camera at 30 Hz sees the same objects many times a second: with
     ``every`` given before recognition, the network runs only on the kept frames.
 
+    Examples
+    --------
     >>> frames = [Frame(t / 30, np.zeros(2)) for t in range(10)]
     >>> [round(f.timestamp * 30) for f in subsample(frames, 0.1)]
     [0, 3, 6, 9]
@@ -1298,6 +1300,8 @@ class VectorWriter:
     written to ``PATH.part`` and renamed to ``path`` by :meth:`close`; after an
     error (:meth:`discard`) an existing ``path`` is left as it was.
 
+    Examples
+    --------
     >>> import tempfile, pathlib
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "recognized.csv"
     >>> with VectorWriter(path, ("desk", "stove")) as out:

@@ -181,6 +181,8 @@ def existing_file(path, what: str = "file", error: type[InputError] = InputError
     """``path`` as a Path when it is an existing file; else ``error`` saying which
     is wrong (missing, or a folder where a file was expected).
 
+    Examples
+    --------
     >>> existing_file("/", "pose table")
     Traceback (most recent call last):
     ...

@@ -192,13 +192,12 @@ def test_tutorial_bag(tmp_path):
 
 
 def test_tutorial_names(tmp_path):
-    from semmap import SemanticMapper
-
-    if not hasattr(SemanticMapper, "label_place"):
-        pytest.skip("the names API (branch names) has not landed yet")
     out = _run_tutorial("names.py", cwd=tmp_path)
-    assert "names:" in out and "kitchen" in out and "path from the bathroom to the kitchen" in out
-    assert "error:" in out and "garage" in out
+    assert "names: {0: 'kitchen', 3: 'office', 2: 'bathroom'}" in out
+    assert "name of node 5 of floor-2: office" in out
+    assert "path from the bathroom to the kitchen: nodes [11, 10, 9, 8, 7, 6, 5, 4, 3], 8.0 m" in out
+    assert "after loading: {0: 'kitchen', 3: 'office', 2: 'bathroom'}" in out
+    assert "error: no category is named 'garage'" in out
 
 
 def _public_callables():

@@ -40,13 +40,16 @@ for floor, y in (("floor-1", 0.0), ("floor-2", 3.0)):
     mapper.observe_many(*tour(y))
 
 # What was found: each cluster with its characteristic objects.
+# (A cluster may hold no node of the maps now: it still exists in the model.)
 for cluster in mapper.clusters():
-    print(f"cluster {cluster['id']}: {cluster['nodes']} nodes, objects {cluster['objects'][:2]}")
+    objects_seen = ", ".join(f"{name} {value:.2f}" for name, value in cluster["objects"][:2])
+    print(f"cluster {cluster['id']}: {cluster['nodes']} nodes; characteristic objects: {objects_seen}")
 
 # Name a place: node 0 of floor-1 is in the first room.
 mapper.label_place("floor-1", 0, "kitchen")
-# Name a cluster: the one whose characteristic object is a desk.
-office = next(c["id"] for c in mapper.clusters() if c["objects"] and c["objects"][0][0] == "desk")
+# Name a cluster: the one with most nodes among those whose first characteristic object is a desk.
+office = max((c for c in mapper.clusters() if c["objects"] and c["objects"][0][0] == "desk"),
+             key=lambda c: c["nodes"])["id"]
 mapper.label(office, "office")
 mapper.label_place("floor-2", mapper.maps_["floor-2"].n_nodes - 1, "bathroom")
 
@@ -56,7 +59,7 @@ for label in mapper.labels():
           f"{label['status']}")
 
 # The name of any node, and the places of a category, by name.
-print("node 5 of floor-2 is a", mapper.name_at("floor-2", 5))
+print("name of node 5 of floor-2:", mapper.name_at("floor-2", 5))
 print("kitchens on floor-2:", mapper.places("kitchen", "floor-2"))
 
 # Questions about a map: the nearest kitchen to where the robot is, and the way there

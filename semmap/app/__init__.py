@@ -35,6 +35,8 @@ def __getattr__(name):
 def parse_address(text: str, default_port: int = 8765) -> tuple[str, int]:
     """``"HOST:PORT"``, ``"HOST"``, ``":PORT"`` or ``"PORT"`` as (host, port).
 
+    Examples
+    --------
     >>> parse_address("0.0.0.0:9000"), parse_address("9000"), parse_address("[::1]:80")
     (('0.0.0.0', 9000), ('127.0.0.1', 9000), ('::1', 80))
     """

@@ -70,6 +70,8 @@ def resolve_token(host: str, token: str | None) -> str | None:
     """The token changes need: the one given, else a new random one when
     ``host`` is reachable from other machines, else None (loopback).
 
+    Examples
+    --------
     >>> resolve_token("127.0.0.1", None) is None, len(resolve_token("0.0.0.0", None)) >= 24
     (True, True)
     """

@@ -137,6 +137,8 @@ def _scale(u: float, low, high, kind: str):
 def sample_params(method: str, n: int, seed: int = 0) -> list[dict]:
     """``n`` constructor-parameter sets of ``method`` from a Latin Hypercube over its ranges.
 
+    Examples
+    --------
     >>> ps = sample_params("Birch", 3, seed=1)
     >>> [10 <= p["branching_factor"] <= 100 for p in ps]
     [True, True, True]

@@ -9,6 +9,8 @@ dimension is fixed once it has learned). Cluster numbers are OLARFDSSOM's
 cluster ids, the same as :class:`semmap.OLARFDSSOM` and the scikit-learn
 adapter give on the same data.
 
+Examples
+--------
 >>> from semmap.estimators.river import OLARFDSSOMClusterer
 >>> model = OLARFDSSOMClusterer(a_t=0.9)
 >>> for x in [{"desk": 0.0, "sink": 1.0}, {"desk": 1.0, "sink": 0.0}]:

@@ -8,6 +8,8 @@ order, exactly as :meth:`semmap.OLARFDSSOM.partial_fit`; labels are
 OLARFDSSOM's cluster ids (the ids of the winning nodes), which stay with a
 cluster for as long as it lives and are never reused.
 
+Examples
+--------
 >>> import numpy as np
 >>> from semmap.estimators.sklearn import OLARFDSSOMClusterer
 >>> X = np.array([[0.0, 1.0], [0.1, 0.9], [1.0, 0.0], [0.9, 0.1]])

@@ -9,6 +9,8 @@ always at the end) and, optionally, the camera images (``/semmap/image``).
 The file appears under its name only when it is complete (see
 :mod:`semmap.viewers._partial`).
 
+Examples
+--------
 >>> import tempfile, pathlib
 >>> from semmap import SemanticMapper
 >>> sm = SemanticMapper("A")

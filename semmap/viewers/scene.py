@@ -11,6 +11,8 @@ Frame convention (see docs/viewers.md): everything is in the ``map`` frame, in
 metres, on the plane z = 0 (the x, y of the positions the mapper was given);
 texts float :data:`TEXT_HEIGHT` above the node they name.
 
+Examples
+--------
 >>> from semmap import SemanticMapper
 >>> sm = SemanticMapper("A")
 >>> sm.new_environment("lab")
@@ -111,6 +113,8 @@ def stamp_ns(seconds: float) -> int:
     """A time in seconds as integer nanoseconds (the nearest; the whole seconds are
     split off first, so that 1.7e9 s keeps its sub-microsecond digits).
 
+    Examples
+    --------
     >>> stamp_ns(1700000000.25), stamp_ns(0.1)
     (1700000000250000000, 100000000)
     """
@@ -138,6 +142,8 @@ def place_of(mapper, environment: str | None = None) -> dict:
     ``{"environment", "node", "category", "name"}``, equal to ``scene_of(...).place()``
     but without predicting every node (it is asked after every sample).
 
+    Examples
+    --------
     >>> from semmap import SemanticMapper
     >>> sm = SemanticMapper("A")
     >>> place_of(sm.new_environment("lab") and sm)
