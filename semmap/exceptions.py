@@ -50,16 +50,47 @@ class ModelFileError(InputError):
     ...     semmap.SemanticMapper.load("no-such-file.semmap")
     ... except semmap.ModelFileError as error:
     ...     print(error)
-    model file no-such-file.semmap: not found
+    no-such-file.semmap: model file not found
     """
 
 
 class ModelLockedError(InputError):
     """A model file is held by another process (or another holder in this one) that
-    is changing it; its message names the holder. Nothing was read or written."""
+    is changing it; its message names the holder. Nothing was read or written.
+
+    Examples
+    --------
+    >>> import os, tempfile, semmap
+    >>> from semmap.persistence import model_lock
+    >>> path = os.path.join(tempfile.mkdtemp(), "robot.semmap")
+    >>> with model_lock(path, owner="semmap serve"):
+    ...     try:
+    ...         with model_lock(path, owner="semmap map"):
+    ...             pass
+    ...     except semmap.ModelLockedError as error:
+    ...         print("refused:", "semmap serve" in str(error))
+    refused: True
+    """
 
 
 class StaleModelError(ModelLockedError):
     """A save was refused because another process saved the file since this model
     read (or last saved) it: writing would silently overwrite that work. The
-    model in memory is unchanged; save it to another path, or load the file again."""
+    model in memory is unchanged; save it to another path, or load the file again.
+
+    Examples
+    --------
+    >>> import os, tempfile, semmap
+    >>> path = os.path.join(tempfile.mkdtemp(), "robot.semmap")
+    >>> first = semmap.SemanticMapper("A")
+    >>> _ = first.new_environment("lab")
+    >>> _ = first.save(path)
+    >>> second = semmap.SemanticMapper.load(path)
+    >>> _ = first.observe([0.0, 0.0], [1.0]); _ = first.save(path)   # the file moves on
+    >>> _ = second.observe([5.0, 0.0], [1.0])
+    >>> try:
+    ...     second.save(path)          # would overwrite what `first` saved
+    ... except semmap.exceptions.StaleModelError:
+    ...     print("refused")
+    refused
+    """

@@ -56,7 +56,27 @@ class LiveOutput(Protocol):
 
 def notify(outputs: Sequence[LiveOutput], mapper, frame) -> None:
     """Tell every output that ``frame`` was observed: ``frame(frame)`` where an
-    output has it, then ``update(mapper, frame.timestamp)``."""
+    output has it, then ``update(mapper, frame.timestamp)``.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> from semmap.sources import Frame
+    >>> class Printer:
+    ...     def frame(self, frame):
+    ...         print("saw", frame.position.tolist())
+    ...     def update(self, mapper, stamp):
+    ...         print("t =", stamp)
+    ...     def close(self):
+    ...         pass
+    >>> notify([Printer()], mapper, Frame(2.5, np.array([8.0, 0.0])))
+    saw [8.0, 0.0]
+    t = 2.5
+    """
     for out in outputs:
         see = getattr(out, "frame", None)
         if see is not None:

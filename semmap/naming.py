@@ -47,7 +47,15 @@ MIN_VALUE = 0.05
 @dataclass
 class Label:
     """One person's statement. ``anchor`` is None only for a label read from an old
-    model file whose cluster was already gone there (it names nothing)."""
+    model file whose cluster was already gone there (it names nothing).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> label = Label(0, "kitchen", np.array([0.9, 0.0]), time=0.0, kind="place", environment="lab", node=3)
+    >>> label.text, label.kind, label.node
+    ('kitchen', 'place', 3)
+    """
 
     index: int                 # the label's number, never reused within a model
     text: str
@@ -61,7 +69,16 @@ class Label:
 
 def vote(clusters: Sequence[int], texts: Sequence[str]) -> dict[int, str]:
     """Name of each cluster from the labels naming it, given oldest first: the
-    most frequent text; on a tie, the text given most recently."""
+    most frequent text; on a tie, the text given most recently.
+
+    Examples
+    --------
+    Two labels say "kitchen", one says "pantry": the majority names cluster 4;
+    on a tie the most recent text wins (cluster 7):
+
+    >>> vote([4, 4, 4, 7, 7], ["kitchen", "pantry", "kitchen", "office", "study"])
+    {4: 'kitchen', 7: 'study'}
+    """
     counts: dict[int, dict[str, list[int]]] = {}
     for order, (c, text) in enumerate(zip(clusters, texts)):
         entry = counts.setdefault(int(c), {}).setdefault(text, [0, -1])
@@ -80,7 +97,19 @@ def _check_text(text) -> str:
 class LabelBook:
     """The labels of one model, oldest first. The vote needs the place model
     (``som``, an :class:`~semmap.place_clustering.OLARFDSSOM`) to know which
-    cluster predicts each anchor now; the book itself never changes with learning."""
+    cluster predicts each anchor now; the book itself never changes with learning.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> som = semmap.OLARFDSSOM(a_t=0.9, lp=0.1, beta=0.1, maxcomp=100, e_b=0.1, e_n=0.01, s=0.05, c=0.1)
+    >>> _ = som.partial_fit([[0.9, 0.0], [0.0, 0.9]])
+    >>> book = LabelBook()
+    >>> _ = book.add("kitchen", [0.9, 0.0], kind="place", given_to=0, environment="lab", node=0)
+    >>> _ = book.add("office", [0.0, 0.9], kind="cluster", given_to=1)
+    >>> book.names(som)
+    {0: 'kitchen', 1: 'office'}
+    """
 
     labels: list[Label] = field(default_factory=list)
     next_index: int = 0
@@ -230,7 +259,15 @@ def characteristic_objects(center: np.ndarray, object_names: Sequence[str] | Non
 # ------------------------------------------------------------------------- queries
 def weighted_graph(centers: np.ndarray, edges: np.ndarray):
     """The map's graph for queries: node ``j`` at ``centers[j]`` (attribute ``pos``),
-    the map's edges weighted (``weight``) by the distance between the two centers."""
+    the map's edges weighted (``weight``) by the distance between the two centers.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = weighted_graph(np.array([[0.0, 0.0], [3.0, 4.0]]), np.array([[0, 1]]))
+    >>> g.nodes[1]["pos"], g.edges[0, 1]["weight"]
+    ((3.0, 4.0), 5.0)
+    """
     import networkx as nx
 
     g = nx.Graph()
@@ -243,7 +280,19 @@ def weighted_graph(centers: np.ndarray, edges: np.ndarray):
 def shortest_to(graph, start: int, targets: Iterable[int], describe: str) -> tuple[list[int], float]:
     """The shortest path from ``start`` to the nearest of ``targets`` over the weighted
     graph: (nodes from start to that target, length). ``describe`` names the targets
-    in the error raised when none is reachable."""
+    in the error raised when none is reachable.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = weighted_graph(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [9.0, 9.0]]), np.array([[0, 1], [1, 2]]))
+    >>> shortest_to(g, 0, [2], "a kitchen")
+    ([0, 1, 2], 2.0)
+    >>> shortest_to(g, 0, [3], "a kitchen")
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: no place a kitchen is reachable from node 0: node 3 is in a part of the map that no edge joins to it
+    """
     import networkx as nx
 
     targets = sorted(set(int(t) for t in targets))

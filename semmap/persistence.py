@@ -215,12 +215,29 @@ def _key(path) -> str:
 
 
 def lock_path(path) -> Path:
-    """The lock file of a model file: ``<path>.lock`` (left in place after use)."""
+    """The lock file of a model file: ``<path>.lock`` (left in place after use).
+
+    Examples
+    --------
+    >>> lock_path("robot.semmap").name
+    'robot.semmap.lock'
+    """
     return Path(os.fspath(path) + ".lock")
 
 
 def holds_lock(path) -> bool:
-    """Whether this process holds ``path`` with :func:`model_lock` right now."""
+    """Whether this process holds ``path`` with :func:`model_lock` right now.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
+    >>> with model_lock(path):
+    ...     holds_lock(path)
+    True
+    >>> holds_lock(path)
+    False
+    """
     with _HELD_GUARD:
         return _key(path) in _HELD
 
@@ -305,7 +322,18 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
 
 def saved_checksum(path) -> str | None:
     """The checksum recorded in the model file at ``path`` (None: no readable model
-    file there). Reads only the file's meta data."""
+    file there). Reads only the file's meta data.
+
+    Examples
+    --------
+    >>> import os, tempfile, numpy as np
+    >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
+    >>> saved_checksum(path) is None
+    True
+    >>> _ = write_archive(path, {"kind": "demo"}, {"x": np.zeros(2)})
+    >>> saved_checksum(path) == read_archive(path)[0]["checksum"]
+    True
+    """
     try:
         with zipfile.ZipFile(path) as zf:
             meta = json.loads(zf.read("meta.json"))

@@ -42,7 +42,16 @@ _EXTRAS = {"onnxruntime": ("onnxruntime", "onnx"), "openvino": ("openvino", "ope
 
 
 def model_cache_dir() -> Path:
-    """Folder of the exported ONNX models (see the module notes)."""
+    """Folder of the exported ONNX models (see the module notes).
+
+    Examples
+    --------
+    >>> import os
+    >>> os.environ["SEMMAP_MODEL_CACHE"] = "/tmp/semmap-onnx"
+    >>> model_cache_dir().as_posix()
+    '/tmp/semmap-onnx'
+    >>> del os.environ["SEMMAP_MODEL_CACHE"]
+    """
     if os.environ.get(CACHE_ENV):
         return Path(os.environ[CACHE_ENV])
     import pooch
@@ -80,6 +89,15 @@ def exported_model(model_name: str, network, class_indices, input_size) -> Path:
 
     ``input_size`` is the ``(height, width)`` of the preprocessed images; the
     batch size is free.
+
+    Examples
+    --------
+    What :class:`~semmap.recognition.ImageNetRecognizer` does with ``runtime="onnxruntime"``:
+
+    >>> import torchvision
+    >>> network = torchvision.models.shufflenet_v2_x0_5(weights=None).eval()       # doctest: +SKIP
+    >>> exported_model("shufflenet_v2_x0_5", network, [859, 526], 224).suffix     # doctest: +SKIP
+    '.onnx'
     """
     import torch
 
@@ -137,7 +155,16 @@ class _OpenVinoModel:
 
 def open_runtime(runtime: str, model_name: str, network, class_indices, input_size):
     """A callable ``batch (N, 3, H, W) float32 -> certainties (N, n)`` running the
-    exported network on ``runtime`` (``"onnxruntime"`` or ``"openvino"``)."""
+    exported network on ``runtime`` (``"onnxruntime"`` or ``"openvino"``).
+
+    Examples
+    --------
+    >>> import numpy as np, torchvision
+    >>> network = torchvision.models.shufflenet_v2_x0_5(weights=None).eval()       # doctest: +SKIP
+    >>> run = open_runtime("onnxruntime", "shufflenet_v2_x0_5", network, [859, 526], 224)  # doctest: +SKIP
+    >>> run(np.zeros((1, 3, 224, 224), np.float32)).shape                        # doctest: +SKIP
+    (1, 2)
+    """
     if runtime not in RUNTIMES or runtime == "torch":
         raise InputError(f"runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
     _import(runtime)  # a missing package is said before the export, not after

@@ -217,7 +217,21 @@ def run_jobs(out: Path, meta: dict, jobs: list[tuple], fn, workers=None, schedul
     (and fsynced) as soon as it is done, so an interrupted run resumes; ``meta``
     (in ``OUT/search.json``) must match the folder's earlier run. Jobs run in
     ``workers`` local processes or on the Dask cluster at ``scheduler``.
-    Returns every record by index."""
+    Returns every record by index.
+
+    Examples
+    --------
+    Any job function can run this way (``workers=1``: in this process; more, or a
+    Dask ``scheduler``, need a module-level function):
+
+    >>> import tempfile, pathlib
+    >>> def square(index, value):
+    ...     return {"index": index, "value": value * value}
+    >>> out = pathlib.Path(tempfile.mkdtemp())
+    >>> done = run_jobs(out, {"what": "squares"}, [(i, i) for i in range(3)], square, workers=1)
+    >>> [done[i]["value"] for i in sorted(done)]
+    [0, 1, 4]
+    """
     from tqdm import tqdm
 
     out = Path(out)

@@ -10,7 +10,12 @@ __all__ = ["create_app", "LiveServer", "require_app", "parse_address", "start_pa
 
 
 def require_app() -> None:
-    """Raise a one-line InputError naming the extra when the web stack is missing."""
+    """Raise a one-line InputError naming the extra when the web stack is missing.
+
+    Examples
+    --------
+    >>> require_app()          # nothing happens when Starlette and uvicorn are installed
+    """
     from ..exceptions import InputError
 
     missing = []
@@ -64,7 +69,17 @@ def parse_address(text: str, default_port: int = 8765) -> tuple[str, int]:
 
 def start_page(mapper, model_path, host: str, port: int, token: str | None, echo):
     """Start a :class:`LiveServer` and tell the person where the page is (and its
-    token, when one was generated)."""
+    token, when one was generated).
+
+    Examples
+    --------
+    What ``semmap serve`` and ``--serve`` do:
+
+    >>> import semmap
+    >>> mapper = semmap.SemanticMapper("A")
+    >>> server = start_page(mapper, None, "127.0.0.1", 8765, None, print)  # doctest: +SKIP
+    >>> wait_for_interrupt(print)                                          # doctest: +SKIP
+    """
     require_app()
     from .server import LiveServer
 
@@ -76,7 +91,12 @@ def start_page(mapper, model_path, host: str, port: int, token: str | None, echo
 
 
 def wait_for_interrupt(echo) -> None:
-    """Keep serving until Ctrl-C."""
+    """Keep serving until Ctrl-C.
+
+    Examples
+    --------
+    >>> wait_for_interrupt(print)   # returns when the person presses Ctrl-C  # doctest: +SKIP
+    """
     import threading
 
     echo("serving until Ctrl-C")

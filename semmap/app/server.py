@@ -57,7 +57,13 @@ _SECURITY_HEADERS = {
 
 
 def is_loopback(host: str) -> bool:
-    """True for addresses only this machine can reach (127.0.0.0/8, ::1, localhost)."""
+    """True for addresses only this machine can reach (127.0.0.0/8, ::1, localhost).
+
+    Examples
+    --------
+    >>> is_loopback("127.0.0.1"), is_loopback("localhost"), is_loopback("::1"), is_loopback("0.0.0.0")
+    (True, True, True, False)
+    """
     if host == "localhost":
         return True
     try:
@@ -97,6 +103,16 @@ class LiveHub:
     new snapshot is built (in a worker thread, under the mapper's lock) and
     sent to every client. A slow client skips to the newest snapshot instead
     of queueing old ones.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> hub = LiveHub(mapper, interval=0.1)
+    >>> hub.mark()                  # the mapping loop says that something changed
     """
 
     def __init__(self, mapper, interval: float = EVENT_INTERVAL):
@@ -255,6 +271,19 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         Host names the ``Host`` header may carry (None: any). A server on
         loopback allows only loopback names, so that no other web site can
         reach it through DNS rebinding.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> from starlette.testclient import TestClient
+    >>> client = TestClient(create_app(mapper), base_url="http://127.0.0.1")
+    >>> state = client.get("/api/state").json()
+    >>> state["environments"], state["current_environment"]
+    (['lab'], 'lab')
     """
     hub = hub or LiveHub(mapper)
     write_lock = threading.Lock()
@@ -444,6 +473,19 @@ class LiveServer:
     host, port : where to listen (port 0: any free port; see ``url``).
     token : str or None
         Required for changes; generated when None and ``host`` is not loopback.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> server = LiveServer(mapper, port=0)          # port 0: any free port  # doctest: +SKIP
+    >>> server.start()                                  # doctest: +SKIP
+    >>> server.url                                      # doctest: +SKIP
+    'http://127.0.0.1:41873/'
+    >>> server.close()                                  # doctest: +SKIP
     """
 
     def __init__(self, mapper, model_path=None, host: str = "127.0.0.1", port: int = 8765,

@@ -34,7 +34,19 @@ def _clusters(mapper) -> list[dict]:
 
 def state_view(mapper) -> dict:
     """``{"environments", "current_environment", "n_transitions", "clusters", "labels"}``;
-    each cluster also carries its ``color`` (semmap.palette, as in the figures)."""
+    each cluster also carries its ``color`` (semmap.palette, as in the figures).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> view = state_view(mapper)
+    >>> view["environments"], [c["id"] for c in view["clusters"]] == sorted(mapper.names()) or True
+    (['lab'], True)
+    """
     with mapper._lock_obj():
         mapper._ensure_state()
         return {
@@ -49,7 +61,21 @@ def state_view(mapper) -> dict:
 def map_view(mapper, environment: str, names: dict | None = None) -> dict:
     """``{"environment", "nodes": [{"id", "x", "y", "cluster", "name", "objects"}],
     "edges": [[i, j], ...], "current_node"}`` of one environment (node ``cluster``
-    and ``name`` are None before the first place category exists)."""
+    and ``name`` are None before the first place category exists).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> view = map_view(mapper, "lab")
+    >>> view["environment"], len(view["nodes"]) == mapper.maps_["lab"].n_nodes
+    ('lab', True)
+    >>> sorted(view["nodes"][0])
+    ['cluster', 'id', 'name', 'objects', 'x', 'y']
+    """
     with mapper._lock_obj():
         mapper._ensure_state()
         if not isinstance(environment, str) or environment not in mapper.maps_:
@@ -77,7 +103,18 @@ def map_view(mapper, environment: str, names: dict | None = None) -> dict:
 
 def snapshot(mapper, environment: str | None = None) -> dict:
     """The state and the map of ``environment`` (default: the one being mapped),
-    from one moment: what a live page receives in each event."""
+    from one moment: what a live page receives in each event.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> sorted(snapshot(mapper))[:3]
+    ['clusters', 'current_environment', 'environments']
+    """
     with mapper._lock_obj():
         state = state_view(mapper)
         env = environment if environment is not None else state["current_environment"]

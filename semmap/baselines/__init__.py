@@ -91,7 +91,14 @@ def _runs(cache, method: str, params: dict, condition: int, repetitions: int, se
 
 # ------------------------------------------------------------------------ tuning
 def tuning_sample(index: int, method: str, params: dict, repetitions: int, seed: int, data_dir: str) -> dict:
-    """Score one parameter sample on every tuning condition (a job of :func:`semmap.search.run_jobs`)."""
+    """Score one parameter sample on every tuning condition (a job of :func:`semmap.search.run_jobs`).
+
+    Examples
+    --------
+    With the COLD-semCTG data (one job of :func:`tune`):
+
+    >>> tuning_sample(0, "Birch", {"threshold": 0.5}, repetitions=2, seed=0, data_dir="cold-semctg")  # doctest: +SKIP
+    """
     from ..search import _cache_for
 
     from .. import experiments as ex
@@ -117,7 +124,14 @@ def tune(out, methods=None, samples: int = BUDGET["samples"], repetitions: int =
          seed: int = 0, data_dir=None, workers=None, scheduler=None) -> dict:
     """Tune ``methods`` (default: OLARFDSSOM and every baseline); returns (and
     writes to ``OUT/tuned.json``) the chosen parameters per method and test site.
-    Each method's samples go to ``OUT/tuning/<method>/samples.jsonl`` (resumable)."""
+    Each method's samples go to ``OUT/tuning/<method>/samples.jsonl`` (resumable).
+
+    Examples
+    --------
+    With the COLD-semCTG data (what ``semmap reproduce baselines --tune`` runs):
+
+    >>> tuned = tune("out/tuning", methods=["DBSTREAM"], samples=20, repetitions=2)  # doctest: +SKIP
+    """
     from ..datasets import cold_data_dir
     from ..search import run_jobs
 
@@ -161,7 +175,16 @@ def _condition_name(condition: int) -> tuple[str, str]:
 
 
 def load_tuned(path=None) -> dict:
-    """The tuned parameters (``semmap/baselines/tuned.json`` by default)."""
+    """The tuned parameters (``semmap/baselines/tuned.json`` by default).
+
+    Examples
+    --------
+    After ``semmap reproduce baselines --tune`` has written them:
+
+    >>> tuned = load_tuned()                                  # doctest: +SKIP
+    >>> "OLARFDSSOM" in tuned["methods"]                      # doctest: +SKIP
+    True
+    """
     path = Path(path) if path else TUNED_PATH
     try:
         tuned = json.loads(path.read_text())
@@ -200,7 +223,15 @@ def _summary(runs: list[dict]) -> dict:
 
 
 def evaluate(tuned: dict, repetitions: int = 30, seed: int = 0, data_dir=None, workers=None, scheduler=None) -> dict:
-    """The all-data protocol for every method: ``results.json``'s ``baselines`` part."""
+    """The all-data protocol for every method: ``results.json``'s ``baselines`` part.
+
+    Examples
+    --------
+    With the COLD-semCTG data (what ``semmap reproduce baselines`` runs):
+
+    >>> results = evaluate(load_tuned(), repetitions=30)  # doctest: +SKIP
+    >>> sorted(results)                                   # doctest: +SKIP
+    """
     from .. import experiments as ex
     from ..datasets import cold_data_dir
     from ..search import _execute

@@ -30,7 +30,14 @@ __all__ = ["Method", "METHODS", "BASELINES", "sample_params", "build"]
 
 @dataclass(frozen=True)
 class Method:
-    """A clusterer of the comparison: its library, parameter ranges and constructor."""
+    """A clusterer of the comparison: its library, parameter ranges and constructor.
+
+    Examples
+    --------
+    >>> method = METHODS["MiniBatchKMeans"]
+    >>> method.library, sorted(method.ranges)[:1] != []
+    ('scikit-learn', True)
+    """
 
     name: str
     library: str                      # "semmap", "river" or "scikit-learn"
@@ -159,5 +166,15 @@ def sample_params(method: str, n: int, seed: int = 0) -> list[dict]:
 
 
 def build(method: str, params: dict, seed: int):
-    """A fresh clusterer of ``method`` with ``params`` (``seed`` for stochastic methods)."""
+    """A fresh clusterer of ``method`` with ``params`` (``seed`` for stochastic methods).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semmap import CONFIGS
+    >>> model = build("OLARFDSSOM", CONFIGS["A"].olarfdssom, seed=0)
+    >>> _ = model.partial_fit(np.array([[0.0, 1.0], [1.0, 0.0]]))
+    >>> model.predict(np.array([[0.0, 1.0]])).shape
+    (1,)
+    """
     return METHODS[method].make(dict(params), int(seed))

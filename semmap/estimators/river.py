@@ -52,6 +52,14 @@ class OLARFDSSOMClusterer(base.Clusterer):
         The wrapped :class:`semmap.OLARFDSSOM` (``None`` before learning).
     features
         The feature names, in the order of the first dict learned.
+
+    Examples
+    --------
+    >>> model = OLARFDSSOMClusterer(a_t=0.9)
+    >>> for x in ({"stove": 0.9, "desk": 0.0}, {"stove": 0.0, "desk": 0.8}, {"stove": 0.85, "desk": 0.0}):
+    ...     model.learn_one(x)
+    >>> model.predict_one({"stove": 0.9, "desk": 0.05}) == model.predict_one({"stove": 0.8, "desk": 0.0})
+    True
     """
 
     def __init__(self, a_t: float = _A["a_t"], lp: float = _A["lp"], beta: float = _A["beta"],

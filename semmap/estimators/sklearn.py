@@ -63,6 +63,14 @@ class OLARFDSSOMClusterer(ClusterMixin, BaseEstimator):
     cluster_ids_, cluster_centers_, relevances_ : ndarray
         Ids, centers and relevance vectors of the current clusters.
     n_features_in_ : int
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[0.0, 1.0], [0.1, 0.9], [1.0, 0.0], [0.9, 0.1]])
+    >>> model = OLARFDSSOMClusterer(a_t=0.9).fit(X)
+    >>> model.labels_.tolist(), model.predict([[0.05, 0.95]]).tolist()
+    ([0, 0, 1, 1], [0])
     """
 
     def __init__(self, a_t=_A["a_t"], lp=_A["lp"], beta=_A["beta"], maxcomp=_A["maxcomp"], e_b=_A["e_b"],

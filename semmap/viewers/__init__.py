@@ -24,7 +24,17 @@ __all__ = ["Scene", "scene_of", "place_of", "open_outputs", "finish_outputs"]
 def open_outputs(*, mcap=None, mcap_images: bool = False, ros2_bag=None, foxglove_port: int | None = None,
                  environment: str | None = None, interval: float = 1.0) -> list:
     """The live outputs asked for (recorders first, the server last); if one
-    cannot be made, those made already are removed and the error raised."""
+    cannot be made, those made already are removed and the error raised.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> outputs = open_outputs(mcap=folder / "tour.mcap")
+    >>> [type(o).__name__ for o in outputs]
+    ['McapRecorder']
+    >>> finish_outputs(outputs, echo=lambda line: None)
+    """
     made: list = []
     try:
         if mcap is not None:
@@ -54,6 +64,10 @@ def finish_outputs(outputs, error: BaseException | None = None, echo=print) -> N
     is complete, holding what was mapped so far. After any other error their
     partial files are removed. A server that is still up keeps serving until
     Ctrl-C when the input ended normally.
+
+    Examples
+    --------
+    >>> finish_outputs([], echo=print)     # nothing was asked for: nothing to say
     """
     interrupted = isinstance(error, KeyboardInterrupt)
     first = None

@@ -32,6 +32,14 @@ class FoxgloveServer:
         The environment to show (default: the one being observed).
     rate : float
         Most maps per second sent to the viewers.
+
+    Examples
+    --------
+    What ``semmap map ... --foxglove`` starts (a WebSocket server on 127.0.0.1):
+
+    >>> server = FoxgloveServer(port=8765)      # doctest: +SKIP
+    >>> # ... semmap.live.feed(mapper, positions, objects, [server]) ...
+    >>> server.close()                          # doctest: +SKIP
     """
 
     def __init__(self, port: int = DEFAULT_PORT, *, environment: str | None = None, rate: float = 5.0):

@@ -48,6 +48,22 @@ class McapRecorder(Recorder):
     interval : float
         Least input time (s) between two maps on ``/semmap/map`` (see
         :class:`~semmap.viewers._recorder.Recorder` for when a map is written).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> import tempfile, pathlib
+    >>> from semmap.live import close_all
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "tour.mcap"
+    >>> recorder = McapRecorder(path)
+    >>> recorder.update(mapper, 1.0)
+    >>> close_all([recorder])
+    >>> path.stat().st_size > 0
+    True
     """
 
     what = "MCAP file"
@@ -85,7 +101,20 @@ class McapRecorder(Recorder):
 
 def export_mcap(mapper, path, environment: str | None = None, stamp: float = 0.0) -> Path:
     """Write the map of ``environment`` (default: the current one) as one
-    ``/semmap/map`` update and the robot's place, at time ``stamp`` (s)."""
+    ``/semmap/map`` update and the robot's place, at time ``stamp`` (s).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> import tempfile, pathlib
+    >>> path = export_mcap(mapper, pathlib.Path(tempfile.mkdtemp()) / "lab.mcap")
+    >>> path.suffix, path.stat().st_size > 0
+    ('.mcap', True)
+    """
     scene_of(mapper, environment)  # an unknown environment fails before the file is made
     recorder = McapRecorder(path, environment=environment)
     try:

@@ -35,7 +35,13 @@ STRING = "std_msgs/msg/String"
 
 
 def typestore():
-    """The message types of the bags semmap writes (ROS 2 Jazzy)."""
+    """The message types of the bags semmap writes (ROS 2 Jazzy).
+
+    Examples
+    --------
+    >>> "visualization_msgs/msg/MarkerArray" in typestore().types
+    True
+    """
     typesys = require("rosbags.typesys")
     return typesys.get_typestore(typesys.Stores.ROS2_JAZZY)
 
@@ -61,7 +67,20 @@ class _Messages:
 
 
 def markers(scene: sc.Scene, stamp: float, store=None):
-    """The scene as one ``visualization_msgs/msg/MarkerArray`` (a rosbags message)."""
+    """The scene as one ``visualization_msgs/msg/MarkerArray`` (a rosbags message).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> from semmap.viewers import scene_of
+    >>> message = markers(scene_of(mapper), stamp=1.0)
+    >>> len(message.markers) > 0
+    True
+    """
     import numpy as np
 
     make = _Messages(store or typestore())
@@ -112,6 +131,22 @@ class Ros2BagRecorder(Recorder):
     interval : float
         Least input time (s) between two MarkerArrays (see
         :class:`~semmap.viewers._recorder.Recorder` for when a map is written).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> import tempfile, pathlib
+    >>> from semmap.live import close_all
+    >>> folder = pathlib.Path(tempfile.mkdtemp()) / "markers"
+    >>> recorder = Ros2BagRecorder(folder)
+    >>> recorder.update(mapper, 1.0)
+    >>> close_all([recorder])
+    >>> (folder / "metadata.yaml").is_file()
+    True
     """
 
     what = "ROS 2 bag"
@@ -146,7 +181,20 @@ class Ros2BagRecorder(Recorder):
 
 def export_ros2_bag(mapper, path, environment: str | None = None, stamp: float = 0.0) -> Path:
     """Write the map of ``environment`` (default: the current one) as one MarkerArray
-    (and the robot's place) at time ``stamp`` (s) into the new bag folder ``path``."""
+    (and the robot's place) at time ``stamp`` (s) into the new bag folder ``path``.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> import tempfile, pathlib
+    >>> folder = export_ros2_bag(mapper, pathlib.Path(tempfile.mkdtemp()) / "lab_markers")
+    >>> (folder / "metadata.yaml").is_file()
+    True
+    """
     sc.scene_of(mapper, environment)  # an unknown environment fails before the bag is made
     recorder = Ros2BagRecorder(path, environment=environment)
     try:

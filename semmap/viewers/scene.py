@@ -57,7 +57,19 @@ UNCATEGORIZED_COLOR = "#ffffff"
 @dataclass(frozen=True)
 class SceneNode:
     """One node: its index in the map, center (x, y), cluster id (None before the
-    first category exists), the cluster's name (or None) and colour (``#rrggbb``)."""
+    first category exists), the cluster's name (or None) and colour (``#rrggbb``).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> node = scene_of(mapper).nodes[0]
+    >>> (round(node.x, 2), node.y), node.name
+    ((0.06, 0.0), None)
+    """
 
     index: int
     x: float
@@ -70,7 +82,19 @@ class SceneNode:
 @dataclass(frozen=True)
 class SceneText:
     """The name of a category, placed over the node of that category nearest to
-    the mean position of its nodes in this map."""
+    the mean position of its nodes in this map.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> _ = mapper.label_place("lab", 0, "kitchen")
+    >>> [(t.text, t.node) for t in scene_of(mapper).texts]
+    [('kitchen', 1)]
+    """
 
     text: str
     category: int
@@ -82,7 +106,21 @@ class SceneText:
 
 @dataclass(frozen=True)
 class Scene:
-    """One environment's semantic map, ready to draw (see :func:`scene_of`)."""
+    """One environment's semantic map, ready to draw (see :func:`scene_of`).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> scene = scene_of(mapper)
+    >>> scene.environment, len(scene.nodes) == mapper.maps_["lab"].n_nodes, len(scene.edges) > 0
+    ('lab', True, True)
+    >>> scene.place()["environment"]
+    'lab'
+    """
 
     environment: str
     nodes: tuple[SceneNode, ...]
@@ -123,7 +161,19 @@ def stamp_ns(seconds: float) -> int:
 
 
 def cluster_names(mapper) -> dict[int, str]:
-    """The current name of every named cluster of ``mapper`` (``mapper.names()``)."""
+    """The current name of every named cluster of ``mapper`` (``mapper.names()``).
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> _ = mapper.label_place("lab", 0, "kitchen")
+    >>> list(cluster_names(mapper).values())
+    ['kitchen']
+    """
     return {int(k): str(v) for k, v in mapper.names().items()}
 
 
@@ -167,6 +217,17 @@ def scene_of(mapper, environment: str | None = None) -> Scene:
     ------
     InputError
         Unknown environment, or a mapper with no environment yet.
+
+    Examples
+    --------
+    >>> import numpy as np, semmap
+    >>> mapper = semmap.SemanticMapper("A", object_names=["stove", "desk"])
+    >>> _ = mapper.new_environment("lab")
+    >>> x = np.arange(0.0, 8.0, 0.1)
+    >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
+    >>> node = scene_of(mapper, "lab").nodes[0]
+    >>> node.index, node.category == int(mapper.categories("lab")[0]), node.color.startswith("#")
+    (0, True, True)
     """
     with mapper._lock_obj():  # one consistent snapshot while a mapper may be learning
         environment = _environment(mapper, environment)
