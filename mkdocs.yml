@@ -67,6 +67,9 @@ nav:
   - Fidelity: fidelity.md
   - The map in a web page: serve.md
   - Foxglove and RViz: viewers.md
+  - Recognizing images: recognition.md
+  - Baselines: baselines.md
+  - Categorizer with map context: categorizer.md
   - Tutorials:
       - tutorials/index.md
       - Reproduce the paper: tutorials/reproduce.md

@@ -25,6 +25,8 @@ tuning conditions) votes over 3 hops with decay 0.75 and leaves the path
 context off (``alpha=0``): it learns exactly what the paper's OLARFDSSOM
 learns. Other parameters: ``SemanticMapper(categorizer=MapContext(...))``.
 
+Examples
+--------
 >>> neighbour_vote(np.array([3, 3, 7, 3, 3]), np.array([[0, 1], [1, 2], [2, 3], [3, 4]]), 0.5).tolist()
 [3, 3, 3, 3, 3]
 >>> smooth_path(np.array([[1.0, 0.0], [0.0, 1.0]]), 1.0).tolist()
