@@ -62,6 +62,7 @@ validation:
 nav:
   - Home: index.md
   - Install: install.md
+  - The data: data.md
   - Quickstart: quickstart.md
   - Method: method.md
   - Fidelity: fidelity.md
