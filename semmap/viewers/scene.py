@@ -23,7 +23,7 @@ Examples
 >>> len(scene.nodes), scene.edges[:2], scene.current
 (5, ((0, 1), (1, 2)), 4)
 >>> [n.category for n in scene.nodes], scene.nodes[0].color
-([0, 0, 0, 1, 1], '#e6194b')
+([0, 0, 0, 1, 1], '#E69F00')
 """
 from __future__ import annotations
 
