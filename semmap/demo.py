@@ -14,6 +14,8 @@ earlier ones worse. Then a person names the categories: one labelled place per
 room type of the first run (``SemanticMapper.label_place``), and the demo reports
 how many nodes of the other runs get the name of their true room type.
 
+Examples
+--------
 >>> out = run_demo(seed=0, buildings=1, runs=1, out=None, echo=lambda s: None)
 >>> [r.name for r in out["results"]], out["results"][0].runs
 (['linear-0'], 1)
@@ -53,7 +55,15 @@ LEGEND = "\n".join([
 
 @dataclass
 class BuildingResult:
-    """Scores of one building, over the map nodes of all its runs."""
+    """Scores of one building, over the map nodes of all its runs.
+
+    Examples
+    --------
+    >>> r = BuildingResult("linear-0", runs=3, samples=900, nodes=120, edges=130, edge_validity=1.0,
+    ...                    ce=0.71, accuracy=0.83, majority_rate=0.4, clusters=9)
+    >>> r.row()[:2], r.row()[-1]
+    (['linear-0', 3], 9)
+    """
 
     name: str
     runs: int
@@ -162,6 +172,13 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
         (the trained :class:`~semmap.SemanticMapper`), ``recordings``,
         ``table`` (the printed table), ``naming`` (:func:`name_from_first_run`)
         and ``files`` (what was written).
+
+    Examples
+    --------
+    >>> out = run_demo(seed=0, buildings=1, runs=1, out=None, echo=lambda line: None)
+    >>> result = out["results"][0]
+    >>> result.name, result.nodes > 10, 0.0 <= result.ce <= 1.0
+    ('linear-0', True, True)
     """
     from .report import table
 

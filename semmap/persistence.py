@@ -51,7 +51,17 @@ FORMAT_VERSION = 1
 
 def checksum(arrays: dict[str, np.ndarray], meta: dict | None = None) -> str:
     """SHA-256 over the arrays (name, dtype, shape, bytes, in name order) and the
-    meta data other than the checksum itself (canonical JSON)."""
+    meta data other than the checksum itself (canonical JSON).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a = checksum({"x": np.zeros(3)}, {"kind": "demo"})
+    >>> len(a), a == checksum({"x": np.zeros(3)}, {"kind": "demo", "checksum": "ignored"})
+    (64, True)
+    >>> a == checksum({"x": np.ones(3)}, {"kind": "demo"})
+    False
+    """
     h = hashlib.sha256()
     if meta is not None:
         h.update(json.dumps({k: v for k, v in meta.items() if k != "checksum"}, sort_keys=True).encode())
@@ -80,7 +90,18 @@ def _umask() -> int:
 
 
 def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
-    """Atomically write ``meta`` and ``arrays`` to ``path``; returns the path."""
+    """Atomically write ``meta`` and ``arrays`` to ``path``; returns the path.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "demo.semmap"
+    >>> write_archive(path, {"kind": "demo"}, {"x": np.arange(3)}) == path
+    True
+    >>> meta, arrays = read_archive(path)
+    >>> meta["kind"], meta["format"], arrays["x"].tolist()
+    ('demo', 'semmap-model', [0, 1, 2])
+    """
     path = Path(path)
     meta = dict(meta)
     meta.update(format=FORMAT_NAME, version=FORMAT_VERSION, semmap_version=__version__)
@@ -143,7 +164,19 @@ def _remove_stale_temporaries(path: Path) -> None:
 
 
 def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
-    """Read and verify a model file; raises :class:`ModelFileError` on any problem."""
+    """Read and verify a model file; raises :class:`ModelFileError` on any problem.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> bad = pathlib.Path(tempfile.mkdtemp()) / "bad.semmap"
+    >>> _ = bad.write_bytes(b"not a zip file")
+    >>> try:
+    ...     read_archive(bad)
+    ... except ModelFileError as error:
+    ...     print(str(error).split(": ", 1)[1][:33])
+    unreadable, truncated or corrupte
+    """
     path = existing_file(path, "model file", ModelFileError)
     try:
         with zipfile.ZipFile(path) as zf:
@@ -187,12 +220,29 @@ def _key(path) -> str:
 
 
 def lock_path(path) -> Path:
-    """The lock file of a model file: ``<path>.lock`` (left in place after use)."""
+    """The lock file of a model file: ``<path>.lock`` (left in place after use).
+
+    Examples
+    --------
+    >>> lock_path("robot.semmap").name
+    'robot.semmap.lock'
+    """
     return Path(os.fspath(path) + ".lock")
 
 
 def holds_lock(path) -> bool:
-    """Whether this process holds ``path`` with :func:`model_lock` right now."""
+    """Whether this process holds ``path`` with :func:`model_lock` right now.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
+    >>> with model_lock(path):
+    ...     holds_lock(path)
+    True
+    >>> holds_lock(path)
+    False
+    """
     with _HELD_GUARD:
         return _key(path) in _HELD
 
@@ -228,6 +278,8 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
     waits up to ``timeout`` seconds, then gets :class:`~semmap.ModelLockedError`
     naming the holder (owner, pid, command line, since when).
 
+    Examples
+    --------
     >>> import tempfile, os
     >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
     >>> with model_lock(path, owner="my robot"):
@@ -297,7 +349,18 @@ def _still_the_lock_file(lock, lock_file: Path) -> bool:
 
 def saved_checksum(path) -> str | None:
     """The checksum recorded in the model file at ``path`` (None: no readable model
-    file there). Reads only the file's meta data."""
+    file there). Reads only the file's meta data.
+
+    Examples
+    --------
+    >>> import os, tempfile, numpy as np
+    >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
+    >>> saved_checksum(path) is None
+    True
+    >>> _ = write_archive(path, {"kind": "demo"}, {"x": np.zeros(2)})
+    >>> saved_checksum(path) == read_archive(path)[0]["checksum"]
+    True
+    """
     try:
         with zipfile.ZipFile(path) as zf:
             meta = json.loads(zf.read("meta.json"))

@@ -35,6 +35,8 @@ PARAMETERS = ("a_t", "lp", "beta", "maxcomp", "e_b", "e_n", "s", "c", "s_t")
 def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Config]:
     """``n`` configurations from a Latin Hypercube over the ranges of docs/method.md, section 6.
 
+    Examples
+    --------
     >>> cfgs = lhs_configs(3, seed=1)
     >>> [0.8 <= c.olarfdssom["a_t"] <= 0.999 for c in cfgs]
     [True, True, True]
@@ -61,6 +63,8 @@ def lhs_configs(n: int, seed: int = 0, base: Config | None = None) -> list[Confi
 def lhs_unit(n: int, d: int, seed: int = 0) -> np.ndarray:
     """``n`` points of a seeded Latin Hypercube in the unit cube [0, 1)^d.
 
+    Examples
+    --------
     >>> u = lhs_unit(4, 2, seed=0)
     >>> u.shape, sorted((u[:, 0] * 4).astype(int).tolist())
     ((4, 2), [0, 1, 2, 3])
@@ -88,7 +92,17 @@ def _cache_for(data_dir: str, origin: str | None = None):
 
 
 def score_config(cfg: Config, repetitions: int, seed: int, data_dir: str) -> dict:
-    """All-data protocol for one configuration: mean CE and accuracy over conditions."""
+    """All-data protocol for one configuration: mean CE and accuracy over conditions.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/dask_search.py`` runs a search):
+
+    >>> from semmap import get_config
+    >>> result = score_config(get_config("A"), repetitions=30, seed=0, data_dir="cold-semctg")  # doctest: +SKIP
+    >>> round(result["score"], 3), sorted(result["conditions"])[:2]  # doctest: +SKIP
+    (0.517, ['Both/Freiburg', 'Both/Saarbrucken'])
+    """
     from .experiments import all_data
 
     res = all_data(_cache_for(str(data_dir)), cfg, repetitions, seed)
@@ -153,7 +167,19 @@ def _write_results(out: Path, records: list[dict]) -> tuple[Path, Path]:
 
 
 def run_search(args) -> int:
-    """``semmap search``: run (or resume) a search and write its results."""
+    """``semmap search``: run (or resume) a search and write its results.
+
+    Examples
+    --------
+    ``args`` holds the options of ``semmap search`` (what the command passes):
+
+    >>> from semmap.cli import build_parser
+    >>> args = build_parser().parse_args(["search", "--samples", "4", "--out", "out/search"])
+    >>> args.samples, args.repetitions, args.scheduler
+    (4, 5, None)
+    >>> run_search(args)  # doctest: +SKIP
+    0
+    """
     from .datasets import cold_data_dir
     from .report import table
 
@@ -191,7 +217,21 @@ def run_jobs(out: Path, meta: dict, jobs: list[tuple], fn, workers=None, schedul
     (and fsynced) as soon as it is done, so an interrupted run resumes; ``meta``
     (in ``OUT/search.json``) must match the folder's earlier run. Jobs run in
     ``workers`` local processes or on the Dask cluster at ``scheduler``.
-    Returns every record by index."""
+    Returns every record by index.
+
+    Examples
+    --------
+    Any job function can run this way (``workers=1``: in this process; more, or a
+    Dask ``scheduler``, need a module-level function):
+
+    >>> import tempfile, pathlib
+    >>> def square(index, value):
+    ...     return {"index": index, "value": value * value}
+    >>> out = pathlib.Path(tempfile.mkdtemp())
+    >>> done = run_jobs(out, {"what": "squares"}, [(i, i) for i in range(3)], square, workers=1)
+    >>> [done[i]["value"] for i in sorted(done)]
+    [0, 1, 4]
+    """
     from tqdm import tqdm
 
     out = Path(out)

@@ -30,7 +30,14 @@ __all__ = ["Method", "METHODS", "BASELINES", "sample_params", "build"]
 
 @dataclass(frozen=True)
 class Method:
-    """A clusterer of the comparison: its library, parameter ranges and constructor."""
+    """A clusterer of the comparison: its library, parameter ranges and constructor.
+
+    Examples
+    --------
+    >>> method = METHODS["MiniBatchKMeans"]
+    >>> method.library, sorted(method.ranges)[:1] != []
+    ('scikit-learn', True)
+    """
 
     name: str
     library: str                      # "semmap", "river" or "scikit-learn"
@@ -137,6 +144,8 @@ def _scale(u: float, low, high, kind: str):
 def sample_params(method: str, n: int, seed: int = 0) -> list[dict]:
     """``n`` constructor-parameter sets of ``method`` from a Latin Hypercube over its ranges.
 
+    Examples
+    --------
     >>> ps = sample_params("Birch", 3, seed=1)
     >>> [10 <= p["branching_factor"] <= 100 for p in ps]
     [True, True, True]
@@ -157,5 +166,15 @@ def sample_params(method: str, n: int, seed: int = 0) -> list[dict]:
 
 
 def build(method: str, params: dict, seed: int):
-    """A fresh clusterer of ``method`` with ``params`` (``seed`` for stochastic methods)."""
+    """A fresh clusterer of ``method`` with ``params`` (``seed`` for stochastic methods).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from semmap import CONFIGS
+    >>> model = build("OLARFDSSOM", CONFIGS["A"].olarfdssom, seed=0)
+    >>> _ = model.partial_fit(np.array([[0.0, 1.0], [1.0, 0.0]]))
+    >>> model.predict(np.array([[0.0, 1.0]])).shape
+    (1,)
+    """
     return METHODS[method].make(dict(params), int(seed))

@@ -1,5 +1,7 @@
 """Simulated runs: a robot drives through a building and records what it sees.
 
+Examples
+--------
 >>> from semmap.sim.building import make_building
 >>> rec = simulate_run(make_building(0, "linear"), seed=1)
 >>> rec.positions.shape[1], rec.objects.shape[1], len(rec) == rec.room.shape[0]
@@ -48,6 +50,13 @@ class Recording:
     waypoints : numpy.ndarray, shape (P, 2)
         The planned route.
     name : str
+
+    Examples
+    --------
+    >>> from semmap.sim import make_building
+    >>> run = simulate_run(make_building(0, "linear"), 0, name="linear-0/run-1")
+    >>> run.name, run.positions.shape[1], run.objects.shape[1] == len(run.object_names)
+    ('linear-0/run-1', 2, True)
     """
 
     positions: np.ndarray
@@ -99,6 +108,14 @@ def simulate_run(
     Returns
     -------
     Recording
+
+    Examples
+    --------
+    >>> from semmap.sim import make_building
+    >>> b = make_building(0, "linear")
+    >>> a, c = simulate_run(b, 0), simulate_run(b, 0)
+    >>> bool((a.positions == c.positions).all()), len(a) > 100
+    (True, True)
     """
     if not isinstance(building, Building):
         raise InputError(f"building: expected a Building, got {type(building).__name__}")
@@ -135,6 +152,8 @@ def default_recordings(n_buildings: int = 3, runs: int = 3, seed: int = 0, **kwa
     ``(seed, i, r)`` and named ``"<building>/run-<r + 1>"``. Extra keyword
     arguments go to :func:`simulate_run`.
 
+    Examples
+    --------
     >>> [r.name for r in default_recordings(2, 2)]
     ['linear-0/run-1', 'linear-0/run-2', 'L-1/run-1', 'L-1/run-2']
     """
