@@ -51,7 +51,17 @@ DEFAULT_CATEGORIZER = "olarfdssom"
 
 @dataclass(frozen=True)
 class MapContext:
-    """Parameters of the ``mapcontext`` categorizer (see the module docstring)."""
+    """Parameters of the ``mapcontext`` categorizer (see the module docstring).
+
+    Examples
+    --------
+    >>> MapContext(self_weight=0.5, hops=3, decay=0.75).hops
+    3
+    >>> MapContext(hops=0)
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: categorizer hops: expected an integer >= 1, got 0
+    """
 
     alpha: float = 0.0        # weight of the previous place on the path, while learning
     self_weight: float | None = 0.5  # weight of a node's own category against each neighbour's; None: no vote
@@ -83,7 +93,16 @@ CATEGORIZERS: dict[str, MapContext | None] = {
 
 def get_categorizer(name) -> MapContext | None:
     """The parameters of categorizer ``name`` (None for ``"olarfdssom"``); a
-    :class:`MapContext` stands for itself (e.g. the parameters tuned for a site)."""
+    :class:`MapContext` stands for itself (e.g. the parameters tuned for a site).
+
+
+    Examples
+    --------
+    >>> get_categorizer("olarfdssom") is None
+    True
+    >>> get_categorizer("mapcontext").hops
+    3
+    """
     if isinstance(name, MapContext):
         return name
     if not isinstance(name, str) or name not in CATEGORIZERS:
@@ -92,14 +111,32 @@ def get_categorizer(name) -> MapContext | None:
 
 
 def categorizer_to_json(categorizer):
-    """How a model file records a categorizer: its name, or a MapContext's parameters."""
+    """How a model file records a categorizer: its name, or a MapContext's parameters.
+
+
+    Examples
+    --------
+    >>> categorizer_to_json("mapcontext")
+    'mapcontext'
+    >>> categorizer_to_json(MapContext(hops=2))
+    {'mapcontext': {'alpha': 0.0, 'self_weight': 0.5, 'hops': 2, 'decay': 1.0}}
+    """
     if isinstance(categorizer, MapContext):
         return {"mapcontext": {k: getattr(categorizer, k) for k in ("alpha", "self_weight", "hops", "decay")}}
     return categorizer
 
 
 def categorizer_from_json(value):
-    """The inverse of :func:`categorizer_to_json` (files without one: the paper's)."""
+    """The inverse of :func:`categorizer_to_json` (files without one: the paper's).
+
+
+    Examples
+    --------
+    >>> categorizer_from_json(None)
+    'olarfdssom'
+    >>> categorizer_from_json(categorizer_to_json(MapContext(hops=2))) == MapContext(hops=2)
+    True
+    """
     if value is None:
         return DEFAULT_CATEGORIZER
     if isinstance(value, dict) and set(value) == {"mapcontext"} and isinstance(value["mapcontext"], dict):
@@ -113,7 +150,14 @@ def smooth_path(emitted: np.ndarray, alpha: float, previous: np.ndarray | None =
     """The learning stream of one environment with path context: each emitted
     vector blended with the one before it (``previous``: the last vector emitted
     earlier in the same environment, if any). Same arithmetic as the mapper's
-    compiled loop (:func:`observe_run_context`)."""
+    compiled loop (:func:`observe_run_context`).
+
+
+    Examples
+    --------
+    >>> smooth_path(np.array([[1.0, 0.0], [0.0, 1.0]]), alpha=1.0).tolist()
+    [[1.0, 0.0], [0.5, 0.5]]
+    """
     emitted = np.asarray(emitted, dtype=np.float64)
     out = emitted.copy()
     if alpha == 0 or emitted.shape[0] == 0:
@@ -129,7 +173,17 @@ def smooth_path(emitted: np.ndarray, alpha: float, previous: np.ndarray | None =
 def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float, hops: int = 1,
                    decay: float = 1.0) -> np.ndarray:
     """Each node's category by a weighted vote of itself (``self_weight`` > 0) and
-    the nodes within ``hops`` edges (weight ``decay ** (h - 1)`` at ``h`` edges)."""
+    the nodes within ``hops`` edges (weight ``decay ** (h - 1)`` at ``h`` edges).
+
+
+    Examples
+    --------
+    A doorway node (2) whose own cluster (7) differs from the places around it:
+
+    >>> chain = np.array([[0, 1], [1, 2], [2, 3], [3, 4]])
+    >>> neighbour_vote(np.array([3, 3, 7, 3, 3]), chain, self_weight=0.5).tolist()
+    [3, 3, 3, 3, 3]
+    """
     from scipy import sparse
 
     if not self_weight > 0:
@@ -162,7 +216,17 @@ def observe_run_context(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, e
     """:func:`semmap.mapper.observe_run` with path context: OLARFDSSOM learns
     ``(o + alpha * previous) / (1 + alpha)`` instead of the emitted ``o``;
     ``previous`` / ``has_previous[0]`` carry the last emitted vector of the
-    environment from call to call; ``blended`` is scratch. Returns (next sample, transitions)."""
+    environment from call to call; ``blended`` is scratch. Returns (next sample, transitions).
+
+    Examples
+    --------
+    A mapper whose categorizer learns with path context runs this loop:
+
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A", categorizer=MapContext(alpha=0.5))
+    >>> sm.observe_many([[0.0, 0.0], [5.0, 0.0], [10.0, 0.0]], [[0.9, 0.0], [0.0, 0.9], [0.0, 0.9]])
+    2
+    """
     som_capacity = som_arrays[0].shape[0]
     som_state = som_arrays[6]
     transitions = 0

@@ -269,7 +269,15 @@ def category_names() -> tuple[str, ...]:
 
 def characteristic_objects(sequences, category: int, top: int = 3) -> list[tuple[str, float]]:
     """The ``top`` objects of largest mean certainty over the nodes of ``category``
-    in ``sequences`` (what a place of that category looks like to the recognizer)."""
+    in ``sequences`` (what a place of that category looks like to the recognizer).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce`` shows these in its report):
+
+    >>> characteristic_objects(load_cold(), 4)[0][0]  # doctest: +SKIP
+    'toilet_seat'
+    """
     vectors = np.concatenate([s.node_objects[s.node_categories == category] for s in sequences])
     if not len(vectors):
         return []

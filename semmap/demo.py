@@ -112,7 +112,16 @@ def name_from_first_run(mapper: SemanticMapper, recordings) -> dict:
     nearest to the mean object vector of that type's nodes), then score the names of the nodes
     of every other run: ``labels``, ``nodes``, ``named_right`` (the share of those
     nodes named with their true room type; a node without a name counts as wrong)
-    and ``unnamed``."""
+    and ``unnamed``.
+
+    Examples
+    --------
+    The demo calls it after its tours (its result is ``run_demo(...)["naming"]``):
+
+    >>> out = run_demo(seed=0, buildings=1, runs=2, out=None, echo=lambda line: None)
+    >>> sorted(out["naming"]), 0.0 <= out["naming"]["named_right"] <= 1.0
+    (['labels', 'named_right', 'nodes', 'unnamed'], True)
+    """
     names = recordings[0].category_names
     first = recordings[0]
     true = sim.node_categories(mapper.maps_[first.name].centers_, first.building)

@@ -353,7 +353,19 @@ def naming_run(cache: MapCache, cfg: Config, condition: int, repetition: int, se
     would: anchored at the node's object vector, in the order drawn); each test node
     takes the name of its cluster (the vote of :func:`semmap.naming.vote`; none if no
     label falls in that cluster). Also the baseline without clustering: each test node
-    takes the text of the nearest labelled place in object space (Euclidean)."""
+    takes the text of the nearest labelled place in object space (Euclidean).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> run = naming_run(cache, get_config("A"), 0, 0, seed=0, ks=(1,))  # doctest: +SKIP
+    >>> 0.0 <= run["k=1"]["rate"] <= 1.0  # doctest: +SKIP
+    True
+    """
     from .naming import vote
 
     train, test = ALL_DATA_CONDITIONS[condition]
@@ -383,7 +395,19 @@ def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, k
            progress=None) -> dict:
     """The naming experiment over every all-data condition x ``repetitions``: mean
     (std) of the naming rate, of the baseline's rate and of the unnamed test nodes
-    per k, next to the all-data accuracy of the same models."""
+    per k, next to the all-data accuracy of the same models.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = naming(cache, get_config("A"), repetitions=2, ks=(1,))  # doctest: +SKIP
+    >>> sorted(res) == [f"{train}/{test}" for train, test in ALL_DATA_CONDITIONS]  # doctest: +SKIP
+    True
+    """
     sd = (lambda a: float(np.std(a, ddof=1)) if repetitions > 1 else 0.0)
     out = {}
     for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):

@@ -60,7 +60,14 @@ _LABEL_STREAM = 1218
 
 
 def training_order(condition: int, repetition: int, seed: int) -> list[str]:
-    """The training sequences of one repetition, in the order of :func:`semmap.experiments.train_condition`."""
+    """The training sequences of one repetition, in the order of :func:`semmap.experiments.train_condition`.
+
+    Examples
+    --------
+    >>> order = training_order(0, 0, seed=0)  # Both/Freiburg: all 18 sequences, shuffled
+    >>> len(order), order == training_order(0, 0, seed=0)
+    (18, True)
+    """
     names = list(sequence_names(ALL_DATA_CONDITIONS[condition][0]))
     return [names[i] for i in _rep_rng(seed, condition, repetition).permutation(len(names))]
 
@@ -86,7 +93,19 @@ def _categorize(som: OLARFDSSOM, built, context: MapContext | None) -> np.ndarra
 def draw_labels(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int, k: int):
     """``k`` places per true category of the training environments (all of a
     category's places when it has fewer), in a random naming order, as
-    (sequence, node) pairs and their categories."""
+    (sequence, node) pairs and their categories.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> places, categories = draw_labels(cache, get_config("A"), 0, 0, seed=0, k=1)  # doctest: +SKIP
+    >>> len(places) == len(set(categories.tolist()))  # doctest: +SKIP
+    True
+    """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), condition, repetition, _LABEL_STREAM, k]))
     places, cats = [], []
     for name in sequence_names(ALL_DATA_CONDITIONS[condition][0]):
@@ -106,7 +125,20 @@ def run_condition(cache: MapCache, cfg: Config, condition: int, repetition: int,
                   context: MapContext | None, ks=NAMING_K) -> dict:
     """One repetition of one condition with one categorizer (None: the paper's
     OLARFDSSOM): accuracy, 1 - CE and clusters on the test nodes, and for every
-    ``k`` the share of test nodes named right by each naming rule."""
+    ``k`` the share of test nodes named right by each naming rule.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.categorizers import get_categorizer
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> run = run_condition(cache, get_config("A"), 0, 0, 0, get_categorizer("mapcontext"))  # doctest: +SKIP
+    >>> 0 <= run["accuracy"] <= 1 and 0 <= run["naming_k1"] <= 1  # doctest: +SKIP
+    True
+    """
     som = _train(cache, cfg, training_order(condition, repetition, seed), context)
     test = list(sequence_names(ALL_DATA_CONDITIONS[condition][1]))
     categories = {}  # sequence -> categories of its nodes (test and labelled ones)
@@ -144,7 +176,13 @@ def run_condition(cache: MapCache, cfg: Config, condition: int, repetition: int,
 def nearest_label(X: np.ndarray, anchors: np.ndarray) -> np.ndarray:
     """Index of the nearest anchor (squared Euclidean distance) of every row of X;
     ties, frequent because many places have no object at all (zero vectors),
-    go to the latest label, as in the names' majority rule."""
+    go to the latest label, as in the names' majority rule.
+
+    Examples
+    --------
+    >>> nearest_label(np.array([[0.0, 0.0], [1.0, 1.0]]), np.array([[0.0, 0.0], [0.9, 1.0], [0.0, 0.0]])).tolist()
+    [2, 1]
+    """
     d = ((X[:, None, :] - anchors[None, :, :]) ** 2).sum(axis=-1)
     return anchors.shape[0] - 1 - np.argmin(d[:, ::-1], axis=1)
 
@@ -171,7 +209,18 @@ def _grid() -> list[MapContext]:
 def tune(cache: MapCache, cfg: Config, repetitions: int = 5, seed: int = 0, progress=None) -> dict:
     """Every grid point on each tuning condition; per test site the point with
     the best mean accuracy among those with no more clusters (mean) than the
-    condition's categories (ties: the better 1 - CE, then grid order)."""
+    condition's categories (ties: the better 1 - CE, then grid order).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> sorted(tune(cache, get_config("A"), repetitions=1)["chosen"])  # doctest: +SKIP
+    ['Freiburg', 'Saarbrucken']
+    """
     rows = {site: [] for site in TUNING_CONDITIONS}
     for i, ctx in enumerate(_grid()):
         for site, condition in TUNING_CONDITIONS.items():
@@ -273,7 +322,19 @@ def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext
     tuned baseline, the nearest-named rule and the candidate (tuned on the other
     site's training sequences), with Mann-Whitney tests of the candidate against each.
     ``tuned``: the baselines' tuned parameters (default: those shipped with
-    :mod:`semmap.baselines`; None: no baseline)."""
+    :mod:`semmap.baselines`; None: no baseline).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.datasets import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = categorizer_experiment(cache, get_config("A"), repetitions=2, tune_repetitions=1)  # doctest: +SKIP
+    >>> res["name"], sorted(res["conditions"]["Both/Freiburg"])  # doctest: +SKIP
+    ('mapcontext', ['best_baseline', 'nearest_named', 'paper', 'semmap'])
+    """
     tuned = _load_tuned() if tuned == "shipped" else tuned
     tuning = tune(cache, cfg, tune_repetitions, seed, progress)
     conditions, tests = {}, {}

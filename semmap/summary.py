@@ -11,7 +11,20 @@ __all__ = ["describe", "format_text", "label_note", "format_label", "label_notes
 
 
 def describe(mapper, environment: str | None = None) -> dict:
-    """A plain-dict summary of ``mapper`` (of one environment's nodes if given)."""
+    """A plain-dict summary of ``mapper`` (of one environment's nodes if given).
+
+    Examples
+    --------
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> sm.new_environment("lab")
+    'lab'
+    >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 2)
+    4
+    >>> summary = describe(sm)
+    >>> [e["name"] for e in summary["environments"]], [c["nodes"] for c in summary["categories"]]
+    (['lab'], [3, 2])
+    """
     with mapper._lock_obj():
         mapper._ensure_state()
         if environment is not None:
@@ -29,7 +42,19 @@ def describe(mapper, environment: str | None = None) -> dict:
 
 
 def label_note(record: dict, names: dict[int, str]) -> str:
-    """What a label (a record of ``SemanticMapper.labels()``) does now, in words."""
+    """What a label (a record of ``SemanticMapper.labels()``) does now, in words.
+
+    Examples
+    --------
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> sm.new_environment("lab")
+    'lab'
+    >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 2)
+    4
+    >>> label_note(sm.label(1, "kitchen"), sm.names())
+    'names cluster 1'
+    """
     if record["status"] == "unanchored":
         return (f"names nothing: cluster {record['given_to']} was already gone in an older file; "
                 "give it again to a place, or remove it")
@@ -45,7 +70,20 @@ def label_note(record: dict, names: dict[int, str]) -> str:
 
 def label_notes(mapper) -> list[str]:
     """One phrase per label that is not shown as a name now (outvoted, unanchored)
-    or whose cluster is gone: for figures, so no name a person gave is hidden."""
+    or whose cluster is gone: for figures, so no name a person gave is hidden.
+
+    Examples
+    --------
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> sm.new_environment("lab")
+    'lab'
+    >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 2)
+    4
+    >>> _ = sm.label(1, "kitchen"), sm.label_place("lab", 4, "office")  # the latest wins the tie
+    >>> label_notes(sm)
+    ["'kitchen': outvoted, cluster 1 is named 'office'"]
+    """
     with mapper._lock_obj():
         records, names = mapper.labels(), mapper.names()
         current = set(mapper.model_.cluster_ids_.tolist()) if mapper.model_.n_clusters_ else set()
@@ -62,6 +100,19 @@ def label_notes(mapper) -> list[str]:
 
 
 def format_label(record: dict, names: dict[int, str]) -> str:
+    """One line for a label: its number, text, what it was given to and what it does now.
+
+    Examples
+    --------
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> sm.new_environment("lab")
+    'lab'
+    >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 2)
+    4
+    >>> format_label(sm.label(1, "kitchen"), sm.names())
+    "label 0: 'kitchen' on cluster 1 -- names cluster 1"
+    """
     where = (f"place {record['environment']}:{record['node']}" if record["kind"] == "place"
              else f"cluster {record['given_to']}")
     return f"label {record['index']}: {record['text']!r} on {where} -- {label_note(record, names)}"
@@ -74,7 +125,19 @@ def _table(rows: list[list[str]], right: set[int] = frozenset()) -> list[str]:
 
 
 def format_text(summary: dict, source: str = "model") -> str:
-    """The summary as text: environments, categories, labels."""
+    """The summary as text: environments, categories, labels.
+
+    Examples
+    --------
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> sm.new_environment("lab")
+    'lab'
+    >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 2)
+    4
+    >>> print(format_text(describe(sm)).splitlines()[0])
+    model: 1 environment, 2 place categories, 0 labels, 4 transitions learned
+    """
     envs, cats, labels = summary["environments"], summary["categories"], summary["labels"]
     names = {c["id"]: c["name"] for c in cats if c["name"] is not None}
     lines = [f"{source}: {len(envs)} environment{'s' * (len(envs) != 1)}, {len(cats)} place "

@@ -226,14 +226,7 @@ def _public_callables():
 #: Public names that landed (branches categorizer, newcomer) after the examples were
 #: written, still without one. Remove a name once its docstring has an example; no name
 #: may be added.
-AWAITING_EXAMPLES = {
-    "semmap.datasets.characteristic_objects",
-    "semmap.categorizers.MapContext", "semmap.categorizers.get_categorizer", "semmap.categorizers.smooth_path",
-    "semmap.categorizers.neighbour_vote", "semmap.categorizers.observe_run_context",
-    "semmap.categorizers.categorizer_to_json", "semmap.categorizers.categorizer_from_json",
-    "semmap.research.training_order", "semmap.research.draw_labels", "semmap.research.run_condition",
-    "semmap.research.tune", "semmap.research.categorizer_experiment", "semmap.research.nearest_label",
-}
+AWAITING_EXAMPLES: set[str] = set()  # public names whose example is still to be written
 
 
 def test_every_public_name_has_a_docstring_with_an_example():
