@@ -148,8 +148,8 @@ def test_names_from_one_labelled_place_per_room_type_of_the_first_run(demo):
              for j, t in enumerate(sim.node_categories(mapper.maps_[r.name].centers_, r.building))]
     assert naming["named_right"] == sum(a == b for a, b in named) / len(named)
     assert naming["unnamed"] == sum(a is None for a, _ in named)
-    assert lines[2] == (f"names: one labelled place per room type of {first.name} ({len(room_types)} labels) name "
+    assert [line for line in lines if line.startswith("names:")] == [(f"names: one labelled place per room type of {first.name} ({len(room_types)} labels) name "
                         f"{naming['named_right']:.0%} of the {naming['nodes']} nodes of the other runs with their "
-                        f"true room type ({naming['unnamed']} without a name)")
+                        f"true room type ({naming['unnamed']} without a name)")]
     # the saved model keeps the labels
     assert SemanticMapper.load(out / "model.semmap").labels() == labels
