@@ -124,6 +124,9 @@ CHILD = textwrap.dedent('''
     path, seed = Path(sys.argv[1]), int(sys.argv[2])
     config = {config!r}
     sm = SemanticMapper.load(path) if path.exists() else SemanticMapper(config)
+    warm = SemanticMapper(config)  # the kernels load on first use: before the kills start, not after
+    warm.observe_many(np.arange(6.0).reshape(3, 2) * 10, np.full((3, 18), 0.5))
+    warm.observe([99.0, 99.0], np.zeros(18))
     print("ready", state_digest(sm), flush=True)
     rng = np.random.default_rng(seed)
     pos = rng.normal(0.0, 30.0, 2)
