@@ -72,3 +72,15 @@ def cold_sequences(cold_dir):
     from semmap.datasets import load_cold
 
     return load_cold(cold_dir)
+
+
+def pytest_collection_modifyitems(config, items):
+    # scikit-learn's check_array_api_input runs only with SCIPY_ARRAY_API=1 set before
+    # scipy is imported, which would switch scipy to its array-API mode for every other
+    # test; OLARFDSSOM takes numpy arrays and claims no array-API support
+    # (array_api_support=False), so that check is left out instead of skipping.
+    left_out = [item for item in items
+                if item.name.startswith("test_sklearn_estimator_checks[") and "check_array_api_input" in item.name]
+    if left_out:
+        config.hook.pytest_deselected(items=left_out)
+        items[:] = [item for item in items if item not in left_out]
