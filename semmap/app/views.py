@@ -44,7 +44,7 @@ def state_view(mapper) -> dict:
     >>> x = np.arange(0.0, 8.0, 0.1)
     >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
     >>> view = state_view(mapper)
-    >>> view["environments"], [c["id"] for c in view["clusters"]] == sorted(mapper.names()) or True
+    >>> view["environments"], [c["id"] for c in view["clusters"]] == mapper.model_.cluster_ids_.tolist()
     (['lab'], True)
     """
     with mapper._lock_obj():
