@@ -7,7 +7,7 @@ STAMP   = $(VENV)/.semmap-installed
 VISION  = $(VENV)/.semmap-vision-installed
 DOCS    = $(VENV)/.semmap-docs-installed
 
-.PHONY: demo test bench reproduce docs docs-serve clean
+.PHONY: demo test bench kernels reproduce docs docs-serve clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -32,10 +32,16 @@ $(DOCS): $(STAMP)
 demo: $(STAMP)
 	$(BIN)/semmap demo
 
-test: $(VISION)
+# The kernels compiled ahead of time (`semmap compile`): every process then starts
+# without numba. About a minute, once per version of the kernels' sources; nothing
+# when they are up to date.
+kernels: $(STAMP)
+	$(BIN)/semmap compile
+
+test: $(VISION) kernels
 	$(BIN)/python -m pytest
 
-bench: $(STAMP)
+bench: $(STAMP) kernels
 	$(BIN)/python benchmarks/bench.py
 
 reproduce: $(STAMP)

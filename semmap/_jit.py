@@ -122,20 +122,40 @@ def _compile(fn, options):
 
 
 class _LazyKernel:
-    """A kernel whose numba dispatcher is made on first use (see above)."""
+    """A kernel whose numba dispatcher is made on first use (see above).
+
+    Until then, a call whose arguments match a type the kernel was compiled for
+    ahead of time (``semmap compile``, semmap/_aot.py) runs that machine code and
+    numba is never imported; any other call compiles (or loads) the dispatchers.
+    """
 
     def __init__(self, fn, options):
         functools.update_wrapper(self, fn)
         self.py_func = fn
+        self.key = f"{fn.__module__}.{fn.__qualname__}"
         self._options = options
         self._dispatcher = None
+        self._aot = None  # [(matches, compiled function)] once looked up
 
     def _compiled(self):
         if self._dispatcher is None:
             _compile_pending()
         return self._dispatcher
 
+    def dispatcher(self):
+        """numba's dispatcher of this kernel (compiling or loading it)."""
+        return self._compiled()
+
     def __call__(self, *args):
+        if self._dispatcher is None:
+            aot = self._aot
+            if aot is None:
+                from . import _aot
+
+                aot = self._aot = _aot.load().get(self.key, ())
+            for matches, compiled in aot:
+                if matches(args):
+                    return compiled(*args)
         return self._compiled()(*args)
 
     def __getattr__(self, name):  # dispatcher attributes: stats, signatures, ...
@@ -168,12 +188,21 @@ def _compile_pending() -> None:
                     namespace[name] = value._dispatcher
 
 
+_all: list["_LazyKernel"] = []  # every kernel made lazily, for semmap/_aot.py
+
+
+def all_kernels() -> list["_LazyKernel"]:
+    """Every kernel defined so far that numba had not loaded before (in order)."""
+    return list(_all)
+
+
 def _kernel(fn, **options):
     with _compile_lock:
         if _numba is not None:  # numba already loaded: a module imported late
             return _compile(fn, options)
         kernel = _LazyKernel(fn, options)
         _pending.append(kernel)
+        _all.append(kernel)
         return kernel
 
 

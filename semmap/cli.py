@@ -712,6 +712,30 @@ def cmd_data(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------- compile
+def cmd_compile(args) -> int:
+    from . import _aot
+
+    if args.status:
+        st = _aot.status()
+        if st["module"]:
+            _print(f"compiled kernels: {st['module']}")
+        elif st["disabled"]:
+            _print(f"compiled kernels: not used ({_aot.ENV_DISABLE} is set); numba's JIT compiles them")
+        else:
+            _print("compiled kernels: none for these sources on this machine; numba's JIT compiles them "
+                   "in each process (run `semmap compile`)")
+        _print("looked in: " + ", ".join(st["folders"]))
+        return 0
+    existing = _aot.module_path() if not args.force else None
+    if existing is not None:
+        _print(f"the compiled kernels are up to date: {existing} (--force compiles them again)")
+        return 0
+    path = _aot.build(progress=_print)
+    _print(f"every process now runs the kernels from {path.name} without importing numba")
+    return 0
+
+
 # ---------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
@@ -885,6 +909,18 @@ def build_parser() -> argparse.ArgumentParser:
                         "repository at a pinned commit)")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=cmd_data)
+
+    p = sub.add_parser("compile", help="compile the kernels once, ahead of time, so that each process starts "
+                                       "without numba (about a minute; needs a C compiler)",
+                       description="Compile semmap's numba kernels ahead of time into one extension module "
+                                   "(in semmap's __pycache__, else the user cache, or $SEMMAP_KERNEL_CACHE). "
+                                   "Processes then run them without importing numba, which saves about half "
+                                   "a second of every command; results are bit-identical. Without it (or "
+                                   "with SEMMAP_DISABLE_AOT=1), numba compiles them on first use as before. "
+                                   "Run it again after updating semmap.")
+    p.add_argument("--status", action="store_true", help="only say whether compiled kernels exist and where")
+    p.add_argument("--force", action="store_true", help="compile again even when up-to-date kernels exist")
+    p.set_defaults(func=cmd_compile)
     return parser
 
 

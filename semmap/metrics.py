@@ -13,11 +13,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
+from ._jit import njit
 from .exceptions import InputError
 
 #: The name under which every table, figure and report shows :func:`clustering_error`.
@@ -151,6 +148,104 @@ def _relevance_rows(relevances, labels, what: str) -> np.ndarray:
     return matrix
 
 
+@njit
+def _augment(w, transposed, cur, u, v, shortest, path, col4row, row4col, seen_rows, seen_cols, remaining):
+    """One shortest augmenting path from row ``cur`` (Crouse 2016, the algorithm of
+    ``scipy.optimize.linear_sum_assignment``), on the costs ``-w`` in integers: the
+    dual potentials ``u``, ``v`` and the path lengths stay exact. Returns the sink column
+    and the path's length."""
+    rows, cols = u.shape[0], v.shape[0]
+    big = 2 ** 62
+    for it in range(cols):
+        remaining[it] = cols - it - 1
+    for i in range(rows):
+        seen_rows[i] = False
+    for j in range(cols):
+        seen_cols[j] = False
+        shortest[j] = big
+    n_remaining = cols
+    min_val = 0
+    i = cur
+    sink = -1
+    while sink == -1:
+        index = -1
+        lowest = big
+        seen_rows[i] = True
+        for it in range(n_remaining):
+            j = remaining[it]
+            cost = -(w[j, i] if transposed else w[i, j])
+            r = min_val + cost - u[i] - v[j]
+            if r < shortest[j]:
+                path[j] = i
+                shortest[j] = r
+            if shortest[j] < lowest or (shortest[j] == lowest and row4col[j] == -1):
+                lowest = shortest[j]
+                index = it
+        min_val = lowest
+        j = remaining[index]
+        if row4col[j] == -1:
+            sink = j
+        else:
+            i = row4col[j]
+        seen_cols[j] = True
+        n_remaining -= 1
+        remaining[index] = remaining[n_remaining]
+    return sink, min_val
+
+
+@njit
+def _max_matching(w, transposed, u, v, shortest, path, col4row, row4col, seen_rows, seen_cols, remaining):
+    """The largest total of ``w`` over a matching of its rows to its columns (each used
+    at most once), with ``transposed`` when ``w`` has more rows than columns (the rows
+    of the algorithm are then ``w``'s columns). The buffers come from :func:`max_matching`."""
+    rows, cols = u.shape[0], v.shape[0]
+    for cur in range(rows):
+        sink, min_val = _augment(w, transposed, cur, u, v, shortest, path, col4row, row4col,
+                                 seen_rows, seen_cols, remaining)
+        u[cur] += min_val
+        for i in range(rows):
+            if seen_rows[i] and i != cur:
+                u[i] += min_val - shortest[col4row[i]]
+        for j in range(cols):
+            if seen_cols[j]:
+                v[j] -= min_val - shortest[j]
+        j = sink
+        while True:  # flip the path's edges
+            i = path[j]
+            row4col[j] = i
+            j, col4row[i] = col4row[i], j
+            if i == cur:
+                break
+    total = 0
+    for i in range(rows):
+        total += w[col4row[i], i] if transposed else w[i, col4row[i]]
+    return total
+
+
+def max_matching(w) -> int:
+    """The largest sum of entries of the non-negative integer matrix ``w``, at most
+    one per row and per column: ``w[linear_sum_assignment(w, maximize=True)].sum()``
+    of scipy, without importing scipy.optimize (0.5 s, longer than the all-data
+    experiment). tests/test_metrics.py compares the two.
+
+    >>> max_matching(np.array([[4, 1, 3], [2, 0, 5], [3, 2, 2]]))
+    11
+    """
+    w = np.ascontiguousarray(w, dtype=np.int64)
+    if w.size == 0:
+        return 0
+    transposed = w.shape[0] > w.shape[1]
+    rows, cols = min(w.shape), max(w.shape)
+    ints = np.empty((4, cols), dtype=np.int64)
+    shortest, path, row4col, remaining = ints
+    path[:] = -1
+    row4col[:] = -1
+    col4row = np.full(rows, -1, dtype=np.int64)
+    flags = np.zeros(rows + cols, dtype=np.bool_)
+    return int(_max_matching(w, transposed, np.zeros(rows, dtype=np.int64), np.zeros(cols, dtype=np.int64),
+                             shortest, path, col4row, row4col, flags[:rows], flags[rows:], remaining))
+
+
 def _matching_score(counts, noise_counts, true_dims, found_dims) -> float:
     """1 - CE from the contingency table and the relevant-dimension masks."""
     true_dims = true_dims.astype(np.int64)
@@ -159,11 +254,7 @@ def _matching_score(counts, noise_counts, true_dims, found_dims) -> float:
     union_dims = true_dims.sum(1)[:, None] + found_dims.sum(1)[None, :] - shared_dims
     # Items of true cluster t and found cluster f share |dims_t ∩ dims_f| micro-objects each.
     intersections = counts * shared_dims
-    if intersections.size:
-        rows, cols = linear_sum_assignment(intersections, maximize=True)
-        d_max = int(intersections[rows, cols].sum())
-    else:
-        d_max = 0
+    d_max = max_matching(intersections)
     # Every item lies in exactly one true and at most one found cluster, so the union
     # of all micro-objects counts |dims_t ∪ dims_f| per item (|dims_t| when unassigned).
     union = int((counts * union_dims).sum() + noise_counts @ true_dims.sum(1))
@@ -385,6 +476,10 @@ def topology_stats(centers, edges, factor: float = 3.0) -> dict:
     lengths = np.linalg.norm(centers[edges[:, 0]] - centers[edges[:, 1]], axis=1)
     median_length = float(np.median(lengths)) if lengths.size else float("nan")
     outliers = edges[lengths > factor * median_length] if lengths.size else edges
+
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
 
     if n_nodes >= 2:
         nearest, _ = cKDTree(centers).query(centers, k=2)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import functools
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -84,3 +86,22 @@ def pytest_collection_modifyitems(config, items):
     if left_out:
         config.hook.pytest_deselected(items=left_out)
         items[:] = [item for item in items if item not in left_out]
+
+
+@pytest.fixture(scope="session")
+def kernel_folder(tmp_path_factory):
+    """A folder holding this checkout's compiled kernels: the one `semmap compile`
+    (`make test` runs it) wrote, else one built here (about a minute)."""
+    pytest.importorskip("numba")
+    from semmap import _aot
+
+    found = _aot.module_path()
+    if found is not None:
+        return found.parent
+    folder = tmp_path_factory.mktemp("kernels")
+    env = {**os.environ, _aot.ENV_DIR: str(folder), "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    res = subprocess.run([sys.executable, "-m", "semmap.cli", "compile"], env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "wrote" in res.stdout
+    return folder

@@ -18,16 +18,24 @@ REPO = Path(__file__).resolve().parents[1]
 # /proc/PID/maps): while numpy loads (the command's first imports), a second later
 # (the simulator at work), while numba's LLVM loads (at the first kernel call) and
 # just after (the mapping).
+# With kernels compiled ahead of time (`semmap compile`) numba never loads: the
+# kernel module does instead.
 MOMENTS = {
     "numpy loading": ("numpy", 0.0),
     "simulating": ("numpy", 1.0),
     "numba loading": ("llvmlite", 0.0),
     "mapping": ("llvmlite", 0.3),
+    "compiled kernels loading": ("_semmap_kernels_", 0.0),  # mapping then takes a fraction of a second
 }
 
 
-def start_demo(out: Path) -> subprocess.Popen:
+def start_demo(out: Path, kernels: Path | None = None) -> subprocess.Popen:
+    """The demo under numba's JIT, or with the compiled kernels in ``kernels``."""
     env = {**os.environ, "PYTHONPATH": str(REPO)}
+    if kernels is None:
+        env["SEMMAP_DISABLE_AOT"] = "1"
+    else:
+        env["SEMMAP_KERNEL_CACHE"] = str(kernels)
     return subprocess.Popen([sys.executable, "-m", "semmap.cli", "demo", "--buildings", "12", "--no-figures",
                              "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -66,10 +74,10 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="ne
 
 
 @pytest.mark.parametrize("moment", list(MOMENTS))
-def test_ctrl_c_gives_one_line_and_status_130(moment, tmp_path):
+def test_ctrl_c_gives_one_line_and_status_130(moment, tmp_path, request):
     library, delay = MOMENTS[moment]
     out = tmp_path / "demo"
-    process = start_demo(out)
+    process = start_demo(out, request.getfixturevalue("kernel_folder") if "compiled" in moment else None)
     wait_until_loaded(process, library)
     time.sleep(delay)
     if process.poll() is not None:

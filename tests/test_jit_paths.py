@@ -63,24 +63,34 @@ SCRIPT = textwrap.dedent(r"""
                 out[f"grid/{dist}/{s.name}/{k}"] = v
 
     np.savez(out_file, **out)
-    print(json.dumps({"jit": JIT_ENABLED, "arrays": len(out), "clusters": int(sm.model_.n_clusters_)}))
+    print(json.dumps({"jit": JIT_ENABLED, "arrays": len(out), "clusters": int(sm.model_.n_clusters_),
+                      "numba": "numba" in sys.modules}))
 """)
 
 
-def _env(disable: bool) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("SEMMAP_DISABLE_JIT", "NUMBA_DISABLE_JIT")}
+def _env(disable: bool, kernels=None) -> dict:
+    """Pure Python (``disable``), the kernels compiled ahead of time in ``kernels``
+    (semmap/_aot.py), or numba's JIT (neither)."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("SEMMAP_DISABLE_JIT", "NUMBA_DISABLE_JIT", "SEMMAP_DISABLE_AOT", "SEMMAP_KERNEL_CACHE")}
     if disable:
         env["SEMMAP_DISABLE_JIT"] = "1"
+    if kernels is None:
+        env["SEMMAP_DISABLE_AOT"] = "1"
+    else:
+        env["SEMMAP_KERNEL_CACHE"] = str(kernels)
     return env
 
 
-def test_compiled_and_pure_paths_are_bit_identical(cold_dir, tmp_path):
+def test_compiled_and_pure_paths_are_bit_identical(cold_dir, tmp_path, kernel_folder):
+    """Pure Python, numba's JIT and the kernels compiled ahead of time (which must
+    run without importing numba) give the same bytes."""
     pytest.importorskip("numba")
     procs = {}
-    for name, disable in (("pure", True), ("jit", False)):
+    for name, env in (("pure", _env(True)), ("jit", _env(False)), ("aot", _env(False, kernel_folder))):
         procs[name] = subprocess.Popen(
             [sys.executable, "-c", SCRIPT, str(cold_dir), str(tmp_path / f"{name}.npz")],
-            env=_env(disable), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     info = {}
     for name, proc in procs.items():
         try:
@@ -92,14 +102,17 @@ def test_compiled_and_pure_paths_are_bit_identical(cold_dir, tmp_path):
         assert proc.returncode == 0, f"{name} run failed:\n{err[-3000:]}"
         info[name] = json.loads(out.strip().splitlines()[-1])
     assert info["pure"]["jit"] is False and info["jit"]["jit"] is True
-    assert info["pure"]["arrays"] == info["jit"]["arrays"]
+    assert info["pure"]["arrays"] == info["jit"]["arrays"] == info["aot"]["arrays"]
+    assert info["jit"]["numba"] is True and info["aot"]["numba"] is False
 
-    with np.load(tmp_path / "pure.npz") as a, np.load(tmp_path / "jit.npz") as b:
-        assert sorted(a.files) == sorted(b.files)
-        differ = [k for k in a.files
-                  if not (a[k].dtype == b[k].dtype and a[k].shape == b[k].shape
-                          and a[k].tobytes() == b[k].tobytes())]
-        assert not differ, f"compiled and pure paths differ in {differ[:10]}"
+    with np.load(tmp_path / "pure.npz") as a, np.load(tmp_path / "jit.npz") as b, \
+            np.load(tmp_path / "aot.npz") as c:
+        assert sorted(a.files) == sorted(b.files) == sorted(c.files)
+        for other, name in ((b, "JIT-compiled"), (c, "ahead-of-time compiled")):
+            differ = [k for k in a.files
+                      if not (a[k].dtype == other[k].dtype and a[k].shape == other[k].shape
+                              and a[k].tobytes() == other[k].tobytes())]
+            assert not differ, f"the {name} and pure paths differ in {differ[:10]}"
         # sanity: the run did real work
         nodes = sum(a[k].shape[0] for k in a.files if k.startswith("A/") and k.endswith("/centers")
                     and not k.startswith("A/model/"))

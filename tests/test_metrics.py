@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from semmap.exceptions import InputError
 from semmap.metrics import (
     accuracy,
+    max_matching,
     clustering_error,
     clustering_error_all_dims,
     n_clusters,
@@ -227,3 +228,29 @@ def test_relabelled_truth_is_perfect_and_full_space_ce_is_symmetric(pair, seed):
     # CE never exceeds accuracy in full space: a matched cluster's intersection is at
     # most its majority count
     assert clustering_error_all_dims(true, pred) <= accuracy(true, pred) + 1e-12
+
+
+# ------------------------------------------------------------------ max_matching
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 9), st.integers(0, 9), st.sampled_from([2, 3, 50, 10 ** 6]), st.integers(0, 2 ** 32))
+def test_max_matching_is_scipys_optimal_assignment(rows, cols, high, seed):
+    """The clustering error's matching (semmap.metrics.max_matching) reaches the same
+    optimum as scipy's linear_sum_assignment, ties (small ranges) included."""
+    from scipy.optimize import linear_sum_assignment
+
+    w = np.random.default_rng(seed).integers(0, high, (rows, cols))
+    expected = 0
+    if w.size:
+        r, c = linear_sum_assignment(w, maximize=True)
+        expected = int(w[r, c].sum())
+    assert max_matching(w) == expected
+
+
+def test_max_matching_by_hand():
+    assert max_matching(np.zeros((0, 3), dtype=np.int64)) == 0
+    assert max_matching(np.array([[5]])) == 5
+    # the greedy choice (9) is not the best: 8 + 7
+    assert max_matching(np.array([[9, 8], [7, 0]])) == 15
+    assert max_matching(np.array([[9, 8], [7, 0]]).T) == 15

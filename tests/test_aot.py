@@ -1,0 +1,151 @@
+"""The kernels compiled ahead of time (`semmap compile`, semmap/_aot.py): they run
+without numba, give the JIT's results bit for bit (tests/test_jit_paths.py compares
+all three paths on the COLD data), and a call they were not compiled for goes to
+the JIT instead of reinterpreting memory."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from semmap import _aot
+from semmap._aot import Signature
+
+REPO = Path(__file__).resolve().parents[1]
+
+F8_2D = ["array", "<f8", 2, "C", False, True]
+F8_2D_RO = ["array", "<f8", 2, "C", True, True]
+
+
+def test_an_array_matches_only_its_own_dtype_dimensions_and_layout():
+    s = Signature([F8_2D])
+    a = np.zeros((3, 4))
+    assert s.matches((a,))
+    assert not s.matches((a.astype(np.float32),))         # same item size would unbox silently
+    assert not s.matches((a.view(np.int64),))              # same item size, other type
+    assert not s.matches((a[0],))                          # other dimensions
+    assert not s.matches((np.asfortranarray(np.zeros((3, 4))),))
+    assert not s.matches((a[:, ::2],))                     # not contiguous: numba's 'A' layout
+    assert not s.matches((list(a),))
+    assert not s.matches((a, a))                           # another number of arguments
+
+
+def test_a_read_only_array_needs_a_read_only_signature():
+    a = np.zeros((2, 2))
+    a.setflags(write=False)
+    assert not Signature([F8_2D]).matches((a,))            # the kernel writes into it
+    assert Signature([F8_2D_RO]).matches((a,))
+    assert Signature([F8_2D_RO]).matches((np.zeros((2, 2)),))  # a writable one is read the same
+
+
+def test_layouts_as_numba_types_them():
+    f = Signature([["array", "<f8", 2, "F", False, True]])
+    assert f.matches((np.asfortranarray(np.zeros((3, 4))),))
+    assert not f.matches((np.zeros((3, 4)),))
+    any_layout = Signature([["array", "<f8", 2, "A", False, True]])
+    assert any_layout.matches((np.zeros((3, 4))[:, ::2],))
+    assert not any_layout.matches((np.zeros((3, 4)),))     # numba would type this one 'C'
+
+
+def test_scalars_and_tuples():
+    s = Signature([["int64"], ["float64"], ["bool"], ["tuple", [F8_2D, ["array", "<i8", 1, "C", False, True]]]])
+    state = (np.zeros((2, 2)), np.zeros(3, dtype=np.int64))
+    assert s.matches((1, 2.0, True, state))
+    assert s.matches((np.int64(1), np.float64(2.0), np.bool_(False), state))
+    assert not s.matches((1.0, 2.0, True, state))          # a float where an int64 goes
+    assert not s.matches((True, 2.0, True, state))         # numba types bool apart from int
+    assert not s.matches((1, 2, True, state))
+    assert not s.matches((1, 2.0, True, (state[0], state[1].astype(np.int32))))
+    assert not s.matches((1, 2.0, True, state[:1]))
+
+
+def test_the_module_key_follows_the_sources(tmp_path, monkeypatch):
+    """A module built from other kernel sources is never loaded."""
+    key = _aot.module_key()
+    assert key == _aot.module_key() and len(key) == 20
+    monkeypatch.setenv(_aot.ENV_DIR, str(tmp_path))
+    assert _aot.module_path() is None
+    (tmp_path / (_aot.PREFIX + "0" * 20 + _aot._suffix())).write_bytes(b"not this one")
+    (tmp_path / (_aot.PREFIX + "0" * 20 + ".json")).write_text("{}")
+    assert _aot.module_path() is None
+
+
+def _run(code: str, folder: Path, *args, disable=False) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("SEMMAP_DISABLE_JIT", "NUMBA_DISABLE_JIT")}
+    env.update({_aot.ENV_DIR: str(folder), "PYTHONPATH": str(REPO)})
+    if disable:
+        env[_aot.ENV_DISABLE] = "1"
+    res = subprocess.run([sys.executable, "-c", code, *map(str, args)], env=env, capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+COLD_PASS = """
+import json, sys
+import semmap
+from semmap.datasets import load_cold
+sequences = load_cold(sys.argv[1])
+mapper = semmap.SemanticMapper("A")
+for s in sequences:
+    mapper.new_environment(s.name)
+    mapper.observe_many(s.positions, s.objects)
+categories = [mapper.categories(s.name).tolist() for s in sequences]
+print(json.dumps({"numba": "numba" in sys.modules, "categories": categories,
+                  "kernels": [m for m in sys.modules if m.startswith("_semmap_kernels_")]}))
+"""
+
+
+def test_a_cold_pass_runs_without_numba_and_equals_the_jit(kernel_folder, cold_dir):
+    compiled = _run(COLD_PASS, kernel_folder, cold_dir)
+    jit = _run(COLD_PASS, kernel_folder, cold_dir, disable=True)
+    assert compiled["numba"] is False and len(compiled["kernels"]) == 1
+    assert jit["numba"] is True and jit["kernels"] == []
+    assert compiled["categories"] == jit["categories"]
+    assert sum(len(c) for c in compiled["categories"]) == 695
+
+
+def test_reproduce_all_data_runs_without_numba(kernel_folder, cold_dir, tmp_path):
+    code = ("import json, sys; from semmap import cli; status = cli.main(sys.argv[1:]); "
+            "print(json.dumps({'status': status, 'numba': 'numba' in sys.modules}))")
+    out = _run(code, kernel_folder, "reproduce", "all-data", "--data", cold_dir, "--out", tmp_path / "r")
+    assert out == {"status": 0, "numba": False}
+    assert (tmp_path / "r" / "results.json").is_file()
+
+
+def test_a_call_it_was_not_compiled_for_goes_to_the_jit(kernel_folder):
+    """float32 certainties are converted at the boundary; a kernel called directly
+    with a non-contiguous array gets numba's JIT, with the same answer as Python."""
+    code = """
+import json, sys
+import numpy as np
+from semmap import OLARFDSSOM
+from semmap.place_clustering import som_predict
+rng = np.random.default_rng(0)
+X = rng.random((60, 6))
+from semmap import get_config
+som = OLARFDSSOM(**get_config("A").olarfdssom).partial_fit(X)
+wide = np.zeros((60, 12)); wide[:, ::2] = X
+strided = wide[:, ::2]
+out = np.zeros(60, dtype=np.int64); som_predict(X, som._arrays, som._prm, out)
+before = "numba" in sys.modules
+out2 = np.zeros(60, dtype=np.int64); som_predict(strided, som._arrays, som._prm, out2)
+print(json.dumps({"before": before, "after": "numba" in sys.modules, "same": out.tolist() == out2.tolist()}))
+"""
+    assert _run(code, kernel_folder) == {"before": False, "after": True, "same": True}
+
+
+def test_status_says_where_the_kernels_are(kernel_folder, tmp_path):
+    env = {**os.environ, _aot.ENV_DIR: str(kernel_folder), "PYTHONPATH": str(REPO)}
+    res = subprocess.run([sys.executable, "-m", "semmap.cli", "compile", "--status"], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and f"compiled kernels: {kernel_folder}" in res.stdout
+    env[_aot.ENV_DIR] = str(tmp_path)
+    res = subprocess.run([sys.executable, "-m", "semmap.cli", "compile", "--status"], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and "none for these sources" in res.stdout
