@@ -19,7 +19,9 @@ Figures (targets in the README's Performance section):
   untimed run): ``import_seconds`` (``import semmap``), ``cold_pass_seconds``
   (import, load the 18 sequences, SemanticMapper over all of them, the category of
   every node) and ``reproduce_all_data_seconds`` (``semmap reproduce all-data``,
-  report and figure included);
+  report and figure included), with the kernels compiled ahead of time when
+  ``semmap compile`` has run (``compiled_kernels`` says where), and the same
+  with numba's JIT in ``*_jit``; processor seconds (user + system) in ``*_cpu``;
 * ``perception`` -- the recognizer's images/s per runtime, ``semmap map``'s
   frames/s on a bag of 640x480 frames, their ratio and the command's fixed start-up
   (see benchmarks/perception.py; skipped without torch);
@@ -139,29 +141,49 @@ assert sum(len(c) for c in categories) == 695
 """
 
 
-def process_seconds(argv, runs: int) -> float:
-    """Median wall time of ``argv`` as a fresh process, after one untimed run (which
-    fills the disk cache and numba's cache, as any earlier use on the machine has)."""
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    times = []
+def process_seconds(argv, runs: int, env=None) -> dict:
+    """Median wall time and processor time (user + system, of the process and its
+    children) of ``argv`` as a fresh process, after one untimed run (which fills the
+    disk cache and numba's cache, as any earlier use on the machine has)."""
+    env = dict(os.environ if env is None else env, PYTHONPATH=str(REPO))
+    walls, cpus = [], []
     for i in range(runs + 1):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         if i:
-            times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+            walls.append(wall)
+            cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return {"wall": statistics.median(walls), "cpu": statistics.median(cpus)}
 
 
 def whole_process(data: str, runs: int) -> dict:
+    """The whole-process figures with the kernels compiled ahead of time (`semmap
+    compile`; `make bench` runs it first) and, for comparison, with numba's JIT
+    (``SEMMAP_DISABLE_AOT=1``): wall seconds, and processor seconds in ``*_cpu``."""
     import tempfile
 
-    with tempfile.TemporaryDirectory() as out:
-        return {
-            "import_seconds": process_seconds([sys.executable, "-c", "import semmap"], runs),
-            "cold_pass_seconds": process_seconds([sys.executable, "-c", COLD_PASS, data], runs),
-            "reproduce_all_data_seconds": process_seconds(
-                [sys.executable, "-m", "semmap.cli", "reproduce", "all-data", "--data", data, "--out", out], runs),
+    from semmap import _aot
+
+    jit_env = dict(os.environ, SEMMAP_DISABLE_AOT="1")
+    out = {"compiled_kernels": _aot.status()["module"]}
+    with tempfile.TemporaryDirectory() as folder:
+        commands = {
+            "import_seconds": [sys.executable, "-c", "import semmap"],
+            "cold_pass_seconds": [sys.executable, "-c", COLD_PASS, data],
+            "reproduce_all_data_seconds": [sys.executable, "-m", "semmap.cli", "reproduce", "all-data",
+                                           "--data", data, "--out", folder],
         }
+        for key, argv in commands.items():
+            for suffix, env in (("", None), ("_jit", jit_env)):
+                if key == "import_seconds" and suffix:
+                    continue  # nothing is compiled at import either way
+                t = process_seconds(argv, runs, env)
+                out[key + suffix] = t["wall"]
+                out[key + suffix + "_cpu"] = t["cpu"]
+    return out
 
 
 def live_page_slowdown(seqs, cfg, pairs: int, seconds: float) -> dict | None:
@@ -346,7 +368,8 @@ def targets(out: dict) -> dict:
         "olarfdssom marginal ns per node x dim, max/min over dimensions <= 2": (spread, spread <= 2.0),
         "stream memory end / first chunk <= 1.5": (growth, growth <= 1.5),
     }
-    # whole processes (Performance II); Java's figures: cold pass 0.38 s, reproduce all-data 2.6 s
+    # whole processes (Performance II); Java's figures: cold pass 0.38 s, reproduce all-data 2.6 s;
+    # judged with the kernels compiled ahead of time when `semmap compile` has run
     for key, limit in (("import_seconds", 0.3), ("cold_pass_seconds", 0.5), ("reproduce_all_data_seconds", 1.3)):
         if out.get(key) is not None:
             rows[f"{key} <= {limit}"] = (out[key], out[key] <= limit)

@@ -97,14 +97,34 @@ def cmd_reproduce(args) -> int:
     cfg = get_config(args.config or "A")
     cmp_cfg = get_config(args.config or "B")
     data_dir = cold_data_dir(args.data)
-    sequences = {s.name: s for s in load_cold(data_dir, origin="--data")}
-    cache = ex.MapCache(sequences)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    results = {"semmap_version": __version__, "seed": args.seed, "config": cfg.to_dict(),
-               "data": {"checksums": ex.data_checksums(data_dir)}}
-    figures = {}
     t0 = time.perf_counter()
+    # first, so that its imports overlap this process's loading and experiments
+    maps = _MapFigures(out, data_dir, cfg, args.seed, () if args.no_figures else wanted)
+    try:
+        sequences = {s.name: s for s in load_cold(data_dir, origin="--data")}
+        cache = ex.MapCache(sequences)
+        out.mkdir(parents=True, exist_ok=True)
+        figures = {}
+        results = {"semmap_version": __version__, "seed": args.seed, "config": cfg.to_dict(),
+                   "data": {"checksums": ex.data_checksums(data_dir)}}
+        _reproduce(args, wanted, cache, cfg, cmp_cfg, out, results, figures)
+        figures.update(maps.finish(cache))
+    finally:
+        maps.close()  # stops it if this command failed or was interrupted
+    if not args.no_figures and "over_time" in results:
+        figures.update(_over_time_figure(out, results))
+    (out / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True))
+    report.write(out, report.markdown(results, figures, sequences=list(sequences.values())))
+    _print(f"wrote {out / 'results.json'} and {out / 'report.md'} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def _reproduce(args, wanted, cache, cfg, cmp_cfg, out: Path, results: dict, figures: dict) -> None:
+    """The experiments of `semmap reproduce`, each printed as it ends, into ``results``."""
+    from . import experiments as ex
+    from . import report
+
     if set(wanted) - {"topology"}:
         from .metrics import SCORE_DEFINITION
 
@@ -156,7 +176,8 @@ def cmd_reproduce(args) -> int:
     if "baselines" in wanted:
         from . import baselines
 
-        results["baselines"], figures = baselines.reproduce(args, out, echo=_print)
+        results["baselines"], baseline_figures = baselines.reproduce(args, out, echo=_print)
+        figures.update(baseline_figures)
         _print()
     if "categorizer" in wanted:
         from tqdm import tqdm
@@ -170,29 +191,36 @@ def cmd_reproduce(args) -> int:
         _print(f"Categorizer (config {cfg.name}, {args.repetitions} repetitions)")
         _print(research.categorizer_tables(results["categorizer"]))
         _print()
-    if not args.no_figures:
-        figures.update(_reproduce_figures(out, results, cache, cfg, args.seed))
-    (out / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True))
-    report.write(out, report.markdown(results, figures, sequences=list(sequences.values())))
-    _print(f"wrote {out / 'results.json'} and {out / 'report.md'} ({time.perf_counter() - t0:.1f} s)")
-    return 0
 
 
-def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
+MAP_FIGURES = {"topological_map": "topology", "semantic_map": "all-data"}  # figure -> experiment it shows
+FIGURE_SEQUENCE = "freiburg_2_cloudy_1"
+
+
+def _save_figure(fig, path: Path) -> None:
+    """Write a PNG complete or not at all (a stopped process leaves no half file)."""
+    part = path.with_name(path.name + ".part")
+    fig.savefig(part, format="png", dpi=120, bbox_inches="tight")
+    part.replace(path)
+
+
+def _map_figures(out: Path, cache, cfg, seed: int, which) -> dict:
+    """The figures of the reproduction that need no experiment's results: the
+    topological map and the semantic map of one sequence."""
     from . import experiments as ex
     from . import plot
     from .datasets import category_names
 
     figures = {}
-    name = "freiburg_2_cloudy_1"
+    name = FIGURE_SEQUENCE
     seq = cache.sequences[name]
     built = cache.get(name, cfg.semmap)
-    if "topology" in results:
+    if "topological_map" in which:
         fig = plot.plot_topological_map(built.centers, built.edges, trajectory=seq.positions,
                                         title=f"SEMMAP topological map, {name}")
-        fig.savefig(out / "topological_map.png", dpi=120, bbox_inches="tight")
+        _save_figure(fig, out / "topological_map.png")
         figures["topological_map"] = "topological_map.png"
-    if "all_data" in results:
+    if "semantic_map" in which:
         # the model of the first Both/Freiburg repetition, trained as in all_data_run
         train, test = ex.ALL_DATA_CONDITIONS[0]
         som = ex.train_condition(cache, cfg, 0, 0, seed)
@@ -200,17 +228,93 @@ def _reproduce_figures(out: Path, results: dict, cache, cfg, seed: int) -> dict:
         fig = plot.plot_semantic_map(built.centers, built.edges, found, true=seq.node_categories,
                                      category_names=category_names(), trajectory=seq.positions,
                                      title=f"Semantic map of {name} (trained on {train}, repetition 1)")
-        fig.savefig(out / "semantic_map.png", dpi=120, bbox_inches="tight")
+        _save_figure(fig, out / "semantic_map.png")
         figures["semantic_map"] = "semantic_map.png"
-    if "over_time" in results:
-        rows = results["over_time"]["sequences"]
-        fig = plot.plot_over_time([r["name"] for r in rows], [r["ce_after_own"] for r in rows],
-                                  [r["ce_after_all"] for r in rows], [r["accuracy_after_own"] for r in rows],
-                                  [r["accuracy_after_all"] for r in rows],
-                                  tolerance=results["over_time"]["similar_tolerance"])
-        fig.savefig(out / "over_time.png", dpi=120, bbox_inches="tight")
-        figures["over_time"] = "over_time.png"
     return figures
+
+
+def _map_figures_worker() -> None:
+    """The second process of :func:`_start_map_figures`: reads its job on stdin."""
+    job = json.loads(sys.stdin.read())
+    try:
+        from . import experiments as ex
+        from . import plot  # noqa: F401 - matplotlib, the longest part, while the parent loads the data
+        from .config import get_config
+        from .datasets import load_cold
+
+        cache = ex.MapCache({s.name: s for s in load_cold(job["data"])})
+        out = Path(job["out"])
+        out.mkdir(parents=True, exist_ok=True)  # the parent removes it again if it fails
+        _map_figures(out, cache, get_config(job["config"]), job["seed"], job["figures"])
+    except Exception as exc:  # the parent draws them itself then, where a bug shows its traceback
+        print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
+        sys.exit(1)
+
+
+class _MapFigures:
+    """The map figures drawn by a second process while this one runs the experiments:
+    importing matplotlib and drawing take about as long as the all-data experiment
+    itself, and a machine has a second core for them. Where the process cannot run or
+    fails, :meth:`finish` draws them here instead."""
+
+    def __init__(self, out: Path, data_dir: Path, cfg, seed: int, wanted):
+        import os
+        import subprocess
+
+        self.out, self.cfg, self.seed = out, cfg, seed
+        self.which = [f for f, experiment in MAP_FIGURES.items() if experiment in wanted]
+        self.process = None
+        if not self.which:
+            return
+        job = {"out": str(out), "data": str(data_dir), "config": cfg.to_dict(), "seed": seed,
+               "figures": self.which}
+        package_parent = str(Path(__file__).resolve().parents[1])
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [package_parent,
+                                                                       os.environ.get("PYTHONPATH")])))
+        try:
+            # its own session: a Ctrl-C reaches this process only, which stops it (close)
+            self.process = subprocess.Popen(
+                [sys.executable, "-c", "from semmap.cli import _map_figures_worker; _map_figures_worker()"],
+                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+                start_new_session=True)
+            self.process.stdin.write(json.dumps(job))
+            self.process.stdin.close()
+        except OSError:
+            self.close()
+
+    def finish(self, cache) -> dict:
+        if not self.which:
+            return {}
+        if self.process is not None:
+            self.process.wait()
+            failed = self.process.returncode != 0
+            self.process = None
+            done = {f: f"{f}.png" for f in self.which if (self.out / f"{f}.png").is_file()}
+            if not failed and len(done) == len(self.which):
+                return done
+        return _map_figures(self.out, cache, self.cfg, self.seed, self.which)
+
+    def close(self) -> None:
+        """Stop the process if it still runs (this command failed or was interrupted)."""
+        if self.process is not None:
+            if self.process.poll() is None:
+                self.process.kill()
+            self.process.wait()
+            self.process = None
+            for f in self.which:
+                (self.out / f"{f}.png.part").unlink(missing_ok=True)
+
+
+def _over_time_figure(out: Path, results: dict) -> dict:
+    from . import plot
+
+    rows = results["over_time"]["sequences"]
+    fig = plot.plot_over_time([r["name"] for r in rows], [r["ce_after_own"] for r in rows],
+                              [r["ce_after_all"] for r in rows], [r["accuracy_after_own"] for r in rows],
+                              [r["accuracy_after_all"] for r in rows],
+                              tolerance=results["over_time"]["similar_tolerance"])
+    _save_figure(fig, out / "over_time.png")
+    return {"over_time": "over_time.png"}
 
 
 # ---------------------------------------------------------------------------- demo

@@ -28,8 +28,10 @@ def test_bench_quick_run_reports_all_figures(cold_dir):
     assert set(out["olarfdssom_marginal_ns_per_node_dim"]) == {"18", "128", "1024"}
     assert set(out["semmap_step_ns"]) == {"100", "10000", "100000"}
     assert out["stream"]["samples"] == 200_000 and out["stream"]["map_nodes"] == 2000
-    for key in ("import_seconds", "cold_pass_seconds", "reproduce_all_data_seconds"):
-        assert 0 < out[key] < 60, key
+    for key in ("import_seconds", "cold_pass_seconds", "reproduce_all_data_seconds",
+                "cold_pass_seconds_jit", "reproduce_all_data_seconds_jit"):
+        assert 0 < out[key] < 60 and 0 < out[key + "_cpu"] < 120, key
+    assert out["compiled_kernels"] is None or "_semmap_kernels_" in out["compiled_kernels"]
     assert out["perception"] is None
     live = out["live_page"]
     assert live["samples_per_s_with_page"] > 0 and live["samples_per_s_without_page"] > 0

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -201,3 +202,63 @@ def test_tests_of_a_constant_sample_are_exact_and_silent():
     other = np.array([0.3, 0.35, 0.31, 0.29, 0.4])
     assert _stat_tests(varied, other)["welch_t_p"] == pytest.approx(
         stats.ttest_ind(varied, other, equal_var=False).pvalue, rel=1e-12)
+
+
+def test_the_map_figures_drawn_by_the_second_process_are_the_ones_drawn_here(cold_dir, tmp_path, monkeypatch):
+    """`semmap reproduce` draws the map figures in a second process while it runs the
+    experiments; where that process cannot start it draws them itself, the same bytes."""
+    import subprocess
+
+    argv = ["reproduce", "topology", "--data", str(cold_dir), "--no-figures"]
+    assert main(argv[:-1] + ["--out", str(tmp_path / "worker")]) == 0
+
+    def no_process(*args, **kwargs):
+        raise OSError("no second process here")
+
+    monkeypatch.setattr(subprocess, "Popen", no_process)
+    assert main(argv[:-1] + ["--out", str(tmp_path / "here")]) == 0
+    png = "topological_map.png"
+    assert (tmp_path / "worker" / png).read_bytes() == (tmp_path / "here" / png).read_bytes()
+    assert png in (tmp_path / "here" / "report.md").read_text()
+    assert not list(tmp_path.rglob("*.part"))
+
+
+def test_ctrl_c_stops_the_figure_process_too(cold_dir, tmp_path):
+    """An interrupted `semmap reproduce` leaves neither its figure process running
+    nor a half-written figure."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    import uuid
+
+    tag = uuid.uuid4().hex
+    repo = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(repo), "SEMMAP_TEST_TAG": tag}
+    out = tmp_path / "r"
+    process = subprocess.Popen([sys.executable, "-m", "semmap.cli", "reproduce", "all", "--data", str(cold_dir),
+                                "--repetitions", "3", "--out", str(out)],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def figure_processes():
+        found = []
+        for proc in Path("/proc").iterdir():
+            try:
+                if proc.name.isdigit() and f"SEMMAP_TEST_TAG={tag}".encode() in (proc / "environ").read_bytes() \
+                        and b"_map_figures_worker" in (proc / "cmdline").read_bytes():
+                    found.append(int(proc.name))
+            except OSError:
+                pass
+        return found
+
+    deadline = time.monotonic() + 60
+    while not figure_processes():
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
+        time.sleep(0.01)
+    time.sleep(0.3)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert stderr == "semmap: interrupted\n"
+    assert figure_processes() == []
+    assert not out.exists() or not list(out.glob("*.part"))
