@@ -45,6 +45,7 @@ PACKAGE = Path(__file__).resolve().parent
 ENV_DIR = "SEMMAP_KERNEL_CACHE"
 ENV_DISABLE = "SEMMAP_DISABLE_AOT"
 PREFIX = "_semmap_kernels_"
+FORMAT = 1  # of the module's manifest (how call signatures are described); part of the module's key
 
 
 def _cpu_description() -> str:
@@ -76,7 +77,7 @@ def module_key() -> str:
     import numpy
 
     h = hashlib.sha256()
-    for part in (kernel_sources_stamp(str(PACKAGE)), Path(__file__).read_text(), sys.version, sys.platform, platform.machine(),
+    for part in (kernel_sources_stamp(str(PACKAGE)), str(FORMAT), sys.version, sys.platform, platform.machine(),
                  numpy.__version__, _cpu_description()):
         h.update(part.encode() + b"\0")
     return h.hexdigest()[:20]
@@ -365,6 +366,8 @@ def build(progress=None) -> Path:
             warnings.simplefilter("ignore")
             from numba.pycc import CC
     except ImportError as exc:
+        if exc.name == "setuptools":
+            raise InputError("compiling the kernels needs setuptools: pip install setuptools") from None
         raise InputError(f"this numba has no ahead-of-time compiler (numba.pycc): {exc}") from None
     from numba.core.typing import signature as numba_signature
 
