@@ -4,7 +4,8 @@ Runtime and OpenVINO are measured when installed).
 * ``recognizer_images_per_s`` -- the network alone (Inception-v3 with random
   weights, preprocessing included) on 640x480 frames, per runtime;
 * ``map_frames_per_s`` -- the marginal rate of the whole ``semmap map`` command on a
-  generated ROS 2 bag of 640x480 frames (two bag lengths, fresh processes), and
+  generated ROS 2 bag of 640x480 frames (two bag lengths, 16 and 48 frames, fresh
+  processes, three runs each), and
   ``map_startup_seconds``, its fixed part (start, imports, network, figure);
 * ``map_vs_recognizer`` -- their ratio (1: the mapping costs nothing beside the network).
 
@@ -101,7 +102,9 @@ def perception(quick: bool = False, runtimes=("torch", "onnxruntime", "openvino"
     from semmap.recognition import ImageNetRecognizer
 
     n_images, repeats = (8, 1) if quick else (16, 3)
-    short, long_ = (4, 12) if quick else (8, 32)
+    # both full-run lengths leave the first place, so both draw the semantic map figure
+    # (an 8-frame bag did not: its start-up then lacked the figure the longer one had)
+    short, long_ = (4, 12) if quick else (16, 48)
     runs = 1 if quick else 3
     out: dict = {"frame_size": [WIDTH, HEIGHT]}
     with tempfile.TemporaryDirectory() as tmp:
