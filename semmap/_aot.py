@@ -9,10 +9,10 @@ time (``numba.pycc``), into one extension module; a process that finds it runs
 the kernels from it and never imports numba.
 
 The module holds the very functions numba's JIT compiles, for the argument
-types they were called with while :func:`exercise` ran every kernel through
-semmap's public API, with the same options (no fastmath, no reference-counting
-runtime, this machine's CPU): the results are bit-identical, which
-tests/test_aot.py checks on the COLD data. A call whose arguments match none of
+types semmap's calls gave them while :func:`exercise` ran every kernel (as
+Python) through semmap's public API, with the same options (no fastmath, no
+reference-counting runtime, this machine's CPU): the results are bit-identical,
+which tests/test_jit_paths.py checks on the COLD data. A call whose arguments match none of
 the compiled types (numba's unboxing checks only item sizes, so
 :class:`Signature` checks dtype, dimensions, layout and writability itself) and
 every call when no module matches these sources, this Python, numpy and CPU goes
@@ -266,8 +266,9 @@ def status() -> dict:
 def exercise() -> None:
     """Call every kernel through semmap's public API, as semmap's commands and a
     user's code do (read-only and writable inputs, one sample and many, both
-    published configurations, the map-context categorizer, save and load), so
-    that numba compiles each for the argument types it gets in use."""
+    published configurations, the map-context categorizer, save and load, the
+    grid search of large maps, the clustering error), so that :func:`build`
+    learns the argument types each kernel gets in use."""
     import numpy as np
 
     from . import topological_map
@@ -347,7 +348,7 @@ def _kernels():
 def build(progress=None) -> Path:
     """Compile every kernel ahead of time into this machine's kernel module.
 
-    Needs numba (with its ``numba.pycc``) and a C compiler; takes about a minute.
+    Needs numba (with its ``numba.pycc``) and a C compiler; takes a minute or two.
     Returns the module's path; writes into the first folder of ``$SEMMAP_KERNEL_CACHE``,
     semmap's ``__pycache__`` and the user cache that can be written, replacing
     other versions there (a module appears complete or not at all).
@@ -369,30 +370,29 @@ def build(progress=None) -> Path:
         if exc.name == "setuptools":
             raise InputError("compiling the kernels needs setuptools: pip install setuptools") from None
         raise InputError(f"this numba has no ahead-of-time compiler (numba.pycc): {exc}") from None
-    from numba.core.typing import signature as numba_signature
+    from . import _jit
 
     key = module_key()
     name = PREFIX + key
     t0 = time.perf_counter()
     kernels = _kernels()
-    say("running every kernel once through numba's JIT, to learn the argument types they get")
-    exercise()
+    say("running every kernel once, as Python, to learn the argument types semmap's calls give them")
+    calls = _jit.record_calls(exercise)
+    _jit._compile_pending()  # numba dispatchers in the kernels' globals, for the compiled callers
     cc = CC(name)
     cc.use_nrt = False  # as the JIT kernels (semmap/_jit.py): they never allocate
     cc.target_cpu = "host"
     manifest = {"key": key, "kernels": {}}
     n = 0
     for kernel in kernels:
-        dispatcher = kernel.dispatcher()
         entries = []
-        for args in dispatcher.signatures:
+        for args in sorted(calls.get(kernel, ()), key=str):
             specs = [_spec_of(t) for t in args]
             if any(s is None for s in specs):
                 continue
             export = f"k{n}"
             n += 1
-            cc.export(export, numba_signature(dispatcher.overloads[args].signature.return_type, *args))(
-                kernel.py_func)
+            cc.export(export, args)(kernel.py_func)  # the return type is inferred
             entries.append([export, specs])
         if entries:
             manifest["kernels"][kernel.key] = entries

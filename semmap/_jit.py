@@ -148,6 +148,8 @@ class _LazyKernel:
 
     def __call__(self, *args):
         if self._dispatcher is None:
+            if _recording is not None:
+                return _record_call(self, args)
             aot = self._aot
             if aot is None:
                 from . import _aot
@@ -189,6 +191,40 @@ def _compile_pending() -> None:
 
 
 _all: list["_LazyKernel"] = []  # every kernel made lazily, for semmap/_aot.py
+
+# While semmap/_aot.py learns which argument types semmap's calls give each kernel,
+# kernels run as Python and the numba types of each call from outside a kernel are
+# kept here (no compiling needed to learn them).
+_recording: dict | None = None
+_depth = threading.local()
+
+
+def _record_call(kernel: "_LazyKernel", args):
+    depth = getattr(_depth, "value", 0)
+    if depth == 0:
+        import numba
+
+        _recording.setdefault(kernel, set()).add(tuple(numba.typeof(a) for a in args))
+    _depth.value = depth + 1
+    try:
+        return kernel.py_func(*args)
+    finally:
+        _depth.value = depth
+
+
+def record_calls(fn) -> dict:
+    """Run ``fn()`` with every kernel as plain Python; returns ``{kernel: {argument
+    types, ...}}`` of the calls made from outside kernels (semmap/_aot.py)."""
+    global _recording
+    with _compile_lock:
+        if _numba is not None:
+            raise RuntimeError("the kernels are already compiled in this process")
+        _recording = {}
+        try:
+            fn()
+            return _recording
+        finally:
+            _recording = None
 
 
 def all_kernels() -> list["_LazyKernel"]:

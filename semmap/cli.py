@@ -1015,7 +1015,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_data)
 
     p = sub.add_parser("compile", help="compile the kernels once, ahead of time, so that each process starts "
-                                       "without numba (about a minute; needs a C compiler)",
+                                       "without numba (a minute or two; needs a C compiler)",
                        description="Compile semmap's numba kernels ahead of time into one extension module "
                                    "(in semmap's __pycache__, else the user cache, or $SEMMAP_KERNEL_CACHE). "
                                    "Processes then run them without importing numba, which saves about half "

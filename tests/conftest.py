@@ -91,7 +91,7 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session")
 def kernel_folder(tmp_path_factory):
     """A folder holding this checkout's compiled kernels: the one `semmap compile`
-    (`make test` runs it) wrote, else one built here (about a minute)."""
+    (`make test` runs it) wrote, else one built here (a minute or two)."""
     pytest.importorskip("numba")
     from semmap import _aot
 
