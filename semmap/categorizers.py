@@ -44,7 +44,8 @@ from .place_clustering import I_NODES, Q_NMAX, som_learn_step
 from .topological_map import has_room, semmap_step
 
 __all__ = ["CATEGORIZERS", "DEFAULT_CATEGORIZER", "MapContext", "get_categorizer", "smooth_path",
-           "neighbour_vote", "observe_run_context", "categorizer_to_json", "categorizer_from_json"]
+           "neighbour_vote", "map_vote", "zero_vectors", "observe_run_context", "categorizer_to_json",
+           "categorizer_from_json"]
 
 DEFAULT_CATEGORIZER = "olarfdssom"
 
@@ -67,15 +68,16 @@ class MapContext:
     self_weight: float | None = 0.5  # weight of a node's own category against each neighbour's; None: no vote
     hops: int = 1             # the vote reaches the nodes this many edges away
     decay: float = 1.0        # a vote's weight at h edges: decay ** (h - 1)
+    zero_weight: float | None = None  # own weight of a node that saw no object (None: self_weight)
 
     def __post_init__(self):
         if isinstance(self.hops, bool) or not isinstance(self.hops, (int, np.integer)) or self.hops < 1:
             raise InputError(f"categorizer hops: expected an integer >= 1, got {self.hops!r}")
         if isinstance(self.decay, bool) or not isinstance(self.decay, (int, float)) or not 0 < self.decay <= 1:
             raise InputError(f"categorizer decay: expected a number in (0, 1], got {self.decay!r}")
-        for key in ("alpha", "self_weight"):
+        for key in ("alpha", "self_weight", "zero_weight"):
             v = getattr(self, key)
-            if v is None and key == "self_weight":
+            if v is None and key in ("self_weight", "zero_weight"):
                 continue
             positive = key == "self_weight"  # with no weight of its own, a node without neighbours has no vote
             if (isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0
@@ -122,7 +124,10 @@ def categorizer_to_json(categorizer):
     {'mapcontext': {'alpha': 0.0, 'self_weight': 0.5, 'hops': 2, 'decay': 1.0}}
     """
     if isinstance(categorizer, MapContext):
-        return {"mapcontext": {k: getattr(categorizer, k) for k in ("alpha", "self_weight", "hops", "decay")}}
+        keys = ["alpha", "self_weight", "hops", "decay"]
+        if categorizer.zero_weight is not None:  # files of contexts without one keep their older form
+            keys.append("zero_weight")
+        return {"mapcontext": {k: getattr(categorizer, k) for k in keys}}
     return categorizer
 
 
@@ -171,10 +176,16 @@ def smooth_path(emitted: np.ndarray, alpha: float, previous: np.ndarray | None =
 
 
 def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float, hops: int = 1,
-                   decay: float = 1.0) -> np.ndarray:
+                   decay: float = 1.0, own: np.ndarray | None = None,
+                   pair_weights: np.ndarray | None = None) -> np.ndarray:
     """Each node's category by a weighted vote of itself (``self_weight`` > 0) and
     the nodes within ``hops`` edges (weight ``decay ** (h - 1)`` at ``h`` edges).
 
+    ``own`` (one weight per node, >= 0) replaces ``self_weight`` node by node, e.g.
+    0 for a node with no object evidence, whose neighbours then decide; a node
+    left with no vote at all (own weight 0, no neighbour) keeps its category.
+    ``pair_weights`` (n x n) multiplies the vote of node j at node i (e.g. the
+    similarity of their object vectors).
 
     Examples
     --------
@@ -192,22 +203,60 @@ def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float, hops
     n = pred.shape[0]
     if n == 0:
         return pred.copy()
-    ids, own = np.unique(pred, return_inverse=True)
-    onehot = sparse.csr_matrix((np.ones(n), (np.arange(n), own)), shape=(n, ids.shape[0]))
+    ids, index = np.unique(pred, return_inverse=True)
+    onehot = sparse.csr_matrix((np.ones(n), (np.arange(n), index)), shape=(n, ids.shape[0]))
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     adjacency = sparse.csr_matrix((np.ones(2 * edges.shape[0]), (np.r_[edges[:, 0], edges[:, 1]],
                                                                   np.r_[edges[:, 1], edges[:, 0]])), shape=(n, n))
     adjacency.data[:] = 1.0  # an edge stored twice counts once
-    votes = self_weight * onehot.toarray()
+    weight = np.full(n, float(self_weight)) if own is None else np.asarray(own, dtype=np.float64)
+    votes = weight[:, None] * onehot.toarray()
     reached = sparse.identity(n, format="csr", dtype=bool)
     ring = reached
     for h in range(1, int(hops) + 1):  # ring h: the nodes first reached at h edges
         ring = ((ring.astype(np.float64) @ adjacency) > 0) > reached
         if ring.nnz == 0:
             break
-        votes += decay ** (h - 1) * (ring.astype(np.float64) @ onehot).toarray()
+        members = ring.astype(np.float64)
+        if pair_weights is not None:
+            members = members.multiply(pair_weights).tocsr()
+        votes += decay ** (h - 1) * (members @ onehot).toarray()
         reached = reached + ring
-    return ids[np.argmax(votes, axis=1)]
+    voted = ids[np.argmax(votes, axis=1)]
+    silent = votes.max(axis=1) <= 0
+    voted[silent] = pred[silent]
+    return voted
+
+
+def zero_vectors(objects: np.ndarray) -> np.ndarray:
+    """Which nodes saw no object at all (an all-zero object vector).
+
+    Examples
+    --------
+    >>> zero_vectors(np.array([[0.0, 0.0], [0.0, 0.3]])).tolist()
+    [True, False]
+    """
+    return ~np.asarray(objects).any(axis=1)
+
+
+def map_vote(pred: np.ndarray, objects: np.ndarray, edges: np.ndarray, context: "MapContext") -> np.ndarray:
+    """The map vote of :class:`MapContext` over one map: ``pred`` (the nodes'
+    clusters) voted with the context's weights; a node with no object
+    evidence has own weight ``zero_weight`` when the context sets one.
+
+    Examples
+    --------
+    The zero-vector node 1 keeps nothing of its own cluster when ``zero_weight=0``:
+
+    >>> edges = np.array([[0, 1], [1, 2]])
+    >>> objs = np.array([[1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+    >>> map_vote(np.array([2, 5, 2]), objs, edges, MapContext(self_weight=1.5, zero_weight=0.0)).tolist()
+    [2, 2, 2]
+    """
+    own = None
+    if context.zero_weight is not None:
+        own = np.where(zero_vectors(objects), float(context.zero_weight), float(context.self_weight))
+    return neighbour_vote(pred, edges, context.self_weight, context.hops, context.decay, own=own)
 
 
 @njit

@@ -94,6 +94,8 @@ def cmd_reproduce(args) -> int:
         raise InputError("reproduce baselines: every method sees configuration A's node streams; drop --config")
     if args.repetitions < 1:
         raise InputError(f"--repetitions: must be at least 1, got {args.repetitions}")
+    if args.screen and args.experiment != "categorizer":
+        raise InputError("--screen belongs to `semmap reproduce categorizer`")
     cfg = get_config(args.config or "A")
     cmp_cfg = get_config(args.config or "B")
     data_dir = cold_data_dir(args.data)
@@ -184,12 +186,20 @@ def _reproduce(args, wanted, cache, cfg, cmp_cfg, out: Path, results: dict, figu
 
         from . import research
 
-        steps = len(research.TUNING_CONDITIONS) * len(research._grid()) + len(ex.ALL_DATA_CONDITIONS)
-        with tqdm(total=steps, desc="categorizer", unit="step", disable=None, file=sys.stderr) as bar:
-            results["categorizer"] = research.categorizer_experiment(cache, cfg, repetitions=args.repetitions,
-                                                                     seed=args.seed, progress=bar)
-        _print(f"Categorizer (config {cfg.name}, {args.repetitions} repetitions)")
-        _print(research.categorizer_tables(results["categorizer"]))
+        if args.screen:  # the screening alone: every idea on the training conditions
+            with tqdm(total=research.screen_steps(), desc="screening", unit="step", disable=None,
+                      file=sys.stderr) as bar:
+                results["categorizer_screen"] = research.screen(cache, cfg, args.repetitions, args.seed, bar)
+            _print(f"Categorizer screening (config {cfg.name}, {args.repetitions} repetitions, training "
+                   "conditions only)")
+            _print(research.screening_tables(results["categorizer_screen"]))
+        else:
+            steps = research.screen_steps() + len(ex.ALL_DATA_CONDITIONS)  # tune() adds its grid's
+            with tqdm(total=steps, desc="categorizer", unit="step", disable=None, file=sys.stderr) as bar:
+                results["categorizer"] = research.categorizer_experiment(cache, cfg, repetitions=args.repetitions,
+                                                                         seed=args.seed, progress=bar)
+            _print(f"Categorizer (config {cfg.name}, {args.repetitions} repetitions)")
+            _print(research.categorizer_tables(results["categorizer"]))
         _print()
 
 
@@ -878,6 +888,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.epilog = "Without --config: A for topology, all-data and over-time, B for the comparison (as published)."
     p.add_argument("--out", default="out/reproduce", metavar="DIR", help="output folder (default out/reproduce)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--screen", action="store_true",
+                   help="categorizer: only the screening of every idea on the training conditions "
+                        "(R repetitions each; docs/categorizer.md)")
     b = p.add_argument_group("baselines")
     b.add_argument("--tune", action="store_true",
                    help="tune every method again (writes OUT/tuned.json) instead of using the shipped parameters")

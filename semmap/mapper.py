@@ -18,7 +18,7 @@ import numpy as np
 
 from ._locking import Lockable
 from ._jit import njit
-from .categorizers import (categorizer_from_json, categorizer_to_json, get_categorizer, neighbour_vote,
+from .categorizers import (categorizer_from_json, categorizer_to_json, get_categorizer, map_vote,
                            observe_run_context)
 from .config import CONFIGS, Config, get_config
 from .exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
@@ -355,8 +355,7 @@ class SemanticMapper(Lockable):
         model has clusters): its cluster, and with mapcontext the map's vote."""
         found = self.model_.predict(m.objects_)
         if self.context_ is not None and self.context_.self_weight is not None:
-            found = neighbour_vote(found, m.edges_, self.context_.self_weight, self.context_.hops,
-                                   self.context_.decay)
+            found = map_vote(found, m.objects_, m.edges_, self.context_)
         return found
 
     def category_of(self, env: str | None, node: int) -> int:

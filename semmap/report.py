@@ -206,6 +206,13 @@ def markdown(results: dict, figures: dict[str, str], sequences=None) -> str:
         from .research import report_section
 
         out += report_section(results["categorizer"])
+    if "categorizer_screen" in results:
+        from .research import screening_tables
+
+        out += ["## Categorizer screening", "",
+                f"Every idea of docs/categorizer.md on the training conditions only "
+                f"({results['categorizer_screen']['repetitions']} repetitions).", "",
+                screening_tables(results["categorizer_screen"]), ""]
     return "\n".join(out)
 
 

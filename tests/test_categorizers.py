@@ -246,9 +246,60 @@ def test_nearest_label_ties_go_to_the_latest_label():
     assert rs.nearest_label(np.array([[0.0, 0.0], [0.9, 0.0]]), anchors).tolist() == [2, 1]
 
 
-def test_categorizer_experiment_writes_the_results_form(cache, tmp_path, monkeypatch):
-    monkeypatch.setattr(rs, "GRID", {"alpha": (0.0, 0.5), "vote": ((None, 1, 1.0), (0.5, 3, 0.75))})
-    res = rs.categorizer_experiment(cache, CFG, repetitions=3, tune_repetitions=1)
+@pytest.fixture
+def small_screen(monkeypatch):
+    """A few ideas of each screening stage (the whole screening is `semmap reproduce categorizer --screen`)."""
+    monkeypatch.setattr(rs, "SCREEN_ALONE", (rs.SCREEN_ALONE[0], rs.SCREEN_ALONE[8], rs.SCREEN_ALONE[-1]))
+    added = [a for a in rs.SCREEN_ADDED if a[2] in (dict(alpha=0.5), dict(zero_weight=0.0), dict(rounds=2))]
+    monkeypatch.setattr(rs, "SCREEN_ADDED", tuple(added))
+    naming = [n for n in rs.SCREEN_NAMING if n[2] in (rs.CLUSTER_NAMING, rs.DEFAULT_NAMING, rs.NamingRule("nearest"),
+                                                      rs.NamingRule("category_penalty", penalty=0.5, context=1.0))]
+    monkeypatch.setattr(rs, "SCREEN_NAMING", tuple(naming))
+
+
+def test_screening_sees_only_the_tuning_conditions_and_decides_per_site(cache, small_screen, monkeypatch):
+    seen = []
+    run = rs.run_condition
+
+    def recording(cache, cfg, condition, *args, **kwargs):
+        seen.append(condition)
+        return run(cache, cfg, condition, *args, **kwargs)
+
+    monkeypatch.setattr(rs, "run_condition", recording)
+    res = rs.screen(cache, CFG, repetitions=2)
+    assert set(seen) == set(rs.TUNING_CONDITIONS.values())
+    assert len(seen) == 2 * rs.screen_steps()
+    for site, picked in res["picked"].items():
+        tuned_on = res["tuned_on"][site]
+        assert tuned_on == "/".join(ex.ALL_DATA_CONDITIONS[rs.TUNING_CONDITIONS[site]])
+        assert site not in tuned_on  # never decided on the sequences it is tested on
+        rows = {r["idea"]: r["sites"][site] for r in res["rows"] if r["stage"] in ("A", "B")}
+        cats = rs._categories(cache, rs.TUNING_CONDITIONS[site])
+        # the picked categorizer: the best accuracy among the rows with no more clusters than categories
+        # (all rows when none has so few), out of stage A's best vote and the ideas added to it
+        stage = {i: v for i, v in rows.items() if i.startswith("+") or i == picked["vote"]}
+        ok = {i: v for i, v in stage.items() if v["clusters_mean"] <= cats} or stage
+        assert rows[picked["categorizer"]]["accuracy_mean"] == max(v["accuracy_mean"] for v in ok.values())
+        assert "picked" in rows[picked["categorizer"]]["verdict"]
+        naming = {r["idea"]: r["sites"][site]["naming_k1_mean"] for r in res["rows"]
+                  if r["stage"] == "C" and r["family"] == "picked"}
+        assert naming[picked["naming"]] == max(naming.values())
+        # the grid: the votes better than the paper's method, with the add-ons that beat the best vote
+        grid = [MapContext(**g) for g in picked["grid"]]
+        paper = rows["the paper's OLARFDSSOM"]["accuracy_mean"]
+        votes = {(c.context.self_weight, c.context.hops, c.context.decay): rows[idea]["accuracy_mean"]
+                 for family, idea, c in rs.SCREEN_ALONE if family == "vote"}
+        better = {v for v, acc in votes.items() if acc > paper}
+        assert {(g.self_weight, g.hops, g.decay) for g in grid} == (better or {max(votes, key=votes.get)})
+        path_wins = rows["+ path context, alpha 0.5"]["accuracy_mean"] > rows[picked["vote"]]["accuracy_mean"]
+        assert any(g.alpha == 0.5 for g in grid) == path_wins
+    json.dumps(res)
+    text = rs.screening_tables(res)
+    assert "Stage A" in text and "Stage C" in text and "Saarbrucken/Saarbrucken (for Freiburg tests)" in text
+
+
+def test_categorizer_experiment_writes_the_results_form(cache, small_screen):
+    res = rs.categorizer_experiment(cache, CFG, repetitions=3, tune_repetitions=1, screen_repetitions=1)
     assert res["name"] == "mapcontext"
     assert list(res["conditions"]) == [f"{a}/{b}" for a, b in ex.ALL_DATA_CONDITIONS]
     for key, v in res["conditions"].items():
@@ -258,6 +309,12 @@ def test_categorizer_experiment_writes_the_results_form(cache, tmp_path, monkeyp
         assert set(v) >= {"paper", "best_baseline", "nearest_named", "semmap"}
         assert 0 <= v["nearest_named"]["naming_k1_mean"] <= 1
         assert 0 <= res["tests"][key]["accuracy vs paper"]["mannwhitney_p"] <= 1
+        # the conditions of a site use its screening's naming rule and its tuning's point
+        site = key.split("/")[1]
+        assert v["semmap"]["naming_rule"] == res["screening"]["picked"][site]["naming_rule"]
+        assert {k: v["semmap"]["params"][k] for k in v["semmap"]["params"]} == \
+            {k: res["tuning"]["chosen"][site][k] for k in v["semmap"]["params"]}
+        assert MapContext(**v["semmap"]["params"]) in [MapContext(**g) for g in res["tuning"]["grids"][site]]
     paper = ex.all_data(cache, CFG, repetitions=3)
     for key, v in res["conditions"].items():
         assert v["paper"]["accuracy_mean"] == pytest.approx(paper[key]["accuracy_mean"], abs=1e-12)
@@ -266,7 +323,114 @@ def test_categorizer_experiment_writes_the_results_form(cache, tmp_path, monkeyp
         assert not chosen["tuned_on"].endswith(site)  # never tuned on the sequences it is tested on
     json.dumps(res)  # fits results.json
     text = "\n".join(rs.report_section(res))
-    assert "## Categorizer" in text and "Both/Freiburg" in text and "nearest-named" in text
+    assert "## Categorizer" in text and "Both/Freiburg" in text and "nearest-named" in text and "Stage B" in text
+
+
+def test_naming_rules_span_nearest_named_and_the_category_rule(cache):
+    ctx = MapContext(self_weight=0.5, hops=3, decay=0.75)
+    for condition, repetition in ((1, 0), (5, 2)):
+        plain = rs.run_condition(cache, CFG, condition, repetition, 0, ctx, ks=(1, 2))
+        for rule, key in ((rs.NamingRule("category_penalty", penalty=0.0), "nearest"),
+                          (rs.NamingRule("category_penalty", penalty=1e9), "nearest_in_cluster"),
+                          (rs.NamingRule("nearest"), "nearest"), (rs.CLUSTER_NAMING, "cluster_naming")):
+            run = rs.run_condition(cache, CFG, condition, repetition, 0, rs.Candidate(ctx, naming=rule), ks=(1, 2))
+            assert run["naming_k1"] == plain[f"{key}_k1"] and run["naming_k2"] == plain[f"{key}_k2"]
+        # the paper's method names by its clusters; a candidate by the nearest label of its category
+        assert plain["naming_k1"] == plain["nearest_in_cluster_k1"]
+        assert rs.run_condition(cache, CFG, condition, repetition, 0, None, ks=(1,))["naming_k1"] == \
+            rs.run_condition(cache, CFG, condition, repetition, 0, None, ks=(1,))["cluster_naming_k1"]
+        for rule in (rs.NamingRule("propagation", neighbours=4, by_category=True, name_vote=True),
+                     rs.NamingRule(context=1.0), rs.NamingRule("map_in_category"), rs.NamingRule(zero="map"),
+                     rs.NamingRule(distance="relevance"), rs.NamingRule("cluster_else_center")):
+            share = rs.run_condition(cache, CFG, condition, repetition, 0, rs.Candidate(ctx, naming=rule),
+                                     ks=(1,))["naming_k1"]
+            assert 0 <= share <= 1
+    with pytest.raises(InputError, match="naming rule 'guess'"):
+        rs.run_condition(cache, CFG, 1, 0, 0, rs.Candidate(ctx, naming=rs.NamingRule("guess")), ks=(1,))
+
+
+class _Map:
+    def __init__(self, objects, edges):
+        self.node_objects, self.edges = np.asarray(objects, float), np.asarray(edges, np.int64).reshape(-1, 2)
+
+
+def _naming_context(maps, test, places, cats, categories):
+    ctx = rs._NamingContext.__new__(rs._NamingContext)
+    ctx.test, ctx.places, ctx.cats, ctx.categories = test, places, np.asarray(cats), categories
+    ctx.built = lambda name: maps[name]
+    ctx.X = np.concatenate([maps[n].node_objects for n in test])
+    ctx.pred = np.concatenate([categories[n] for n in test])
+    ctx.anchors = np.stack([maps[n].node_objects[j] for n, j in places])
+    ctx.label_categories = np.array([categories[n][j] for n, j in places])
+    ctx.offsets = np.cumsum([0] + [categories[n].shape[0] for n in test])
+    return ctx
+
+
+def test_label_propagation_and_map_context_name_places_that_saw_nothing():
+    # a room (objects in 0, 1; nothing seen in 2) and a corridor (3, 4, 5: nothing seen) on one map;
+    # the corridor label comes last, so nearest-named gives every object-less place its name
+    objects = [[1.0, 0.0], [0.9, 0.1], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
+    maps = {"m": _Map(objects, [[0, 2], [1, 2], [2, 3], [3, 4], [4, 5]])}
+    categories = {"m": np.array([7, 7, 7, 8, 8, 8])}
+    ctx = _naming_context(maps, ["m"], [("m", 0), ("m", 5)], [1, 0], categories)
+    assert rs.name_places(rs.NamingRule("nearest"), ctx).tolist() == [1, 1, 0, 0, 0, 0]
+    # the vectors with their neighbours' context tell the doorway place 2 from the corridor
+    assert rs.name_places(rs.NamingRule("nearest", context=1.0), ctx).tolist() == [1, 1, 1, 0, 0, 0]
+    assert rs.name_places(rs.NamingRule(), ctx).tolist() == [1, 1, 1, 0, 0, 0]  # by the categories
+    assert rs.name_places(rs.NamingRule("propagation", neighbours=1, by_category=True), ctx).tolist() == \
+        [1, 1, 1, 0, 0, 0]
+    assert rs.name_places(rs.NamingRule("nearest", zero="map"), ctx).tolist()[:2] == [1, 1]
+
+
+def test_blend_and_elongation_and_auc():
+    X = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    assert np.array_equal(rs.blend_neighbours(X, np.zeros((0, 2)), 1.0), X)
+    assert rs.blend_neighbours(X, np.array([[0, 1], [1, 2]]), 1.0)[1].tolist() == [0.25, 0.25]
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    ring = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+    assert np.allclose(rs.elongation(square, ring), 1.0)
+    assert np.allclose(rs.elongation(square[:3] * [1, 0], ring[:2]), 0.0)
+    assert rs.elongation(square[:2], ring[:1]).tolist() == [1.0, 1.0]  # too few nodes to tell
+    assert rs.roc_auc(np.array([True, False]), np.array([0.0, 1.0])) == 0.0
+    assert rs.roc_auc(np.array([True, False, True, False]), np.ones(4)) == 0.5
+
+
+def test_zero_weight_lets_the_neighbours_decide_places_that_saw_nothing(cache, cold_sequences, tmp_path):
+    edges = np.array([[0, 1], [1, 2]])
+    # an isolated node with no weight of its own keeps its category
+    assert neighbour_vote(np.array([4, 5, 6]), np.zeros((0, 2)), 0.5, own=np.zeros(3)).tolist() == [4, 5, 6]
+    assert np.array_equal(neighbour_vote(np.array([4, 5, 4]), edges, 0.5, pair_weights=np.ones((3, 3))),
+                          neighbour_vote(np.array([4, 5, 4]), edges, 0.5))
+    with pytest.raises(InputError, match="zero_weight"):
+        MapContext(zero_weight=-0.1)
+    ctx = MapContext(self_weight=1.5, hops=2, decay=0.5, zero_weight=0.0)
+    names = rs.training_order(4, 0, 0)[:5]
+    sm = _stream(SemanticMapper("A", categorizer=ctx), cold_sequences, names)
+    som = rs._train(cache, CFG, names, ctx)
+    changed = 0
+    for n in names:
+        built = cache.get(n, CFG.semmap)
+        assert np.array_equal(sm.categories(n), rs._categorize(som, built, ctx))
+        without = rs._categorize(som, built, MapContext(self_weight=1.5, hops=2, decay=0.5))
+        changed += int(np.sum(sm.categories(n) != without))
+    assert changed > 0
+    back = SemanticMapper.load(sm.save(tmp_path / "zero.semmap"))
+    assert back.categorizer == ctx and np.array_equal(back.categories(names[0]), sm.categories(names[0]))
+    from semmap.categorizers import categorizer_to_json
+
+    assert "zero_weight" not in categorizer_to_json(MapContext())["mapcontext"]  # older files' form
+
+
+def test_research_only_ideas_change_what_they_say(cache):
+    base = rs.Candidate(MapContext(self_weight=0.5, hops=3, decay=0.75))
+    plain = rs.run_condition(cache, CFG, 4, 0, 0, base, ks=())
+    import dataclasses
+
+    for change in (dict(scaling="sqrt"), dict(learn_zero=False), dict(smooth=1.0), dict(similarity=True),
+                   dict(rounds=2)):
+        assert rs.run_condition(cache, CFG, 4, 0, 0, dataclasses.replace(base, **change), ks=()) != plain, change
+    with pytest.raises(InputError, match="scaling 'log'"):
+        rs.run_condition(cache, CFG, 4, 0, 0, dataclasses.replace(base, scaling="log"), ks=())
 
 
 def test_best_baseline_uses_the_same_orders_and_labels(cache):

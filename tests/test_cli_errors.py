@@ -106,6 +106,8 @@ MISTAKES = {
     "export: not a model": (["export", "vectors.csv", "--mcap", "map.mcap"], ["vectors.csv: unreadable"]),
     "reproduce baselines: zero samples": (["reproduce", "baselines", "--samples", "0"],
                                           ["--samples: must be at least 1, got 0"]),
+    "reproduce: screen without categorizer": (["reproduce", "all-data", "--screen", "--out", "OUT"],
+                                              ["--screen belongs to `semmap reproduce categorizer`"]),
     "unknown command": (["mapp"], ["invalid choice: 'mapp'"]),
     "unknown option": (["demo", "--colour", "red"], ["unrecognized arguments: --colour red"]),
 }
