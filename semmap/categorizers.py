@@ -19,11 +19,13 @@
      objects were seen from the next room, are outvoted by the room around them.
 
 Both were chosen by the research loop of :mod:`semmap.research` (numbers and
-every idea tried: docs/categorizer.md), their parameters tuned on training
+every idea tried: docs/categorizer.md): screened and tuned on training
 conditions only. The shipped ``"mapcontext"`` (the best mean accuracy over both
 tuning conditions) votes over 3 hops with decay 0.75 and leaves the path
 context off (``alpha=0``): it learns exactly what the paper's OLARFDSSOM
-learns. Other parameters: ``SemanticMapper(categorizer=MapContext(...))``.
+learns. Other parameters: ``SemanticMapper(categorizer=MapContext(...))``;
+``zero_weight`` (the own weight of a node that saw no object) was screened
+and lost, and stays off unless set.
 
 Examples
 --------

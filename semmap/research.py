@@ -13,20 +13,22 @@ as wrong). Three ways of naming are compared on the same labels:
   place falls in it (ties: the most recent), a node named by its cluster;
 * ``nearest_named``: no clustering, each test node takes the name of the
   nearest labelled place in object space (squared Euclidean distance);
-* ``semmap``: the candidate categorizer; a node is named by the nearest
-  labelled place (same distance) among the labels whose place falls in its
-  category, or by the nearest labelled place overall when its category holds
-  none. Names thus go through the categories and through object-vector
-  similarity: two categories whose labels fell in one cluster both survive.
+* ``semmap``: the candidate categorizer with the naming rule its screening
+  picked (:class:`NamingRule`, :func:`screen`), e.g. the nearest labelled
+  place with a label of another category counting farther, distances taken
+  between object vectors blended with their map neighbours'.
 
 Every rule is also reported for every categorizer (``cluster_naming_k``,
-``nearest_in_cluster_k``; ``unnamed_k``: share left without a name by the
-cluster rule).
+``nearest_in_cluster_k``: the nearest label of the node's category, else the
+nearest; ``unnamed_k``: share left without a name by the cluster rule).
 
-Tuning never sees a reported test sequence: as for the baselines, the
-parameters used on the conditions tested on Freiburg are chosen on
-Saarbrucken/Saarbrucken (train on the Saarbrucken sequences and score them),
-those tested on Saarbrucken on Freiburg/Freiburg (:data:`TUNING_CONDITIONS`).
+Nothing about a candidate sees a reported test sequence: as for the
+baselines, everything used on the conditions tested on Freiburg (which ideas
+go on, the naming rule, the parameters) is chosen on Saarbrucken/Saarbrucken
+(train on the Saarbrucken sequences and score them), and everything used on
+those tested on Saarbrucken on Freiburg/Freiburg (:data:`TUNING_CONDITIONS`):
+first :func:`screen` (every idea at fixed parameters), then :func:`tune` (the
+grid the screening left).
 """
 from __future__ import annotations
 
@@ -702,6 +704,10 @@ SCREEN_NAMING = (
      NamingRule("category_penalty", penalty=1.0, context=1.0)),
     ("picked", "another category's 0.5 farther, vectors with map context 0.5 + map vote on names",
      NamingRule("category_penalty", penalty=0.5, context=0.5, name_vote=True)),
+    ("picked", "another category's 0.5 farther, vectors with map context 1 + map vote on names",
+     NamingRule("category_penalty", penalty=0.5, context=1.0, name_vote=True)),
+    ("picked", "another category's 0.5 farther, vectors with map context 2",
+     NamingRule("category_penalty", penalty=0.5, context=2.0)),
     ("picked", "nearest-named, vectors with map context 0.5 + map vote on names",
      NamingRule("nearest", context=0.5, name_vote=True)),
     ("picked", "label propagation, 4-NN within the category + map vote, vectors with map context 0.5",
