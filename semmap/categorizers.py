@@ -46,8 +46,8 @@ from .place_clustering import I_NODES, Q_NMAX, som_learn_step
 from .topological_map import has_room, semmap_step
 
 __all__ = ["CATEGORIZERS", "DEFAULT_CATEGORIZER", "MapContext", "get_categorizer", "smooth_path",
-           "neighbour_vote", "map_vote", "zero_vectors", "observe_run_context", "categorizer_to_json",
-           "categorizer_from_json"]
+           "neighbour_vote", "map_vote", "zero_vectors", "blend_neighbours", "nearest_named_place", "PLACE_NAMING",
+           "observe_run_context", "categorizer_to_json", "categorizer_from_json"]
 
 DEFAULT_CATEGORIZER = "olarfdssom"
 
@@ -259,6 +259,56 @@ def map_vote(pred: np.ndarray, objects: np.ndarray, edges: np.ndarray, context: 
     if context.zero_weight is not None:
         own = np.where(zero_vectors(objects), float(context.zero_weight), float(context.self_weight))
     return neighbour_vote(pred, edges, context.self_weight, context.hops, context.decay, own=own)
+
+
+#: the naming rule of :meth:`semmap.SemanticMapper.place_names`: of the rules the
+#: research loop screened (docs/categorizer.md), the one with the best mean share
+#: named right over both tuning conditions (k = 1): the nearest labelled place,
+#: a label of another category counting ``penalty`` farther, between vectors
+#: blended with their map neighbours' (``context``), the names then voted over
+#: the map (``name_vote``: own weight 0.5, one hop)
+PLACE_NAMING = {"penalty": 0.5, "context": 1.0, "name_vote": True}
+
+
+def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndarray:
+    """Each node's vector blended with the mean of its map neighbours',
+    ``(x_i + weight mean_j x_j) / (1 + weight)`` (a node without neighbours keeps its own).
+
+    Examples
+    --------
+    >>> blend_neighbours(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), np.array([[0, 1]]), 1.0).tolist()
+    [[0.5, 0.0], [0.5, 0.0], [0.0, 1.0]]
+    """
+    X = np.asarray(X, dtype=np.float64)
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if weight == 0 or e.shape[0] == 0:
+        return X.copy()
+    n = X.shape[0]
+    A = np.zeros((n, n))
+    A[e[:, 0], e[:, 1]] = A[e[:, 1], e[:, 0]] = 1.0
+    degree = A.sum(axis=1)
+    mean = np.divide(A @ X, degree[:, None], out=X.copy(), where=degree[:, None] > 0)
+    return (X + weight * mean) / (1.0 + weight)
+
+
+def nearest_named_place(D: np.ndarray, categories: np.ndarray, label_categories: np.ndarray,
+                        penalty: float) -> np.ndarray:
+    """For every place (row of the distances ``D`` to the labelled places), the
+    labelled place nearest to it, one whose category differs from the place's
+    counting ``penalty`` farther; ties go to the latest label, as in the names'
+    majority rule.
+
+    Examples
+    --------
+    Place 0 (category 7) is nearer to label 1 (category 8), but label 0 shares its category:
+
+    >>> D = np.array([[0.5, 0.2], [0.0, 0.0]])
+    >>> nearest_named_place(D, np.array([7, 8]), np.array([7, 8]), penalty=0.5).tolist()
+    [0, 1]
+    """
+    D = np.asarray(D, dtype=np.float64) + penalty * (np.asarray(label_categories)[None, :]
+                                                     != np.asarray(categories)[:, None])
+    return D.shape[1] - 1 - np.argmin(D[:, ::-1], axis=1)
 
 
 @njit

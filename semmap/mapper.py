@@ -18,8 +18,8 @@ import numpy as np
 
 from ._locking import Lockable
 from ._jit import njit
-from .categorizers import (categorizer_from_json, categorizer_to_json, get_categorizer, map_vote,
-                           observe_run_context)
+from .categorizers import (PLACE_NAMING, blend_neighbours, categorizer_from_json, categorizer_to_json,
+                           get_categorizer, map_vote, nearest_named_place, neighbour_vote, observe_run_context)
 from .config import CONFIGS, Config, get_config
 from .exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
 from .naming import LabelBook, characteristic_objects, shortest_to, weighted_graph
@@ -449,6 +449,60 @@ class SemanticMapper(Lockable):
         """The name of the category of ``node`` of ``environment`` now, or None."""
         with self._lock_obj():
             return self.names().get(self.category_of(environment, node))
+
+    def place_names(self, environment: str | None = None) -> list[str | None]:
+        """The name of every node of ``environment`` (default: the current one)
+        from the labels by the naming rule of the research loop
+        (:data:`~semmap.categorizers.PLACE_NAMING`, docs/categorizer.md), which
+        makes a few place labels go further than the clusters' names: the text
+        of the nearest labelled place, a label of another category counting
+        farther, every object vector blended with its map neighbours' (so that
+        places that saw no object are told apart by what was seen around
+        them), the names then voted over the map. A place label counts with its
+        place as it is now; a cluster label with its anchor. None for every node
+        while there is no label."""
+        with self._lock_obj():
+            m = self._map(environment)
+            n = m.n_nodes
+            labels = [lab for lab in self.label_book_.labels if lab.anchor is not None]
+            if n == 0 or not labels or self.model_.n_clusters_ == 0:
+                return [None] * n
+            rule = PLACE_NAMING
+            blended, categories = {}, {}
+
+            def view(env):  # an environment's blended vectors and categories, once
+                if env not in blended:
+                    mm = self.maps_[env]
+                    blended[env] = blend_neighbours(mm.objects_, mm.edges_, rule["context"])
+                    categories[env] = self._categorize(mm) if mm.n_nodes else np.zeros(0, dtype=np.int64)
+                return blended[env], categories[env]
+
+            env = environment if environment is not None else self.environment_
+            X, found = view(env)
+            anchors, label_categories = [], []
+            for lab in labels:
+                if (lab.kind == "place" and lab.environment in self.maps_
+                        and lab.node is not None and lab.node < self.maps_[lab.environment].n_nodes):
+                    Xl, cl = view(lab.environment)
+                    anchors.append(Xl[lab.node])
+                    label_categories.append(int(cl[lab.node]))
+                else:
+                    anchors.append(lab.anchor)
+                    label_categories.append(int(self.model_.predict_one(lab.anchor)))
+            A = np.stack(anchors)
+            D = ((X[:, None, :] - A[None, :, :]) ** 2).sum(axis=-1)
+            chosen = nearest_named_place(D, found, np.array(label_categories), rule["penalty"])
+            if rule["name_vote"]:
+                texts = sorted({lab.text for lab in labels})
+                code = np.array([texts.index(labels[k].text) for k in chosen])
+                return [texts[c] for c in neighbour_vote(code, m.edges_, 0.5)]
+            return [labels[k].text for k in chosen]
+
+    def place_name(self, environment: str, node: int) -> str | None:
+        """The name of one place by :meth:`place_names`."""
+        with self._lock_obj():
+            m = self._map(environment)
+            return self.place_names(environment)[self._node(environment, m, node)]
 
     # -- questions a map can answer -------------------------------------------------------
     def _node(self, env, m: TopologicalMap, node) -> int:

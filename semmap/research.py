@@ -37,7 +37,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .categorizers import MapContext, map_vote, neighbour_vote, smooth_path, zero_vectors
+from .categorizers import (MapContext, blend_neighbours, nearest_named_place, neighbour_vote, smooth_path,
+                           zero_vectors)
 from .config import Config
 from .datasets import sequence_names
 from .exceptions import InputError
@@ -47,7 +48,7 @@ from .naming import vote
 from .place_clustering import OLARFDSSOM
 
 __all__ = ["TUNING_CONDITIONS", "GRID", "NAMING_K", "Candidate", "NamingRule", "training_order", "draw_labels",
-           "run_condition", "name_places", "blend_neighbours", "elongation", "roc_auc", "screen", "screen_steps",
+           "run_condition", "name_places", "elongation", "roc_auc", "screen", "screen_steps",
            "screening_tables", "geometry_check", "tune", "categorizer_experiment", "nearest_label"]
 
 #: test site -> the all-data condition whose training sequences choose the parameters used there
@@ -225,27 +226,6 @@ def _categorize(som: OLARFDSSOM, built, context) -> np.ndarray:
         for _ in range(cand.rounds):
             pred = neighbour_vote(pred, built.edges, ctx.self_weight, ctx.hops, ctx.decay, own=own, pair_weights=pair)
     return pred
-
-
-def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndarray:
-    """Each node's vector blended with the mean of its map neighbours',
-    ``(x_i + weight mean_j x_j) / (1 + weight)`` (a node without neighbours keeps its own).
-
-    Examples
-    --------
-    >>> blend_neighbours(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), np.array([[0, 1]]), 1.0).tolist()
-    [[0.5, 0.0], [0.5, 0.0], [0.0, 1.0]]
-    """
-    X = np.asarray(X, dtype=np.float64)
-    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    if weight == 0 or e.shape[0] == 0:
-        return X.copy()
-    n = X.shape[0]
-    A = np.zeros((n, n))
-    A[e[:, 0], e[:, 1]] = A[e[:, 1], e[:, 0]] = 1.0
-    degree = A.sum(axis=1)
-    mean = np.divide(A @ X, degree[:, None], out=X.copy(), where=degree[:, None] > 0)
-    return (X + weight * mean) / (1.0 + weight)
 
 
 def elongation(centers: np.ndarray, edges: np.ndarray, hops: int = 2) -> np.ndarray:
@@ -462,7 +442,7 @@ def name_places(rule: NamingRule, ctx: _NamingContext) -> np.ndarray:
         if rule.rule == "nearest":
             names = cats[overall]
         elif rule.rule == "category_penalty":
-            names = cats[_latest_min(D + rule.penalty * (labels[None, :] != pred[:, None]))]
+            names = cats[nearest_named_place(D, pred, labels, rule.penalty)]
         else:
             same = labels[None, :] == pred[:, None]
             if rule.rule == "map_in_category":
@@ -830,9 +810,17 @@ def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
             row["sites"][site] = {k: v for k, v in r.items() if k.endswith(("_mean", "_std")) or k == "verdict"}
             if r["stage"] == "B":
                 row["sites"][site]["on"] = best_vote["idea"]
+    # the rule shipped as categorizers.PLACE_NAMING, for environments of neither
+    # site: the best mean share over both tuning conditions
+    named = [(r, np.mean([r["sites"][site]["naming_k1_mean"] for site in TUNING_CONDITIONS]))
+             for r in rows if r["stage"] == "C" and r["family"] == "picked"]
+    best_row, best_share = max(named, key=lambda x: round(x[1], 12))
+    shipped = {"idea": best_row["idea"], "naming_k1_mean": float(best_share),
+               "rule": asdict(next(rule for on, idea, rule in SCREEN_NAMING
+                                   if on == "picked" and idea == best_row["idea"]))}
     return {"repetitions": repetitions, "seed": seed,
             "tuned_on": {site: _tuning_name(site) for site in TUNING_CONDITIONS},
-            "rows": rows, "picked": picked, "geometry": geometry_check(cache, cfg)}
+            "rows": rows, "picked": picked, "shipped_naming": shipped, "geometry": geometry_check(cache, cfg)}
 
 
 def roc_auc(positive: np.ndarray, score: np.ndarray) -> float:
@@ -1200,7 +1188,9 @@ def screening_tables(screening: dict) -> str:
                "; ".join(p["research_only_winners"]) or "none", len(p["grid"])]
               for s, p in screening["picked"].items()]
     out += ["Picked", "", table(["tests on", "screened on", "categorizer", "naming rule",
-                                  "winners MapContext cannot carry", "tuning grid points"], picked), ""]
+                                  "winners MapContext cannot carry", "tuning grid points"], picked), "",
+            f"Naming rule with the best mean share over both (SemanticMapper.place_names): "
+            f"{screening['shipped_naming']['idea']} ({screening['shipped_naming']['naming_k1_mean']:.3f})", ""]
     geo = [[k, f"{v['elongation_auc']:.2f}", f"{v['degree_auc']:.2f}", f"{v['elongation_auc_no_object']:.2f}",
             f"{v['degree_auc_no_object']:.2f}", f"{v['no_object_share']:.2f}", f"{v['corridor_share_of_no_object']:.2f}"]
            for k, v in screening["geometry"].items()]

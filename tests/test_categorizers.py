@@ -284,6 +284,9 @@ def test_screening_sees_only_the_tuning_conditions_and_decides_per_site(cache, s
         naming = {r["idea"]: r["sites"][site]["naming_k1_mean"] for r in res["rows"]
                   if r["stage"] == "C" and r["family"] == "picked"}
         assert naming[picked["naming"]] == max(naming.values())
+        shares = {r["idea"]: np.mean(list(v["naming_k1_mean"] for v in r["sites"].values()))
+                  for r in res["rows"] if r["stage"] == "C" and r["family"] == "picked"}
+        assert shares[res["shipped_naming"]["idea"]] == max(shares.values())
         # the grid: the votes better than the paper's method, with the add-ons that beat the best vote
         grid = [MapContext(**g) for g in picked["grid"]]
         paper = rows["the paper's OLARFDSSOM"]["accuracy_mean"]
@@ -463,3 +466,31 @@ def test_place_queries_and_names_follow_the_categorizer(cold_sequences):
     assert sm.name_at(env, node) == "corridor"
     nodes, _ = sm.path(env, node, "corridor")
     assert found[nodes[-1]] == found[0]
+
+
+def test_place_names_of_the_mapper_follow_the_research_loops_rule(cache, cold_sequences):
+    from semmap.categorizers import PLACE_NAMING
+
+    names = rs.training_order(1, 0, 0)[:3]  # Freiburg sequences
+    sm = _stream(SemanticMapper("A", categorizer="mapcontext"), cold_sequences, names)
+    assert sm.place_names(names[0]) == [None] * cache.get(names[0], CFG.semmap).node_objects.shape[0]
+    places, cats = rs.draw_labels(cache, CFG, 1, 0, 0, 1)
+    places = [(n, j) for n, j in places if n in names]
+    cats = np.array([cache.sequences[n].node_categories[j] for n, j in places])
+    for (n, j), c in zip(places, cats):
+        sm.label_place(n, j, f"c{c:02d}")  # texts in the order of the categories: the same ties
+    ctx = CATEGORIZERS["mapcontext"]
+    categories = {n: rs._categorize(sm.model_, cache.get(n, CFG.semmap), ctx) for n in names}
+    rule = rs.NamingRule("category_penalty", penalty=PLACE_NAMING["penalty"], context=PLACE_NAMING["context"],
+                         name_vote=PLACE_NAMING["name_vote"])
+    for env in names:
+        naming = rs._NamingContext(cache, CFG, sm.model_, categories, [env], places, cats)
+        expected = [f"c{c:02d}" for c in rs.name_places(rule, naming)]
+        assert sm.place_names(env) == expected
+        assert sm.place_name(env, 3) == expected[3]
+    # a label of a place counts with its place: labelling more places changes some names
+    before = sm.place_names(names[0])
+    sm.label_place(names[0], 0, "entrance")
+    assert sm.place_names(names[0])[0] == "entrance" and sm.place_names(names[0]) != before
+    with pytest.raises(InputError, match="node 9999"):
+        sm.place_name(names[0], 9999)
