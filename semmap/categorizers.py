@@ -261,13 +261,14 @@ def map_vote(pred: np.ndarray, objects: np.ndarray, edges: np.ndarray, context: 
     return neighbour_vote(pred, edges, context.self_weight, context.hops, context.decay, own=own)
 
 
-#: the naming rule of :meth:`semmap.SemanticMapper.place_names`: of the rules the
-#: research loop screened (docs/categorizer.md), the one with the best mean share
-#: named right over both tuning conditions (k = 1): the nearest labelled place,
-#: a label of another category counting ``penalty`` farther, between vectors
-#: blended with their map neighbours' (``context``), the names then voted over
-#: the map (``name_vote``: own weight 0.5, one hop)
-PLACE_NAMING = {"penalty": 0.5, "context": 1.0, "name_vote": True}
+#: the naming rule of :meth:`semmap.SemanticMapper.place_names`, one the research
+#: loop screened (docs/categorizer.md): the nearest labelled place, a label of
+#: another category counting ``penalty`` farther, between vectors blended with
+#: their map neighbours' (``context``). Its mean share named right over both
+#: tuning conditions (k = 1) is 0.001 below the best rule's, which also votes
+#: the names over the map; without that vote a labelled place keeps its label
+#: (with it, the one neighbour of a place at the end of a chain outvotes it).
+PLACE_NAMING = {"penalty": 0.5, "context": 2.0}
 
 
 def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndarray:

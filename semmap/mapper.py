@@ -19,7 +19,7 @@ import numpy as np
 from ._locking import Lockable
 from ._jit import njit
 from .categorizers import (PLACE_NAMING, blend_neighbours, categorizer_from_json, categorizer_to_json,
-                           get_categorizer, map_vote, nearest_named_place, neighbour_vote, observe_run_context)
+                           get_categorizer, map_vote, nearest_named_place, observe_run_context)
 from .config import CONFIGS, Config, get_config
 from .exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
 from .naming import LabelBook, characteristic_objects, shortest_to, weighted_graph
@@ -458,9 +458,8 @@ class SemanticMapper(Lockable):
         of the nearest labelled place, a label of another category counting
         farther, every object vector blended with its map neighbours' (so that
         places that saw no object are told apart by what was seen around
-        them), the names then voted over the map. A place label counts with its
-        place as it is now; a cluster label with its anchor. None for every node
-        while there is no label."""
+        them). A place label counts with its place as it is now; a cluster
+        label with its anchor. None for every node while there is no label."""
         with self._lock_obj():
             m = self._map(environment)
             n = m.n_nodes
@@ -492,10 +491,6 @@ class SemanticMapper(Lockable):
             A = np.stack(anchors)
             D = ((X[:, None, :] - A[None, :, :]) ** 2).sum(axis=-1)
             chosen = nearest_named_place(D, found, np.array(label_categories), rule["penalty"])
-            if rule["name_vote"]:
-                texts = sorted({lab.text for lab in labels})
-                code = np.array([texts.index(labels[k].text) for k in chosen])
-                return [texts[c] for c in neighbour_vote(code, m.edges_, 0.5)]
             return [labels[k].text for k in chosen]
 
     def place_name(self, environment: str, node: int) -> str | None:

@@ -481,14 +481,15 @@ def test_place_names_of_the_mapper_follow_the_research_loops_rule(cache, cold_se
         sm.label_place(n, j, f"c{c:02d}")  # texts in the order of the categories: the same ties
     ctx = CATEGORIZERS["mapcontext"]
     categories = {n: rs._categorize(sm.model_, cache.get(n, CFG.semmap), ctx) for n in names}
-    rule = rs.NamingRule("category_penalty", penalty=PLACE_NAMING["penalty"], context=PLACE_NAMING["context"],
-                         name_vote=PLACE_NAMING["name_vote"])
+    rule = rs.NamingRule("category_penalty", penalty=PLACE_NAMING["penalty"], context=PLACE_NAMING["context"])
     for env in names:
         naming = rs._NamingContext(cache, CFG, sm.model_, categories, [env], places, cats)
         expected = [f"c{c:02d}" for c in rs.name_places(rule, naming)]
         assert sm.place_names(env) == expected
         assert sm.place_name(env, 3) == expected[3]
-    # a label of a place counts with its place: labelling more places changes some names
+    # a labelled place keeps its label (no two of these look alike); more labels change names around them
+    for (n, j), c in zip(places, cats):
+        assert sm.place_name(n, j) == f"c{c:02d}"
     before = sm.place_names(names[0])
     sm.label_place(names[0], 0, "entrance")
     assert sm.place_names(names[0])[0] == "entrance" and sm.place_names(names[0]) != before
