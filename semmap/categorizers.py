@@ -265,7 +265,7 @@ def map_vote(pred: np.ndarray, objects: np.ndarray, edges: np.ndarray, context: 
 #: loop screened (docs/categorizer.md): the nearest labelled place, a label of
 #: another category counting ``penalty`` farther, between vectors blended with
 #: their map neighbours' (``context``). Its mean share named right over both
-#: tuning conditions (k = 1) is 0.001 below the best rule's, which also votes
+#: tuning conditions (k = 1) is 0.002 below the best rule's, which also votes
 #: the names over the map; without that vote a labelled place keeps its label
 #: (with it, the one neighbour of a place at the end of a chain outvotes it).
 PLACE_NAMING = {"penalty": 0.5, "context": 2.0}

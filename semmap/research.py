@@ -98,6 +98,9 @@ class Candidate:
       (:func:`elongation` below this value: corridor-like), and only elsewhere
       lets its neighbours decide;
     * ``quiet``: the weight of a neighbour's vote when that neighbour saw no object;
+    * ``confidence``: every vote (a node's own too) weighted by the voter's
+      winning OLARFDSSOM activation (docs/method.md, equation (9)), so that
+      places their cluster fits badly count less;
     * ``naming``: the :class:`NamingRule` of ``naming_k`` (None: the cluster rule
       for the paper's method, the default rule otherwise).
 
@@ -115,6 +118,7 @@ class Candidate:
     rounds: int = 1
     corridor: float = 0.0
     quiet: float = 1.0
+    confidence: bool = False
     naming: "NamingRule | None" = None
 
 
@@ -219,6 +223,10 @@ def _categorize(som: OLARFDSSOM, built, context) -> np.ndarray:
             own = np.where(quiet, float(ctx.zero_weight), float(ctx.self_weight))
         if cand.similarity:
             pair = 1.0 / (1.0 + ((built.node_objects[:, None, :] - built.node_objects[None, :, :]) ** 2).sum(-1))
+        if cand.confidence:
+            fit = _winning_activation(som, X)
+            own = (np.full(fit.shape, float(ctx.self_weight)) if own is None else own) * fit
+            pair = (np.ones((fit.size, fit.size)) if pair is None else pair) * fit[None, :]
         if cand.quiet != 1.0:  # a neighbour with no evidence of its own speaks softer
             n = built.node_objects.shape[0]
             pair = (np.ones((n, n)) if pair is None else pair) * np.where(zero_vectors(built.node_objects),
@@ -226,6 +234,14 @@ def _categorize(som: OLARFDSSOM, built, context) -> np.ndarray:
         for _ in range(cand.rounds):
             pred = neighbour_vote(pred, built.edges, ctx.self_weight, ctx.hops, ctx.decay, own=own, pair_weights=pair)
     return pred
+
+
+def _winning_activation(som: OLARFDSSOM, X: np.ndarray) -> np.ndarray:
+    """Each row's activation of its winning OLARFDSSOM node, ac_s of docs/method.md (9)-(10)."""
+    W, C = som.relevances_, som.centers_
+    S = W.sum(axis=1)
+    D = np.sqrt(np.einsum("ki,nki->nk", W, (X[:, None, :] - C[None, :, :]) ** 2))
+    return (S[None, :] / (S[None, :] + D + som.get_params()["epsilon"])).max(axis=1)
 
 
 def elongation(centers: np.ndarray, edges: np.ndarray, hops: int = 2) -> np.ndarray:
@@ -625,6 +641,7 @@ SCREEN_ADDED = (
     ("zero", "+ places with no object: own weight 0.1", dict(zero_weight=0.1)),
     ("zero", "+ neighbours with no object vote with weight 0.5", dict(quiet=0.5)),
     ("zero", "+ neighbours with no object vote with weight 0.25", dict(quiet=0.25)),
+    ("vote", "+ every vote weighted by the voter's winning activation", dict(confidence=True)),
     ("geometry", "+ own weight 0 only off corridor-like stretches (elongation >= 0.05)",
      dict(zero_weight=0.0, corridor=0.05)),
     ("geometry", "+ own weight 0 only off corridor-like stretches (elongation >= 0.15)",

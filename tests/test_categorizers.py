@@ -429,8 +429,16 @@ def test_research_only_ideas_change_what_they_say(cache):
     plain = rs.run_condition(cache, CFG, 4, 0, 0, base, ks=())
     import dataclasses
 
+    # the winning activation is that of the node OLARFDSSOM predicts, equation (9)-(10) of docs/method.md
+    som = rs._train(cache, CFG, rs.training_order(4, 0, 0), None)
+    X = cache.get("saarbrucken_1_cloudy_1", CFG.semmap).node_objects
+    W, C = som.relevances_, som.centers_
+    D = np.sqrt((W[None] * (X[:, None, :] - C[None]) ** 2).sum(-1))
+    act = W.sum(1)[None] / (W.sum(1)[None] + D + som.epsilon)
+    assert np.array_equal(som.cluster_ids_[act.argmax(1)], som.predict(X))
+    assert np.allclose(rs._winning_activation(som, X), act.max(1))
     for change in (dict(scaling="sqrt"), dict(learn_zero=False), dict(smooth=1.0), dict(similarity=True),
-                   dict(rounds=2)):
+                   dict(rounds=2), dict(quiet=0.5)):
         assert rs.run_condition(cache, CFG, 4, 0, 0, dataclasses.replace(base, **change), ks=()) != plain, change
     with pytest.raises(InputError, match="scaling 'log'"):
         rs.run_condition(cache, CFG, 4, 0, 0, dataclasses.replace(base, scaling="log"), ks=())
