@@ -700,7 +700,17 @@ def cmd_show(args) -> int:
     from .mapper import SemanticMapper
     from .summary import describe, format_text
 
-    summary = describe(SemanticMapper.load(args.model), args.environment)
+    mapper = SemanticMapper.load(args.model)
+    if args.place_names:  # every node's name from the place labels (docs/categorizer.md)
+        if args.environment is None:
+            raise InputError("--place-names needs --environment: the map whose places to name")
+        names = mapper.place_names(args.environment)
+        if args.json:
+            _print(json.dumps({"environment": args.environment, "place_names": names}, indent=1))
+        else:
+            _print("\n".join(f"{node}\t{'-' if name is None else name}" for node, name in enumerate(names)))
+        return 0
+    summary = describe(mapper, args.environment)
     if args.json:
         _print(json.dumps(summary, indent=1))
     else:
@@ -973,6 +983,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", metavar="MODEL", help="model file (saved by semmap map or the demo)")
     p.add_argument("--environment", metavar="E", help="count the nodes of this environment only")
     p.add_argument("--json", action="store_true", help="print JSON for programs")
+    p.add_argument("--place-names", action="store_true",
+                   help="with --environment: every node's name from the nearest labelled places "
+                        "(SemanticMapper.place_names, docs/categorizer.md) instead of the summary")
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("label", help="name a category (or a place) of a saved model, or remove a label")

@@ -52,6 +52,19 @@ def model(mapped, tmp_path):
     return path
 
 
+def test_show_place_names(model):
+    assert semmap("show", model, "--place-names", "--environment", "f1", check=0).stdout.splitlines()[0] == "0\t-"
+    semmap("label", model, "--place", "f1:3", "kitchen", check=0)
+    semmap("label", model, "--place", "f1:20", "corridor", check=0)
+    sm = SemanticMapper.load(model)
+    text = semmap("show", model, "--place-names", "--environment", "f1", check=0).stdout
+    assert text.splitlines() == [f"{j}\t{name}" for j, name in enumerate(sm.place_names("f1"))]
+    shown = json.loads(semmap("show", model, "--place-names", "--environment", "f1", "--json", check=0).stdout)
+    assert shown == {"environment": "f1", "place_names": sm.place_names("f1")}
+    assert {"kitchen", "corridor"} == set(shown["place_names"])
+    assert "--place-names needs --environment" in one_error_line(semmap("show", model, "--place-names"))
+
+
 def test_show_text_and_json(model):
     text = semmap("show", model, check=0).stdout
     sm = SemanticMapper.load(model)
