@@ -53,8 +53,10 @@ __all__ = ["TUNING_CONDITIONS", "GRID", "NAMING_K", "Candidate", "NamingRule", "
 
 #: test site -> the all-data condition whose training sequences choose the parameters used there
 TUNING_CONDITIONS = {"Freiburg": 4, "Saarbrucken": 1}
-#: the tuning grid of the ``mapcontext`` categorizer: path context ``alpha`` x map vote
-#: (``self_weight``, ``hops``, ``decay``; ``self_weight`` None: no vote)
+#: a fixed tuning grid of the ``mapcontext`` categorizer, used by :func:`tune` when no
+#: screening gives the grids: path context ``alpha`` x map vote (``self_weight``,
+#: ``hops``, ``decay``; ``self_weight`` None: no vote). ``categorizer_experiment``
+#: tunes on the grids its screening leaves instead.
 GRID = {"alpha": (0.0, 0.25, 0.5, 1.0),
         "vote": ((None, 1, 1.0), (0.5, 1, 1.0), (1.5, 1, 1.0), (0.5, 2, 0.5), (0.5, 2, 0.75), (0.5, 3, 0.5),
                  (0.5, 3, 0.75))}
