@@ -1121,6 +1121,22 @@ class _CtrlC:
         return False
 
 
+# Commands whose arrays are small: OpenBLAS's thread pool (started when numpy loads)
+# costs them more than it gives; `map` and `recognize` run a network, whose library
+# may use OpenBLAS's threads too.
+_SMALL_ARRAYS = {"demo", "reproduce", "serve", "export", "show", "label", "query", "search", "data", "compile"}
+
+
+def _one_blas_thread(command: str) -> None:
+    """One OpenBLAS thread for the commands of small arrays, unless the user chose
+    (OPENBLAS_NUM_THREADS): its pool of threads took 0.2-0.45 s of processor time in
+    `semmap reproduce all-data`, which is 1.2 s in all. Only before numpy loads."""
+    import os
+
+    if command in _SMALL_ARRAYS and "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def main(argv=None) -> int:
     """Run the ``semmap`` command; returns the exit status (0, 2 on an error, 130 on Ctrl-C).
 
@@ -1137,6 +1153,7 @@ def main(argv=None) -> int:
                 parser.print_help()
                 return 0
             created = _check_out(args)
+            _one_blas_thread(args.command)
             return int(args.func(args) or 0)
         except KeyboardInterrupt:
             _remove_if_empty(created)
