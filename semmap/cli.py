@@ -102,16 +102,17 @@ def cmd_reproduce(args) -> int:
     out = Path(args.out)
     t0 = time.perf_counter()
     # first, so that its imports overlap this process's loading and experiments
-    maps = _MapFigures(out, data_dir, cfg, args.seed, () if args.no_figures else wanted)
+    maps = _MapFigures(out, () if args.no_figures else wanted)
     try:
         sequences = {s.name: s for s in load_cold(data_dir, origin="--data")}
         cache = ex.MapCache(sequences)
         out.mkdir(parents=True, exist_ok=True)
+        maps.send(cache, cfg, args.seed)
         figures = {}
         results = {"semmap_version": __version__, "seed": args.seed, "config": cfg.to_dict(),
                    "data": {"checksums": ex.data_checksums(data_dir)}}
         _reproduce(args, wanted, cache, cfg, cmp_cfg, out, results, figures)
-        figures.update(maps.finish(cache))
+        figures.update(maps.finish())
     finally:
         maps.close()  # stops it if this command failed or was interrupted
     if not args.no_figures and "over_time" in results:
@@ -214,48 +215,53 @@ def _save_figure(fig, path: Path) -> None:
     part.replace(path)
 
 
-def _map_figures(out: Path, cache, cfg, seed: int, which) -> dict:
-    """The figures of the reproduction that need no experiment's results: the
-    topological map and the semantic map of one sequence."""
+def _map_figure_inputs(cache, cfg, seed: int, which) -> dict:
+    """What the map figures of the reproduction show, ``{figure: (plot function,
+    keyword arguments)}``: the topological map and the semantic map of one sequence,
+    which need no experiment's results."""
     from . import experiments as ex
-    from . import plot
     from .datasets import category_names
 
-    figures = {}
+    inputs = {}
     name = FIGURE_SEQUENCE
     seq = cache.sequences[name]
     built = cache.get(name, cfg.semmap)
     if "topological_map" in which:
-        fig = plot.plot_topological_map(built.centers, built.edges, trajectory=seq.positions,
-                                        title=f"SEMMAP topological map, {name}")
-        _save_figure(fig, out / "topological_map.png")
-        figures["topological_map"] = "topological_map.png"
+        inputs["topological_map"] = ("plot_topological_map", {
+            "centers": built.centers, "edges": built.edges, "trajectory": seq.positions,
+            "title": f"SEMMAP topological map, {name}"})
     if "semantic_map" in which:
         # the model of the first Both/Freiburg repetition, trained as in all_data_run
         train, test = ex.ALL_DATA_CONDITIONS[0]
         som = ex.train_condition(cache, cfg, 0, 0, seed)
-        found = som.predict(built.node_objects)
-        fig = plot.plot_semantic_map(built.centers, built.edges, found, true=seq.node_categories,
-                                     category_names=category_names(), trajectory=seq.positions,
-                                     title=f"Semantic map of {name} (trained on {train}, repetition 1)")
-        _save_figure(fig, out / "semantic_map.png")
-        figures["semantic_map"] = "semantic_map.png"
+        inputs["semantic_map"] = ("plot_semantic_map", {
+            "centers": built.centers, "edges": built.edges, "found": som.predict(built.node_objects),
+            "true": seq.node_categories, "category_names": category_names(), "trajectory": seq.positions,
+            "title": f"Semantic map of {name} (trained on {train}, repetition 1)"})
+    return inputs
+
+
+def _draw_figures(out: Path, inputs: dict) -> dict:
+    from . import plot
+
+    figures = {}
+    for figure, (function, kwargs) in inputs.items():
+        _save_figure(getattr(plot, function)(**kwargs), out / f"{figure}.png")
+        figures[figure] = f"{figure}.png"
     return figures
 
 
 def _map_figures_worker() -> None:
-    """The second process of :func:`_start_map_figures`: reads its job on stdin."""
-    job = json.loads(sys.stdin.read())
-    try:
-        from . import experiments as ex
-        from . import plot  # noqa: F401 - matplotlib, the longest part, while the parent loads the data
-        from .config import get_config
-        from .datasets import load_cold
+    """The second process of :class:`_MapFigures`: imports matplotlib while the parent
+    loads the data, then draws what the parent sends on stdin (pickled: a pipe
+    between two processes of this command)."""
+    import pickle
 
-        cache = ex.MapCache({s.name: s for s in load_cold(job["data"])})
-        out = Path(job["out"])
-        out.mkdir(parents=True, exist_ok=True)  # the parent removes it again if it fails
-        _map_figures(out, cache, get_config(job["config"]), job["seed"], job["figures"])
+    try:
+        from . import plot  # noqa: F401 - matplotlib, the longest part, before the inputs arrive
+
+        job = pickle.load(sys.stdin.buffer)
+        _draw_figures(Path(job["out"]), job["inputs"])
     except Exception as exc:  # the parent draws them itself then, where a bug shows its traceback
         print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
         sys.exit(1)
@@ -263,21 +269,21 @@ def _map_figures_worker() -> None:
 
 class _MapFigures:
     """The map figures drawn by a second process while this one runs the experiments:
-    importing matplotlib and drawing take about as long as the all-data experiment
-    itself, and a machine has a second core for them. Where the process cannot run or
-    fails, :meth:`finish` draws them here instead."""
+    importing matplotlib and drawing take longer than the all-data experiment itself,
+    and a machine has a second core for them. The process starts first and imports
+    matplotlib while this one loads the data; :meth:`send` gives it what to draw.
+    Where the process cannot run or fails, :meth:`finish` draws them here instead."""
 
-    def __init__(self, out: Path, data_dir: Path, cfg, seed: int, wanted):
+    def __init__(self, out: Path, wanted):
         import os
         import subprocess
 
-        self.out, self.cfg, self.seed = out, cfg, seed
+        self.out = out
         self.which = [f for f, experiment in MAP_FIGURES.items() if experiment in wanted]
         self.process = None
+        self.inputs = None
         if not self.which:
             return
-        job = {"out": str(out), "data": str(data_dir), "config": cfg.to_dict(), "seed": seed,
-               "figures": self.which}
         package_parent = str(Path(__file__).resolve().parents[1])
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [package_parent,
                                                                        os.environ.get("PYTHONPATH")])))
@@ -285,14 +291,26 @@ class _MapFigures:
             # its own session: a Ctrl-C reaches this process only, which stops it (close)
             self.process = subprocess.Popen(
                 [sys.executable, "-c", "from semmap.cli import _map_figures_worker; _map_figures_worker()"],
-                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
                 start_new_session=True)
-            self.process.stdin.write(json.dumps(job))
-            self.process.stdin.close()
         except OSError:
-            self.close()
+            self.process = None
 
-    def finish(self, cache) -> dict:
+    def send(self, cache, cfg, seed: int) -> None:
+        """Compute what the figures show and hand it to the process."""
+        import pickle
+
+        if not self.which:
+            return
+        self.inputs = _map_figure_inputs(cache, cfg, seed, self.which)
+        if self.process is not None:
+            try:
+                pickle.dump({"out": str(self.out), "inputs": self.inputs}, self.process.stdin)
+                self.process.stdin.close()
+            except OSError:  # it has ended already: finish() draws them here
+                self.close()
+
+    def finish(self) -> dict:
         if not self.which:
             return {}
         if self.process is not None:
@@ -302,7 +320,7 @@ class _MapFigures:
             done = {f: f"{f}.png" for f in self.which if (self.out / f"{f}.png").is_file()}
             if not failed and len(done) == len(self.which):
                 return done
-        return _map_figures(self.out, cache, self.cfg, self.seed, self.which)
+        return _draw_figures(self.out, self.inputs)
 
     def close(self) -> None:
         """Stop the process if it still runs (this command failed or was interrupted)."""
@@ -310,6 +328,12 @@ class _MapFigures:
             if self.process.poll() is None:
                 self.process.kill()
             self.process.wait()
+            for stream in (self.process.stdin, self.process.stderr):
+                if stream is not None and not stream.closed:
+                    try:
+                        stream.close()
+                    except OSError:
+                        pass
             self.process = None
             for f in self.which:
                 (self.out / f"{f}.png.part").unlink(missing_ok=True)
