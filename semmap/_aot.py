@@ -218,7 +218,6 @@ class Signature:
 
 _table: dict | None = None
 _table_lock = threading.Lock()
-_loaded_from: Path | None = None
 
 
 def _disabled() -> bool:
@@ -229,7 +228,7 @@ def load() -> dict:
     """``{kernel name: [(Signature, compiled function), ...]}`` from the compiled
     module for these sources on this machine; empty when there is none, it is
     disabled, or it cannot be loaded (numba's JIT is then used)."""
-    global _table, _loaded_from
+    global _table
     if _table is not None:
         return _table
     with _table_lock:
@@ -245,7 +244,6 @@ def load() -> dict:
                 spec.loader.exec_module(module)
                 for kernel, entries in manifest["kernels"].items():
                     table[kernel] = [(Signature(specs).matches, getattr(module, name)) for name, specs in entries]
-                _loaded_from = path
             except Exception:  # a broken or foreign file: the JIT it is, as without one
                 table = {}
         _table = table
@@ -330,17 +328,14 @@ def exercise() -> None:
         clustering_error_all_dims(truth, found)
 
 
-_DECORATOR = b"@" + b"nj" + b"it"  # spelled so that this module is not one of the kernels' sources
-
-
 def _kernels():
     """Every semmap kernel (imports each module that defines kernels)."""
     import importlib
 
     from . import _jit
 
-    for f in sorted(PACKAGE.glob("*.py")):
-        if f.stem not in ("_jit", "_aot") and _DECORATOR in f.read_bytes():
+    for f in _jit.kernel_modules(PACKAGE):
+        if f.stem != "_jit":
             importlib.import_module(f"{__package__}.{f.stem}")
     return list(_jit.all_kernels())
 

@@ -21,6 +21,11 @@ from pathlib import Path
 __all__ = ["njit", "njit_inline", "JIT_ENABLED", "kernel_sources_stamp"]
 
 
+def kernel_modules(folder) -> list[Path]:
+    """The modules in ``folder`` that compile kernels (they name ``njit``), in name order."""
+    return [f for f in sorted(Path(folder).glob("*.py")) if b"njit" in f.read_bytes()]
+
+
 @functools.lru_cache(maxsize=None)
 def kernel_sources_stamp(folder: str) -> str:
     """SHA-256 over every module in ``folder`` that compiles kernels.
@@ -33,10 +38,8 @@ def kernel_sources_stamp(folder: str) -> str:
     stamped with this digest too.
     """
     h = hashlib.sha256()
-    for f in sorted(Path(folder).glob("*.py")):
-        text = f.read_bytes()
-        if b"njit" in text:
-            h.update(f.name.encode() + b"\0" + text + b"\0")
+    for f in kernel_modules(folder):
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -141,10 +144,6 @@ class _LazyKernel:
         if self._dispatcher is None:
             _compile_pending()
         return self._dispatcher
-
-    def dispatcher(self):
-        """numba's dispatcher of this kernel (compiling or loading it)."""
-        return self._compiled()
 
     def __call__(self, *args):
         if self._dispatcher is None:
