@@ -82,11 +82,6 @@ def _positive_float(text: str) -> float:
 
 # ----------------------------------------------------------------------- reproduce
 def cmd_reproduce(args) -> int:
-    from . import experiments as ex
-    from . import report
-    from .config import get_config
-    from .datasets import cold_data_dir, load_cold
-
     wanted = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
     if args.experiment != "baselines" and (args.tune or args.quick or args.tuned):
         raise InputError("--tune, --quick and --tuned belong to `semmap reproduce baselines`")
@@ -96,14 +91,21 @@ def cmd_reproduce(args) -> int:
         raise InputError(f"--repetitions: must be at least 1, got {args.repetitions}")
     if args.screen and args.experiment != "categorizer":
         raise InputError("--screen belongs to `semmap reproduce categorizer`")
-    cfg = get_config(args.config or "A")
-    cmp_cfg = get_config(args.config or "B")
-    data_dir = cold_data_dir(args.data)
     out = Path(args.out)
     t0 = time.perf_counter()
-    # first, so that its imports overlap this process's loading and experiments
+    # before anything is imported here: the figures' process (its matplotlib import and
+    # drawing) is the longest part of a short reproduction, and every import of this
+    # process it waited for would add to the command's length
     maps = _MapFigures(out, () if args.no_figures else wanted)
     try:
+        from . import experiments as ex
+        from . import report
+        from .config import get_config
+        from .datasets import cold_data_dir, load_cold
+
+        cfg = get_config(args.config or "A")
+        cmp_cfg = get_config(args.config or "B")
+        data_dir = cold_data_dir(args.data)
         sequences = {s.name: s for s in load_cold(data_dir, origin="--data")}
         cache = ex.MapCache(sequences)
         out.mkdir(parents=True, exist_ok=True)
