@@ -4,10 +4,12 @@ Runtime and OpenVINO are measured when installed).
 * ``recognizer_images_per_s`` -- the network alone (Inception-v3 with random
   weights, preprocessing included) on 640x480 frames, per runtime;
 * ``map_frames_per_s`` -- the marginal rate of the whole ``semmap map`` command on a
-  generated ROS 2 bag of 640x480 frames (two bag lengths, 16 and 48 frames, fresh
-  processes, three runs each), and
+  generated ROS 2 bag of 640x480 frames (two bag lengths, 48 and 112 frames, fresh
+  processes, five rounds), and
   ``map_startup_seconds``, its fixed part (start, imports, network, figure);
-* ``map_vs_recognizer`` -- their ratio (1: the mapping costs nothing beside the network).
+* ``map_vs_recognizer`` -- the command's marginal rate over the network's alone (torch,
+  batches of 32 as the command runs it), timed in the same round (1: the mapping costs
+  nothing beside the network).
 
 No download: the weights are a default-initialised torchvision Inception-v3 saved
 to a temporary file, the exported ONNX models go to a temporary cache.
@@ -78,14 +80,10 @@ def inception_weights(path: Path) -> Path:
     return path
 
 
-def _median_rate(fn, n_items: int, repeats: int) -> float:
-    fn()  # warm-up: first batch, allocator, thread pools
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return n_items / statistics.median(times)
+def _rate(fn, n_items: int) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return n_items / (time.perf_counter() - t0)
 
 
 def _map_seconds(bag: Path, weights: Path, out: Path, env: dict) -> float:
@@ -96,16 +94,25 @@ def _map_seconds(bag: Path, weights: Path, out: Path, env: dict) -> float:
 
 
 def perception(quick: bool = False, runtimes=("torch", "onnxruntime", "openvino")) -> dict:
-    """The perception figures (see the module notes); ``quick``: few frames, one repeat."""
+    """The perception figures (see the module notes); ``quick``: few frames, one round.
+
+    The machine is shared and its speed drifts by a third within minutes, so every
+    ratio is taken within one round, of things timed one right after the other, and
+    the median over the rounds is reported: the runtimes run in turn on the same
+    images; a round of the map figures times the short bag, the long bag and the
+    network alone on as many images as the two bags differ by."""
     import importlib.util
 
     from semmap.recognition import ImageNetRecognizer
 
-    n_images, repeats = (8, 1) if quick else (16, 3)
-    # both full-run lengths leave the first place, so both draw the semantic map figure
-    # (an 8-frame bag did not: its start-up then lacked the figure the longer one had)
-    short, long_ = (4, 12) if quick else (16, 48)
-    runs = 1 if quick else 3
+    n_images, rounds = (8, 1) if quick else (16, 7)
+    # both lengths leave the first place, so both draw the semantic map figure (an
+    # 8-frame bag did not: its start-up then lacked the figure the longer one had);
+    # both end in a batch of 16 after batches of 32, so they pay the same first call
+    # of each batch shape (torch's slow first pass: +0.5 s at 32 images, +0.2 s at 16)
+    # and differ by two whole batches of 32
+    short, long_ = (4, 12) if quick else (48, 112)
+    map_rounds = 1 if quick else 5
     out: dict = {"frame_size": [WIDTH, HEIGHT]}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -113,33 +120,51 @@ def perception(quick: bool = False, runtimes=("torch", "onnxruntime", "openvino"
         saved_cache = os.environ.get("SEMMAP_MODEL_CACHE")
         os.environ["SEMMAP_MODEL_CACHE"] = str(tmp / "exported")  # no export is left behind
         images = [frame_image(k) for k in range(n_images)]
-        rates, startup = {}, {}
+        recognizers, startup = {}, {}
         for runtime in runtimes:
             if runtime != "torch" and importlib.util.find_spec(runtime) is None:
                 continue
             t0 = time.perf_counter()
-            recognizer = ImageNetRecognizer(weights=weights, runtime=runtime, batch_size=8)
+            recognizers[runtime] = ImageNetRecognizer(weights=weights, runtime=runtime, batch_size=8)
             startup[runtime] = time.perf_counter() - t0  # the first time: with the export
-            rates[runtime] = _median_rate(lambda: recognizer(images), n_images, repeats)
-            del recognizer
+            recognizers[runtime](images)  # warm-up: first batch, allocator, thread pools
         if saved_cache is None:
             del os.environ["SEMMAP_MODEL_CACHE"]
         else:
             os.environ["SEMMAP_MODEL_CACHE"] = saved_cache
-        out["recognizer_images_per_s"] = rates["torch"]
-        out["recognizer_images_per_s_by_runtime"] = rates
-        out["recognizer_speedup_vs_torch"] = {k: v / rates["torch"] for k, v in rates.items()}
+        by_round = {runtime: [] for runtime in recognizers}
+        for _ in range(rounds):
+            for runtime, recognizer in recognizers.items():
+                by_round[runtime].append(_rate(lambda: recognizer(images), n_images))
+        speedups = {runtime: [r / t for r, t in zip(rates, by_round["torch"])] for runtime, rates in by_round.items()}
+        out["recognizer_images_per_s"] = statistics.median(by_round["torch"])
+        out["recognizer_images_per_s_by_runtime"] = {k: statistics.median(v) for k, v in by_round.items()}
+        out["recognizer_speedup_vs_torch"] = {k: statistics.median(v) for k, v in speedups.items()}
+        out["recognizer_speedup_vs_torch_by_round"] = speedups
         out["recognizer_construction_seconds_by_runtime"] = startup
+        network = recognizers["torch"]
+        network.batch_size = 32  # as `semmap map` runs it
+        del recognizers
 
         env = dict(os.environ, PYTHONPATH=str(REPO))
         bags = {n: write_bag(tmp / f"bag{n}", n) for n in (short, long_)}
-        seconds = {n: statistics.median(_map_seconds(bags[n], weights, tmp / f"out{n}_{r}", env)
-                                        for r in range(runs)) for n in bags}
-        rate = (long_ - short) / (seconds[long_] - seconds[short])
-        out["map_seconds"] = {str(n): s for n, s in seconds.items()}
+        more = [frame_image(k) for k in range(long_ - short)]
+        network(more[:32])  # its first pass of a 32-image batch
+        seconds = {short: [], long_: []}
+        ratios, command_rates, network_rates = [], [], []
+        for r in range(map_rounds):
+            for n in (short, long_):
+                seconds[n].append(_map_seconds(bags[n], weights, tmp / f"out{n}_{r}", env))
+            command_rates.append((long_ - short) / (seconds[long_][-1] - seconds[short][-1]))
+            network_rates.append(_rate(lambda: network(more), len(more)))
+            ratios.append(command_rates[-1] / network_rates[-1])
+        rate = statistics.median(command_rates)
+        out["map_seconds"] = {str(n): statistics.median(s) for n, s in seconds.items()}
         out["map_frames_per_s"] = rate
-        out["map_startup_seconds"] = seconds[short] - short / rate
-        out["map_vs_recognizer"] = rate / rates["torch"]
+        out["map_startup_seconds"] = out["map_seconds"][str(short)] - short / rate
+        out["map_network_images_per_s"] = statistics.median(network_rates)
+        out["map_vs_recognizer"] = statistics.median(ratios)
+        out["map_vs_recognizer_by_round"] = ratios
     return out
 
 

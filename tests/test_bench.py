@@ -66,5 +66,8 @@ def test_perception_figures(tmp_path):
     assert out["frame_size"] == [640, 480]
     assert set(out["recognizer_images_per_s_by_runtime"]) == {"torch"}
     assert out["recognizer_images_per_s"] > 0 and out["map_frames_per_s"] > 0
-    assert out["map_vs_recognizer"] == out["map_frames_per_s"] / out["recognizer_images_per_s"]
+    # one round: the command's marginal rate over the network's, timed beside it
+    assert out["map_vs_recognizer"] == out["map_frames_per_s"] / out["map_network_images_per_s"]
+    assert out["map_vs_recognizer_by_round"] == [out["map_vs_recognizer"]]
+    assert out["recognizer_speedup_vs_torch"] == {"torch": 1.0}
     assert set(out["map_seconds"]) == {"4", "12"} and math.isfinite(out["map_startup_seconds"])
