@@ -2,13 +2,15 @@
 Runtime and OpenVINO are measured when installed).
 
 * ``recognizer_images_per_s`` -- the network alone (Inception-v3 with random
-  weights, preprocessing included) on 640x480 frames, per runtime;
+  weights, preprocessing included) on 640x480 frames, per runtime, each runtime in
+  a fresh process, and ``recognizer_speedup_vs_torch``, each runtime's rate over
+  torch's of the same round;
 * ``map_frames_per_s`` -- the marginal rate of the whole ``semmap map`` command on a
   generated ROS 2 bag of 640x480 frames (two bag lengths, 48 and 112 frames, fresh
   processes, five rounds), and
   ``map_startup_seconds``, its fixed part (start, imports, network, figure);
 * ``map_vs_recognizer`` -- the command's marginal rate over the network's alone (torch,
-  batches of 32 as the command runs it), timed in the same round (1: the mapping costs
+  in a fresh process, batches of 32 as the command runs it), timed in the same round (1: the mapping costs
   nothing beside the network).
 
 No download: the weights are a default-initialised torchvision Inception-v3 saved
@@ -93,19 +95,47 @@ def _map_seconds(bag: Path, weights: Path, out: Path, env: dict) -> float:
     return time.perf_counter() - t0
 
 
+# one runtime in a fresh process, as a user runs it: in one process, the runtimes'
+# thread pools slowed each other (torch by up to a third in its first rounds after
+# OpenVINO and ONNX Runtime had run)
+_RATE_SCRIPT = """
+import json, statistics, sys, time
+sys.path.insert(0, sys.argv[1])
+from perception import _rate, frame_image
+from semmap.recognition import ImageNetRecognizer
+runtime, weights, n_images, repeats, batch = sys.argv[2], sys.argv[3], *map(int, sys.argv[4:7])
+t0 = time.perf_counter()
+recognizer = ImageNetRecognizer(weights=weights, runtime=runtime, batch_size=batch)  # torch's import included
+built = time.perf_counter() - t0
+images = [frame_image(k) for k in range(n_images)]
+recognizer(images[:batch])  # warm-up: the first pass of a whole batch, allocator, thread pools
+rate = statistics.median(_rate(lambda: recognizer(images), n_images) for _ in range(repeats))
+print(json.dumps({"construction_seconds": built, "images_per_s": rate}))
+"""
+
+
+def _runtime_rate(runtime: str, weights: Path, n_images: int, repeats: int, env: dict, batch: int = 8) -> dict:
+    """Images/s of ``runtime`` in a fresh process (median of ``repeats`` passes over
+    ``n_images`` frames after a warm-up batch) and its construction time."""
+    import json
+
+    done = subprocess.run([sys.executable, "-c", _RATE_SCRIPT, str(Path(__file__).resolve().parent), runtime,
+                           str(weights), str(n_images), str(repeats), str(batch)], env=env, check=True,
+                          capture_output=True, text=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 def perception(quick: bool = False, runtimes=("torch", "onnxruntime", "openvino")) -> dict:
     """The perception figures (see the module notes); ``quick``: few frames, one round.
 
     The machine is shared and its speed drifts by a third within minutes, so every
     ratio is taken within one round, of things timed one right after the other, and
-    the median over the rounds is reported: the runtimes run in turn on the same
-    images; a round of the map figures times the short bag, the long bag and the
-    network alone on as many images as the two bags differ by."""
+    the median over the rounds is reported: a round of the runtimes runs each in a
+    fresh process on the same images; a round of the map figures times the short
+    bag, the long bag and the network alone on as many images as they differ by."""
     import importlib.util
 
-    from semmap.recognition import ImageNetRecognizer
-
-    n_images, rounds = (8, 1) if quick else (16, 7)
+    n_images, repeats, rounds = (8, 1, 1) if quick else (16, 3, 5)
     # both lengths leave the first place, so both draw the semantic map figure (an
     # 8-frame bag did not: its start-up then lacked the figure the longer one had);
     # both end in a batch of 16 after batches of 32, so they pay the same first call
@@ -117,46 +147,37 @@ def perception(quick: bool = False, runtimes=("torch", "onnxruntime", "openvino"
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         weights = inception_weights(tmp / "inception_v3_random.pt")
-        saved_cache = os.environ.get("SEMMAP_MODEL_CACHE")
-        os.environ["SEMMAP_MODEL_CACHE"] = str(tmp / "exported")  # no export is left behind
-        images = [frame_image(k) for k in range(n_images)]
-        recognizers, startup = {}, {}
-        for runtime in runtimes:
-            if runtime != "torch" and importlib.util.find_spec(runtime) is None:
-                continue
-            t0 = time.perf_counter()
-            recognizers[runtime] = ImageNetRecognizer(weights=weights, runtime=runtime, batch_size=8)
-            startup[runtime] = time.perf_counter() - t0  # the first time: with the export
-            recognizers[runtime](images)  # warm-up: first batch, allocator, thread pools
-        if saved_cache is None:
-            del os.environ["SEMMAP_MODEL_CACHE"]
-        else:
-            os.environ["SEMMAP_MODEL_CACHE"] = saved_cache
-        by_round = {runtime: [] for runtime in recognizers}
+        env = dict(os.environ, PYTHONPATH=str(REPO))
+        # no export is left behind; the first process of each runtime makes it
+        rate_env = dict(env, SEMMAP_MODEL_CACHE=str(tmp / "exported"))
+        runtimes = [r for r in runtimes if r == "torch" or importlib.util.find_spec(r) is not None]
+        by_round = {runtime: [] for runtime in runtimes}
+        startup = {runtime: [] for runtime in runtimes}
         for _ in range(rounds):
-            for runtime, recognizer in recognizers.items():
-                by_round[runtime].append(_rate(lambda: recognizer(images), n_images))
+            for runtime in runtimes:
+                measured = _runtime_rate(runtime, weights, n_images, repeats, rate_env)
+                by_round[runtime].append(measured["images_per_s"])
+                startup[runtime].append(measured["construction_seconds"])
         speedups = {runtime: [r / t for r, t in zip(rates, by_round["torch"])] for runtime, rates in by_round.items()}
         out["recognizer_images_per_s"] = statistics.median(by_round["torch"])
         out["recognizer_images_per_s_by_runtime"] = {k: statistics.median(v) for k, v in by_round.items()}
+        out["recognizer_images_per_s_by_round"] = by_round
         out["recognizer_speedup_vs_torch"] = {k: statistics.median(v) for k, v in speedups.items()}
         out["recognizer_speedup_vs_torch_by_round"] = speedups
-        out["recognizer_construction_seconds_by_runtime"] = startup
-        network = recognizers["torch"]
-        network.batch_size = 32  # as `semmap map` runs it
-        del recognizers
+        # the first time with the export (ONNX Runtime, OpenVINO), then from the cache
+        out["recognizer_construction_seconds_by_runtime"] = {k: v[0] for k, v in startup.items()}
+        out["recognizer_construction_cached_seconds_by_runtime"] = {
+            k: statistics.median(v[1:]) for k, v in startup.items() if len(v) > 1}
 
-        env = dict(os.environ, PYTHONPATH=str(REPO))
         bags = {n: write_bag(tmp / f"bag{n}", n) for n in (short, long_)}
-        more = [frame_image(k) for k in range(long_ - short)]
-        network(more[:32])  # its first pass of a 32-image batch
         seconds = {short: [], long_: []}
         ratios, command_rates, network_rates = [], [], []
         for r in range(map_rounds):
             for n in (short, long_):
                 seconds[n].append(_map_seconds(bags[n], weights, tmp / f"out{n}_{r}", env))
             command_rates.append((long_ - short) / (seconds[long_][-1] - seconds[short][-1]))
-            network_rates.append(_rate(lambda: network(more), len(more)))
+            # the network alone in a fresh process too, batches of 32 as `semmap map` runs it
+            network_rates.append(_runtime_rate("torch", weights, long_ - short, 1, env, batch=32)["images_per_s"])
             ratios.append(command_rates[-1] / network_rates[-1])
         rate = statistics.median(command_rates)
         out["map_seconds"] = {str(n): statistics.median(s) for n, s in seconds.items()}
