@@ -137,6 +137,11 @@ def _spec_of(t):
     return None
 
 
+# numpy's array flag bits (NPY_ARRAY_C_CONTIGUOUS, ... of its C API; tested against
+# the flags' properties)
+_C, _F, _ALIGNED, _WRITEABLE = 0x0001, 0x0002, 0x0100, 0x0400
+
+
 class Signature:
     """Whether call arguments have exactly the numba types a function was compiled
     for, as numba's ``typeof`` would give them (an array is 'C' when C-contiguous,
@@ -173,22 +178,19 @@ class Signature:
         if kind == "array":
             _, dtype, ndim, layout, readonly, aligned = spec
             dtype = np.dtype(dtype)
+            # one test of numpy's flag bits (ndarray.flags.num) instead of a
+            # property per flag: this runs on every kernel call, 4 arrays a sample
+            # for the one-sample observe()
+            mask, want = {"C": (_C, _C), "F": (_C | _F, _F), "A": (_C | _F, 0)}[layout]
+            if aligned:  # code for unaligned arrays reads aligned ones the same
+                mask, want = mask | _ALIGNED, want | _ALIGNED
+            if not readonly:  # code that does not write reads a writable array the same
+                mask, want = mask | _WRITEABLE, want | _WRITEABLE
+            ndarray = np.ndarray
 
             def check(a):
-                if type(a) is not np.ndarray or a.ndim != ndim or a.dtype != dtype:
-                    return False
-                flags = a.flags
-                if layout == "C":
-                    if not flags.c_contiguous:
-                        return False
-                elif layout == "F":
-                    if flags.c_contiguous or not flags.f_contiguous:
-                        return False
-                elif flags.c_contiguous or flags.f_contiguous:
-                    return False
-                if aligned and not flags.aligned:
-                    return False
-                return readonly or flags.writeable
+                return (type(a) is ndarray and a.ndim == ndim and (a.dtype is dtype or a.dtype == dtype)
+                        and a.flags.num & mask == want)
             return check
         if kind == "tuple":
             inner = [cls._check(s) for s in spec[1]]

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from semmap import _aot
 from semmap._aot import Signature
@@ -50,6 +52,47 @@ def test_layouts_as_numba_types_them():
     any_layout = Signature([["array", "<f8", 2, "A", False, True]])
     assert any_layout.matches((np.zeros((3, 4))[:, ::2],))
     assert not any_layout.matches((np.zeros((3, 4)),))     # numba would type this one 'C'
+
+
+_DTYPES = ("<f8", "<i8", "<f4", "<i4", "|b1")
+
+
+@st.composite
+def _arrays(draw):
+    """Arrays as kernels may meet them: any of five dtypes and 0-3 dimensions, C or
+    Fortran order, strided views, read-only or not, aligned or not."""
+    dtype = np.dtype(draw(st.sampled_from(_DTYPES)))
+    shape = tuple(draw(st.lists(st.integers(1, 3), max_size=3)))
+    n = int(np.prod(shape))
+    order = draw(st.sampled_from("CF"))
+    if draw(st.booleans()) and dtype.itemsize > 1:  # misaligned: one byte into a buffer
+        raw = bytearray(n * dtype.itemsize + 1)
+        a = np.ndarray(shape, dtype=dtype, buffer=raw, offset=1, order=order)
+    else:
+        a = np.zeros(shape, dtype=dtype, order=order)
+    if a.ndim and draw(st.booleans()):
+        axis = draw(st.integers(0, a.ndim - 1))
+        a = a[(slice(None),) * axis + (slice(None, None, draw(st.integers(1, 2))),)]
+    if draw(st.booleans()):
+        a.setflags(write=False)
+    return a
+
+
+@settings(max_examples=300, deadline=None)
+@given(_arrays(), _arrays())
+def test_an_array_signature_accepts_what_numba_typeof_would_compile_alike(a, b):
+    """A signature made from numba's type of ``a`` accepts ``b`` exactly when the
+    code compiled for ``a`` reads ``b`` correctly: the same dtype, dimensions and
+    layout, and ``b`` writable unless that code never writes. numba types every
+    array as aligned; a misaligned one is left to the JIT."""
+    numba = pytest.importorskip("numba")
+    ta, tb = numba.typeof(a), numba.typeof(b)
+    assert ta.aligned  # what the aligned-only check below assumes
+    s = Signature([_aot._spec_of(ta)])
+    expected = (ta.dtype == tb.dtype and ta.ndim == tb.ndim and ta.layout == tb.layout
+                and (not ta.mutable or tb.mutable) and b.flags.aligned)
+    assert s.matches((b,)) is expected
+    assert s.matches((a,)) is a.flags.aligned
 
 
 def test_scalars_and_tuples():
