@@ -96,7 +96,8 @@ def cmd_reproduce(args) -> int:
     # before anything is imported here: the figures' process (its matplotlib import and
     # drawing) is the longest part of a short reproduction, and every import of this
     # process it waited for would add to the command's length
-    maps = _MapFigures(out, () if args.no_figures else wanted)
+    maps = _FigureProcess(out, () if args.no_figures else
+                          [f for f, experiment in MAP_FIGURES.items() if experiment in wanted])
     try:
         from . import experiments as ex
         from . import report
@@ -109,7 +110,8 @@ def cmd_reproduce(args) -> int:
         sequences = {s.name: s for s in load_cold(data_dir, origin="--data")}
         cache = ex.MapCache(sequences)
         out.mkdir(parents=True, exist_ok=True)
-        maps.send(cache, cfg, args.seed)
+        if maps.which:
+            maps.send(_map_figure_inputs(cache, cfg, args.seed, maps.which))
         figures = {}
         results = {"semmap_version": __version__, "seed": args.seed, "config": cfg.to_dict(),
                    "data": {"checksums": ex.data_checksums(data_dir)}}
@@ -253,10 +255,10 @@ def _draw_figures(out: Path, inputs: dict) -> dict:
     return figures
 
 
-def _map_figures_worker() -> None:
-    """The second process of :class:`_MapFigures`: imports matplotlib while the parent
-    loads the data, then draws what the parent sends on stdin (pickled: a pipe
-    between two processes of this command)."""
+def _figures_worker() -> None:
+    """The second process of :class:`_FigureProcess`: imports matplotlib while the
+    parent works, then draws what the parent sends on stdin (pickled: a pipe between
+    two processes of this command)."""
     import pickle
 
     try:
@@ -269,21 +271,23 @@ def _map_figures_worker() -> None:
         sys.exit(1)
 
 
-class _MapFigures:
-    """The map figures drawn by a second process while this one runs the experiments:
-    importing matplotlib and drawing take longer than the all-data experiment itself,
-    and a machine has a second core for them. The process starts first and imports
-    matplotlib while this one loads the data; :meth:`send` gives it what to draw.
-    Where the process cannot run or fails, :meth:`finish` draws them here instead."""
+class _FigureProcess:
+    """PNG figures drawn by a second process while this one works: importing
+    matplotlib and drawing take longer than `reproduce all-data` itself and about a
+    second of `map`'s start, and a machine has a second core for them. The process
+    starts first and imports matplotlib; :meth:`send` gives it what to draw, and
+    :meth:`finish` waits for the files. Where the process cannot run or fails,
+    :meth:`finish` draws them here instead; :meth:`close` stops it (on an error or a
+    Ctrl-C here), leaving no half-written file."""
 
-    def __init__(self, out: Path, wanted):
+    def __init__(self, out: Path, which):
         import os
         import subprocess
 
         self.out = out
-        self.which = [f for f, experiment in MAP_FIGURES.items() if experiment in wanted]
+        self.which = list(which)  # the figures it may be sent
         self.process = None
-        self.inputs = None
+        self.inputs: dict = {}
         if not self.which:
             return
         package_parent = str(Path(__file__).resolve().parents[1])
@@ -292,40 +296,41 @@ class _MapFigures:
         try:
             # its own session: a Ctrl-C reaches this process only, which stops it (close)
             self.process = subprocess.Popen(
-                [sys.executable, "-c", "from semmap.cli import _map_figures_worker; _map_figures_worker()"],
+                [sys.executable, "-c", "from semmap.cli import _figures_worker; _figures_worker()"],
                 stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
                 start_new_session=True)
         except OSError:
             self.process = None
 
-    def send(self, cache, cfg, seed: int) -> None:
-        """Compute what the figures show and hand it to the process."""
+    def send(self, inputs: dict) -> None:
+        """Draw ``inputs``, ``{figure: (name of a semmap.plot function, its keyword
+        arguments)}``, as ``<out>/<figure>.png``."""
         import pickle
 
-        if not self.which:
-            return
-        self.inputs = _map_figure_inputs(cache, cfg, seed, self.which)
+        self.inputs = inputs
         if self.process is not None:
             try:
-                pickle.dump({"out": str(self.out), "inputs": self.inputs}, self.process.stdin)
+                pickle.dump({"out": str(self.out), "inputs": inputs}, self.process.stdin)
                 self.process.stdin.close()
             except OSError:  # it has ended already: finish() draws them here
                 self.close()
 
     def finish(self) -> dict:
-        if not self.which:
+        """``{figure: file name}`` once every figure sent is written."""
+        if not self.inputs:
             return {}
         if self.process is not None:
             self.process.wait()
             failed = self.process.returncode != 0
             self.process = None
-            done = {f: f"{f}.png" for f in self.which if (self.out / f"{f}.png").is_file()}
-            if not failed and len(done) == len(self.which):
+            done = {f: f"{f}.png" for f in self.inputs if (self.out / f"{f}.png").is_file()}
+            if not failed and len(done) == len(self.inputs):
                 return done
         return _draw_figures(self.out, self.inputs)
 
     def close(self) -> None:
-        """Stop the process if it still runs (this command failed or was interrupted)."""
+        """Stop the process if it still runs (nothing to draw, or this command failed
+        or was interrupted)."""
         if self.process is not None:
             if self.process.poll() is None:
                 self.process.kill()
@@ -453,15 +458,19 @@ def _following(outputs: list):
 # ----------------------------------------------------------------------------- map
 def cmd_map(args) -> int:
     """Build (or continue) a semantic map from a robot's recordings."""
-    with contextlib.ExitStack() as live:  # the page of --serve, if asked for
-        return _map(args, live)
+    # first: its matplotlib import overlaps this process's imports (torch's above all)
+    figure = _FigureProcess(Path(args.out), ["semantic_map"])
+    try:
+        with contextlib.ExitStack() as live:  # the page of --serve, if asked for
+            return _map(args, live, figure)
+    finally:
+        figure.close()  # nothing was sent to draw, or this command failed or was interrupted
 
 
-def _map(args, live: contextlib.ExitStack) -> int:
+def _map(args, live: contextlib.ExitStack, figure: _FigureProcess) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from . import plot
     from .live import notify
     from .mapper import SemanticMapper
     from .persistence import model_lock
@@ -544,9 +553,16 @@ def _map(args, live: contextlib.ExitStack) -> int:
         raise
     if recorded is not None:
         recorded.close()
+    m = mapper.maps_[env]
+    if m.n_nodes and mapper.model_.n_clusters_:  # drawn by the figure's process while the model is saved
+        from .summary import label_notes
+
+        figure.send({"semantic_map": ("plot_semantic_map", {
+            "centers": m.centers_, "edges": m.edges_, "found": mapper.categories(env), "labels": mapper.labels_,
+            "label_notes": label_notes(mapper), "trajectory": np.array(trajectory) if trajectory else None,
+            "title": f"Semantic map of {env}"})})
     with _following(viewers):
         mapper.save(model_path)
-    m = mapper.maps_[env]
     stats = source.stats
     _print(f"{env}: {stats.yielded} frames read, {stats.n_skipped} skipped by the reader"
            + (f" ({dict(stats.skipped)})" if stats.n_skipped else "")
@@ -557,14 +573,8 @@ def _map(args, live: contextlib.ExitStack) -> int:
     if recorded is not None:
         _print(f"wrote the recognized objects of {recorded.rows} frames to {recorded.path} "
                f"(map them again with --vectors {recorded.path})")
-    if m.n_nodes and mapper.model_.n_clusters_:
-        from .summary import label_notes
-
-        fig = plot.plot_semantic_map(m.centers_, m.edges_, mapper.categories(env), labels=mapper.labels_,
-                                     label_notes=label_notes(mapper),
-                                     trajectory=np.array(trajectory) if trajectory else None,
-                                     title=f"Semantic map of {env}")
-        fig.savefig(out / "semantic_map.png", dpi=120, bbox_inches="tight")
+    if figure.inputs:
+        figure.finish()
         _print(f"wrote {model_path} and {out / 'semantic_map.png'}")
     elif not m.n_nodes:
         _print(f"wrote {model_path} (no frame was mapped: no figure)")

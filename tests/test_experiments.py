@@ -246,7 +246,7 @@ def test_ctrl_c_stops_the_figure_process_too(cold_dir, tmp_path):
         for proc in Path("/proc").iterdir():
             try:
                 if proc.name.isdigit() and f"SEMMAP_TEST_TAG={tag}".encode() in (proc / "environ").read_bytes() \
-                        and b"_map_figures_worker" in (proc / "cmdline").read_bytes():
+                        and b"_figures_worker" in (proc / "cmdline").read_bytes():
                     found.append(int(proc.name))
             except OSError:
                 pass

@@ -419,6 +419,53 @@ def test_vector_csv_and_configs(tmp_path, capsys):
     assert code == 2 and "unknown configuration" in stderr
 
 
+def test_the_figure_drawn_by_the_second_process_is_the_one_drawn_here(tmp_path, capsys, monkeypatch):
+    """`semmap map` draws its figure in a second process (started first, so that its
+    matplotlib import overlaps the command's own); where that process cannot start,
+    the command draws it itself: the same bytes."""
+    import subprocess
+
+    positions = tour()
+    csv = write_vectors_csv(tmp_path / "walk.csv", positions, vector_rows(positions), list(COLD_OBJECTS))
+    assert run(capsys, "--vectors", csv, "--out", tmp_path / "worker")[0] == 0
+
+    def no_process(*args, **kwargs):
+        raise OSError("no second process here")
+
+    monkeypatch.setattr(subprocess, "Popen", no_process)
+    code, stdout, _ = run(capsys, "--vectors", csv, "--out", tmp_path / "here")
+    assert code == 0 and f"and {tmp_path / 'here' / 'semantic_map.png'}" in stdout
+    png = "semantic_map.png"
+    assert (tmp_path / "worker" / png).read_bytes() == (tmp_path / "here" / png).read_bytes()
+    assert not list(tmp_path.rglob("*.part"))
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs Linux /proc")
+def test_a_failed_map_leaves_no_figure_process(tmp_path):
+    """The figure's process starts before the input is read; a command that then
+    fails (here: a vector file without its columns) stops it."""
+    import os
+    import subprocess
+    import sys
+    import uuid
+
+    tag = uuid.uuid4().hex
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y\n0,0\n")
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1]), "SEMMAP_TEST_TAG": tag}
+    done = subprocess.run([sys.executable, "-m", "semmap.cli", "map", "--vectors", str(bad),
+                           "--out", str(tmp_path / "out")], env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and done.stderr.startswith("semmap: error: ") and done.stderr.count("\n") == 1
+    left = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if proc.name.isdigit() and f"SEMMAP_TEST_TAG={tag}".encode() in (proc / "environ").read_bytes():
+                left.append((proc / "cmdline").read_bytes())
+        except OSError:
+            pass
+    assert left == []
+
+
 def test_vector_model_continued_with_a_bag(tmp_path, capsys, fast_weights):
     """A model learned from object vectors with the 18 COLD objects goes on learning from
     images: the recognizer reports the same 18 objects."""
