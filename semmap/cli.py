@@ -288,8 +288,8 @@ class _FigureProcess:
         self.which = list(which)  # the figures it may be sent
         self.process = None
         self.inputs: dict = {}
-        if not self.which:
-            return
+        if not self.which or "matplotlib.backends.backend_agg" in sys.modules:
+            return  # nothing to draw, or matplotlib is here already (a caller of main()): drawn here
         package_parent = str(Path(__file__).resolve().parents[1])
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [package_parent,
                                                                        os.environ.get("PYTHONPATH")])))

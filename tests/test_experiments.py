@@ -207,10 +207,15 @@ def test_tests_of_a_constant_sample_are_exact_and_silent():
 def test_the_map_figures_drawn_by_the_second_process_are_the_ones_drawn_here(cold_dir, tmp_path, monkeypatch):
     """`semmap reproduce` draws the map figures in a second process while it runs the
     experiments; where that process cannot start it draws them itself, the same bytes."""
+    import os
     import subprocess
+    import sys
 
     argv = ["reproduce", "topology", "--data", str(cold_dir), "--no-figures"]
-    assert main(argv[:-1] + ["--out", str(tmp_path / "worker")]) == 0
+    # a fresh process: no matplotlib yet, so the second process draws
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    subprocess.run([sys.executable, "-m", "semmap.cli", *argv[:-1], "--out", str(tmp_path / "worker")],
+                   env=env, check=True, capture_output=True, timeout=300)
 
     def no_process(*args, **kwargs):
         raise OSError("no second process here")

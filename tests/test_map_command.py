@@ -421,13 +421,18 @@ def test_vector_csv_and_configs(tmp_path, capsys):
 
 def test_the_figure_drawn_by_the_second_process_is_the_one_drawn_here(tmp_path, capsys, monkeypatch):
     """`semmap map` draws its figure in a second process (started first, so that its
-    matplotlib import overlaps the command's own); where that process cannot start,
-    the command draws it itself: the same bytes."""
+    matplotlib import overlaps the command's own); where that process cannot start
+    (or matplotlib is imported already), the command draws it itself: the same bytes."""
+    import os
     import subprocess
+    import sys
 
     positions = tour()
     csv = write_vectors_csv(tmp_path / "walk.csv", positions, vector_rows(positions), list(COLD_OBJECTS))
-    assert run(capsys, "--vectors", csv, "--out", tmp_path / "worker")[0] == 0
+    # a fresh process: no matplotlib yet, so the second process draws
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    subprocess.run([sys.executable, "-m", "semmap.cli", "map", "--vectors", str(csv), "--out", str(tmp_path / "worker")],
+                   env=env, check=True, capture_output=True, timeout=300)
 
     def no_process(*args, **kwargs):
         raise OSError("no second process here")
