@@ -266,8 +266,7 @@ def _figures_worker() -> None:
 
         job = pickle.load(sys.stdin.buffer)
         _draw_figures(Path(job["out"]), job["inputs"])
-    except Exception as exc:  # the parent draws them itself then, where a bug shows its traceback
-        print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
+    except Exception:  # the parent draws them itself then, where a bug shows its traceback
         sys.exit(1)
 
 
@@ -335,12 +334,11 @@ class _FigureProcess:
             if self.process.poll() is None:
                 self.process.kill()
             self.process.wait()
-            for stream in (self.process.stdin, self.process.stderr):
-                if stream is not None and not stream.closed:
-                    try:
-                        stream.close()
-                    except OSError:
-                        pass
+            if not self.process.stdin.closed:
+                try:
+                    self.process.stdin.close()
+                except OSError:  # a pipe whose reader is gone
+                    pass
             self.process = None
             for f in self.which:
                 (self.out / f"{f}.png.part").unlink(missing_ok=True)
