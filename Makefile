@@ -38,7 +38,9 @@ demo: $(STAMP)
 kernels: $(STAMP)
 	$(BIN)/semmap compile
 
+# the import contracts of docs/architecture.md first (a second, no more), then every test
 test: $(VISION) kernels
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest
 
 bench: $(STAMP) kernels

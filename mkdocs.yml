@@ -21,6 +21,7 @@ extra_css:
 
 hooks:
   - docs/_hooks/cli_reference.py
+  - docs/_hooks/architecture.py
 
 markdown_extensions:
   - admonition
@@ -72,6 +73,7 @@ nav:
   - Recognizing images: recognition.md
   - Baselines: baselines.md
   - Categorizer with map context: categorizer.md
+  - Architecture: architecture.md
   - Tutorials:
       - tutorials/index.md
       - Reproduce the paper: tutorials/reproduce.md

@@ -53,8 +53,8 @@ sys.path.insert(1, str(Path(__file__).resolve().parent))  # perception.py
 import semmap  # noqa: E402
 from semmap import OLARFDSSOM, SemanticMapper, TopologicalMap, get_config  # noqa: E402
 from semmap import experiments as ex  # noqa: E402
-from semmap._jit import JIT_ENABLED  # noqa: E402
-from semmap.datasets import cold_data_dir, load_cold  # noqa: E402
+from semmap.kernels.jit import JIT_ENABLED  # noqa: E402
+from semmap.io.cold import cold_data_dir, load_cold  # noqa: E402
 
 
 def median_time(fn, repeats: int) -> float:
@@ -130,7 +130,7 @@ def compile_seconds(data) -> float:
 COLD_PASS = """
 import sys
 import semmap
-from semmap.datasets import load_cold
+from semmap.io.cold import load_cold
 sequences = load_cold(sys.argv[1])
 mapper = semmap.SemanticMapper("A")
 for s in sequences:
@@ -165,7 +165,7 @@ def whole_process(data: str, runs: int) -> dict:
     (``SEMMAP_DISABLE_AOT=1``): wall seconds, and processor seconds in ``*_cpu``."""
     import tempfile
 
-    from semmap import _aot
+    from semmap.kernels import compiled as _aot
 
     jit_env = dict(os.environ, SEMMAP_DISABLE_AOT="1")
     out = {"compiled_kernels": _aot.status()["module"]}
@@ -187,16 +187,16 @@ def whole_process(data: str, runs: int) -> dict:
 
 
 def live_page_slowdown(seqs, cfg, pairs: int, seconds: float) -> dict | None:
-    """Samples/s of ``semmap.live.feed`` over the COLD sequences without and with a
+    """Samples/s of ``semmap.views.live.feed`` over the COLD sequences without and with a
     live page open (a LiveServer and one event-stream client in another process,
     as a browser would be), in alternating runs of ``seconds``; medians."""
     try:
-        from semmap.app.server import LiveServer
+        from semmap.views.app.server import LiveServer
     except ImportError:  # no semmap[app]
         return None
     import subprocess
 
-    from semmap.live import feed
+    from semmap.views.live import feed
 
     def rate(outputs) -> float:
         mapped, t0 = 0, time.perf_counter()

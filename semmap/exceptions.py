@@ -61,7 +61,7 @@ class ModelLockedError(InputError):
     Examples
     --------
     >>> import os, tempfile, semmap
-    >>> from semmap.persistence import model_lock
+    >>> from semmap.core.persistence import model_lock
     >>> path = os.path.join(tempfile.mkdtemp(), "robot.semmap")
     >>> with model_lock(path, owner="semmap serve"):
     ...     try:

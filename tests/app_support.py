@@ -18,7 +18,7 @@ pytest.importorskip("uvicorn", reason="semmap[app] is not installed")
 httpx = pytest.importorskip("httpx", reason="the tests of semmap serve need httpx (semmap[dev])")
 
 from semmap import SemanticMapper  # noqa: E402
-from semmap.app.server import LiveServer  # noqa: E402
+from semmap.views.app.server import LiveServer  # noqa: E402
 
 #: The names API (label, labels, names, clusters, path, ... on SemanticMapper).
 HAS_NAMES_API = all(hasattr(SemanticMapper, m) for m in ("clusters", "labels", "names", "path", "label_place", "unlabel"))

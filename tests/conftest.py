@@ -4,7 +4,7 @@ from the first of these that holds it (the README's order):
 1. ``$SEMMAP_DATA``;
 2. ``../shared/data/cold-semctg`` beside the repository;
 3. the user cache that ``semmap data download cold`` fills
-   (:func:`semmap.datasets.default_cache_dir`).
+   (:func:`semmap.io.cold.default_cache_dir`).
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ if os.environ.get("CI"):
 
 def cold_data_candidates() -> list[Path]:
     """Where the tests look for the data, in order."""
-    from semmap.datasets import DATA_ENV, default_cache_dir
+    from semmap.io.cold import DATA_ENV, default_cache_dir
 
     candidates = []
     if os.environ.get(DATA_ENV):
@@ -71,7 +71,7 @@ def cold_dir() -> Path:
 
 @pytest.fixture(scope="session")
 def cold_sequences(cold_dir):
-    from semmap.datasets import load_cold
+    from semmap.io.cold import load_cold
 
     return load_cold(cold_dir)
 
@@ -93,7 +93,7 @@ def kernel_folder(tmp_path_factory):
     """A folder holding this checkout's compiled kernels: the one `semmap compile`
     (`make test` runs it) wrote, else one built here (a minute or two)."""
     pytest.importorskip("numba")
-    from semmap import _aot
+    from semmap.kernels import compiled as _aot
 
     found = _aot.module_path()
     if found is not None:

@@ -1,4 +1,4 @@
-"""The kernels compiled ahead of time (`semmap compile`, semmap/_aot.py): they run
+"""The kernels compiled ahead of time (`semmap compile`, semmap.kernels.compiled, semmap.tools.compile_kernels): they run
 without numba, give the JIT's results bit for bit (tests/test_jit_paths.py compares
 all three paths on the COLD data), and a call they were not compiled for goes to
 the JIT instead of reinterpreting memory."""
@@ -15,8 +15,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from semmap import _aot
-from semmap._aot import Signature
+from semmap.kernels import compiled as _aot
+from semmap.kernels.compiled import Signature
+from semmap.tools.compile_kernels import spec_of
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -88,7 +89,7 @@ def test_an_array_signature_accepts_what_numba_typeof_would_compile_alike(a, b):
     numba = pytest.importorskip("numba")
     ta, tb = numba.typeof(a), numba.typeof(b)
     assert ta.aligned  # what the aligned-only check below assumes
-    s = Signature([_aot._spec_of(ta)])
+    s = Signature([spec_of(ta)])
     expected = (ta.dtype == tb.dtype and ta.ndim == tb.ndim and ta.layout == tb.layout
                 and (not ta.mutable or tb.mutable) and b.flags.aligned)
     assert s.matches((b,)) is expected
@@ -113,7 +114,7 @@ def test_the_module_key_follows_the_sources(tmp_path, monkeypatch):
     assert key == _aot.module_key() and len(key) == 20
     monkeypatch.setenv(_aot.ENV_DIR, str(tmp_path))
     assert _aot.module_path() is None
-    (tmp_path / (_aot.PREFIX + "0" * 20 + _aot._suffix())).write_bytes(b"not this one")
+    (tmp_path / (_aot.PREFIX + "0" * 20 + _aot.extension_suffix())).write_bytes(b"not this one")
     (tmp_path / (_aot.PREFIX + "0" * 20 + ".json")).write_text("{}")
     assert _aot.module_path() is None
 
@@ -132,7 +133,7 @@ def _run(code: str, folder: Path, *args, disable=False) -> dict:
 COLD_PASS = """
 import json, sys
 import semmap
-from semmap.datasets import load_cold
+from semmap.io.cold import load_cold
 sequences = load_cold(sys.argv[1])
 mapper = semmap.SemanticMapper("A")
 for s in sequences:
@@ -168,7 +169,7 @@ def test_a_call_it_was_not_compiled_for_goes_to_the_jit(kernel_folder):
 import json, sys
 import numpy as np
 from semmap import OLARFDSSOM
-from semmap.place_clustering import som_predict
+from semmap.core.place_clustering import som_predict
 rng = np.random.default_rng(0)
 X = rng.random((60, 6))
 from semmap import get_config

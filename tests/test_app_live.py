@@ -20,8 +20,8 @@ import pytest
 
 from app_support import check_snapshot, needs_names_api, read_events
 from semmap import SemanticMapper, sim
-from semmap.app.server import LiveServer
-from semmap.live import close_all, feed
+from semmap.views.app.server import LiveServer
+from semmap.views.live import close_all, feed
 
 REPO = Path(__file__).resolve().parents[1]
 pytestmark = needs_names_api
@@ -154,7 +154,7 @@ def test_demo_serve_fills_the_buildings_in_live(tmp_path):
 
 
 def _lock_is_free(path: Path) -> bool:
-    from semmap.persistence import model_lock
+    from semmap.core.persistence import model_lock
 
     with model_lock(path, owner="test"):
         return True

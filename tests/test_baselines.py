@@ -12,12 +12,13 @@ pytest.importorskip("river")
 
 from semmap import experiments as ex  # noqa: E402
 from semmap import get_config  # noqa: E402
-from semmap.baselines import (LABELS, TUNING_CONDITIONS, _runs, load_tuned, tune,  # noqa: E402
+from semmap.experiments.protocol import TUNING_CONDITIONS  # noqa: E402
+from semmap.experiments.baselines import (LABELS, runs, load_tuned, tune,  # noqa: E402
                               tuning_sample)
-from semmap.baselines.methods import BASELINES, METHODS, build, sample_params  # noqa: E402
+from semmap.experiments.baselines.methods import BASELINES, METHODS, build, sample_params  # noqa: E402
 from semmap.cli import main  # noqa: E402
-from semmap.config import LHS_RANGES  # noqa: E402
-from semmap.datasets import sequence_names  # noqa: E402
+from semmap.core.config import LHS_RANGES  # noqa: E402
+from semmap.io.cold import sequence_names  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -59,8 +60,8 @@ def test_samples_cover_the_documented_ranges(method):
 @pytest.mark.parametrize("method", BASELINES)
 def test_every_baseline_runs_the_protocol_reproducibly(cache, method):
     params = sample_params(method, 3, seed=0)[1]
-    first = _runs(cache, method, params, condition=2, repetitions=2, seed=9)
-    again = _runs(cache, method, params, condition=2, repetitions=2, seed=9)
+    first = runs(cache, method, params, condition=2, repetitions=2, seed=9)
+    again = runs(cache, method, params, condition=2, repetitions=2, seed=9)
     assert _untimed(first) == _untimed(again)  # same seed, same result
     for r in first:
         assert 0.0 < r["ce_all_dims"] <= 1.0 and 0.0 < r["accuracy"] <= 1.0 and r["clusters"] >= 1
@@ -71,7 +72,7 @@ def test_every_baseline_runs_the_protocol_reproducibly(cache, method):
 def test_olarfdssom_through_the_hook_is_the_published_protocol(cache):
     cfg = get_config("A")
     for condition in (0, 5):
-        runs = _runs(cache, "OLARFDSSOM", cfg.olarfdssom, condition, repetitions=3, seed=2)
+        runs = runs(cache, "OLARFDSSOM", cfg.olarfdssom, condition, repetitions=3, seed=2)
         for r, run in enumerate(runs):
             published = ex.all_data_run(cache, cfg, condition, r, 2)
             assert _untimed(run) == published
@@ -94,7 +95,7 @@ def test_tuning_never_reads_the_reported_test_site(cold_sequences):
     for site, condition in TUNING_CONDITIONS.items():
         sequences = _Recording({s.name: s for s in cold_sequences})
         cache = ex.MapCache(sequences)
-        _runs(cache, "Birch", sample_params("Birch", 1)[0], condition, repetitions=2, seed=0)
+        runs(cache, "Birch", sample_params("Birch", 1)[0], condition, repetitions=2, seed=0)
         assert sequences.read and not sequences.read & set(sequence_names(site))
 
 

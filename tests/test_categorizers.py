@@ -1,4 +1,4 @@
-"""Place categorizers (semmap/categorizers.py), the research loop (semmap/research.py) and
+"""Place categorizers (semmap/core/categorizers.py), the research loop (semmap/experiments/research/) and
 `SemanticMapper(categorizer=...)` on the real COLD data."""
 from __future__ import annotations
 
@@ -9,11 +9,12 @@ import pytest
 from hypothesis import given, strategies as st
 
 from semmap import InputError, OLARFDSSOM, SemanticMapper, get_config
-from semmap import experiments as ex
-from semmap import research as rs
-from semmap.categorizers import CATEGORIZERS, MapContext, get_categorizer, neighbour_vote, smooth_path
+from semmap.experiments import paper as ex
+from semmap.experiments import research as rs
+from semmap.experiments.protocol import train_categories
+from semmap.core.categorizers import CATEGORIZERS, MapContext, get_categorizer, neighbour_vote, smooth_path
 from semmap.cli import main
-from semmap.persistence import read_archive, write_archive
+from semmap.core.persistence import read_archive, write_archive
 
 CFG = get_config("A")
 
@@ -142,7 +143,7 @@ def test_shipped_mapcontext_learns_what_olarfdssom_learns_and_votes_over_the_map
     changed = 0
     for n in names:
         built = cache.get(n, CFG.semmap)
-        assert np.array_equal(sm.categories(n), rs._categorize(plain.model_, built, ctx))
+        assert np.array_equal(sm.categories(n), rs.categorize(plain.model_, built, ctx))
         changed += int(np.sum(sm.categories(n) != plain.categories(n)))
     assert changed > 0
     back = SemanticMapper.load(sm.save(tmp_path / "shipped.semmap"))
@@ -153,13 +154,13 @@ def test_mapcontext_in_the_mapper_equals_the_research_loop(cache, cold_sequences
     names = rs.training_order(3, 1, 0)[:6]
     ctx = MapContext(alpha=0.5, self_weight=0.5, hops=2, decay=0.5)
     sm = _stream(SemanticMapper("A", categorizer=ctx), cold_sequences, names)
-    som = rs._train(cache, CFG, names, ctx)
+    som = rs.train_candidate(cache, CFG, names, ctx)
     assert np.array_equal(sm.model_.centers_, som.centers_)
     assert np.array_equal(sm.model_.cluster_ids_, som.cluster_ids_)
     for n in names:
         built = cache.get(n, CFG.semmap)
         found = sm.categories(n)
-        assert np.array_equal(found, rs._categorize(som, built, ctx))
+        assert np.array_equal(found, rs.categorize(som, built, ctx))
         assert [sm.category_of(n, j) for j in range(found.size)] == found.tolist()
     # the map vote changes some nodes; the path context changes the model
     plain = _stream(SemanticMapper("A"), cold_sequences, names)
@@ -236,7 +237,7 @@ def test_label_draws_are_per_category_of_the_training_environments(cache):
     assert all(n.startswith("freiburg") for n, _ in places)
     assert [cache.sequences[n].node_categories[j] for n, j in places] == cats.tolist()
     values, counts = np.unique(cats, return_counts=True)
-    assert counts.max() == 2 and values.size == rs._categories(cache, 5)
+    assert counts.max() == 2 and values.size == train_categories(cache, 5)
     again = rs.draw_labels(cache, CFG, 5, 3, 0, 2)
     assert again[0] == places and np.array_equal(again[1], cats)
 
@@ -274,7 +275,7 @@ def test_screening_sees_only_the_tuning_conditions_and_decides_per_site(cache, s
         assert tuned_on == "/".join(ex.ALL_DATA_CONDITIONS[rs.TUNING_CONDITIONS[site]])
         assert site not in tuned_on  # never decided on the sequences it is tested on
         rows = {r["idea"]: r["sites"][site] for r in res["rows"] if r["stage"] in ("A", "B")}
-        cats = rs._categories(cache, rs.TUNING_CONDITIONS[site])
+        cats = train_categories(cache, rs.TUNING_CONDITIONS[site])
         # the picked categorizer: the best accuracy among the rows with no more clusters than categories
         # (all rows when none has so few), out of stage A's best vote and the ideas added to it
         stage = {i: v for i, v in rows.items() if i.startswith("+") or i == picked["vote"]}
@@ -358,7 +359,7 @@ class _Map:
 
 
 def _naming_context(maps, test, places, cats, categories):
-    ctx = rs._NamingContext.__new__(rs._NamingContext)
+    ctx = rs.NamingContext.__new__(rs.NamingContext)
     ctx.test, ctx.places, ctx.cats, ctx.categories = test, places, np.asarray(cats), categories
     ctx.built = lambda name: maps[name]
     ctx.X = np.concatenate([maps[n].node_objects for n in test])
@@ -409,17 +410,17 @@ def test_zero_weight_lets_the_neighbours_decide_places_that_saw_nothing(cache, c
     ctx = MapContext(self_weight=1.5, hops=2, decay=0.5, zero_weight=0.0)
     names = rs.training_order(4, 0, 0)[:5]
     sm = _stream(SemanticMapper("A", categorizer=ctx), cold_sequences, names)
-    som = rs._train(cache, CFG, names, ctx)
+    som = rs.train_candidate(cache, CFG, names, ctx)
     changed = 0
     for n in names:
         built = cache.get(n, CFG.semmap)
-        assert np.array_equal(sm.categories(n), rs._categorize(som, built, ctx))
-        without = rs._categorize(som, built, MapContext(self_weight=1.5, hops=2, decay=0.5))
+        assert np.array_equal(sm.categories(n), rs.categorize(som, built, ctx))
+        without = rs.categorize(som, built, MapContext(self_weight=1.5, hops=2, decay=0.5))
         changed += int(np.sum(sm.categories(n) != without))
     assert changed > 0
     back = SemanticMapper.load(sm.save(tmp_path / "zero.semmap"))
     assert back.categorizer == ctx and np.array_equal(back.categories(names[0]), sm.categories(names[0]))
-    from semmap.categorizers import categorizer_to_json
+    from semmap.core.categorizers import categorizer_to_json
 
     assert "zero_weight" not in categorizer_to_json(MapContext())["mapcontext"]  # older files' form
 
@@ -430,13 +431,13 @@ def test_research_only_ideas_change_what_they_say(cache):
     import dataclasses
 
     # the winning activation is that of the node OLARFDSSOM predicts, equation (9)-(10) of docs/method.md
-    som = rs._train(cache, CFG, rs.training_order(4, 0, 0), None)
+    som = rs.train_candidate(cache, CFG, rs.training_order(4, 0, 0), None)
     X = cache.get("saarbrucken_1_cloudy_1", CFG.semmap).node_objects
     W, C = som.relevances_, som.centers_
     D = np.sqrt((W[None] * (X[:, None, :] - C[None]) ** 2).sum(-1))
     act = W.sum(1)[None] / (W.sum(1)[None] + D + som.epsilon)
     assert np.array_equal(som.cluster_ids_[act.argmax(1)], som.predict(X))
-    assert np.allclose(rs._winning_activation(som, X), act.max(1))
+    assert np.allclose(rs.winning_activation(som, X), act.max(1))
     for change in (dict(scaling="sqrt"), dict(learn_zero=False), dict(smooth=1.0), dict(similarity=True),
                    dict(rounds=2), dict(quiet=0.5)):
         assert rs.run_condition(cache, CFG, 4, 0, 0, dataclasses.replace(base, **change), ks=()) != plain, change
@@ -447,14 +448,14 @@ def test_research_only_ideas_change_what_they_say(cache):
 def test_best_baseline_uses_the_same_orders_and_labels(cache):
     pytest.importorskip("river")
     pytest.importorskip("sklearn")
-    from semmap.baselines.methods import BASELINES, sample_params
+    from semmap.experiments.baselines.methods import BASELINES, sample_params
 
     tuned = {"methods": {m: {site: {"params": sample_params(m, 1, seed=0)[0]} for site in ("Freiburg", "Saarbrucken")}
                          for m in BASELINES}}
     summary, runs = rs.best_baseline(cache, CFG, 1, 1, 0, tuned)  # Freiburg/Freiburg, one repetition
     assert summary["method"] in BASELINES and len(runs) == 1
     assert 0 < summary["accuracy_mean"] <= 1 and 0 <= summary["naming_k1_mean"] <= 1
-    again = rs._baseline_runs(cache, CFG, summary["method"], tuned["methods"][summary["method"]]["Freiburg"]["params"],
+    again = rs.baseline_runs(cache, CFG, summary["method"], tuned["methods"][summary["method"]]["Freiburg"]["params"],
                               1, 1, 0)
     assert again == runs  # seeded: same result
     assert rs.best_baseline(cache, CFG, 1, 1, 0, None) == (None, None)
@@ -477,7 +478,7 @@ def test_place_queries_and_names_follow_the_categorizer(cold_sequences):
 
 
 def test_place_names_of_the_mapper_follow_the_research_loops_rule(cache, cold_sequences):
-    from semmap.categorizers import PLACE_NAMING
+    from semmap.core.categorizers import PLACE_NAMING
 
     names = rs.training_order(1, 0, 0)[:3]  # Freiburg sequences
     sm = _stream(SemanticMapper("A", categorizer="mapcontext"), cold_sequences, names)
@@ -488,10 +489,10 @@ def test_place_names_of_the_mapper_follow_the_research_loops_rule(cache, cold_se
     for (n, j), c in zip(places, cats):
         sm.label_place(n, j, f"c{c:02d}")  # texts in the order of the categories: the same ties
     ctx = CATEGORIZERS["mapcontext"]
-    categories = {n: rs._categorize(sm.model_, cache.get(n, CFG.semmap), ctx) for n in names}
+    categories = {n: rs.categorize(sm.model_, cache.get(n, CFG.semmap), ctx) for n in names}
     rule = rs.NamingRule("category_penalty", penalty=PLACE_NAMING["penalty"], context=PLACE_NAMING["context"])
     for env in names:
-        naming = rs._NamingContext(cache, CFG, sm.model_, categories, [env], places, cats)
+        naming = rs.NamingContext(cache, CFG, sm.model_, categories, [env], places, cats)
         expected = [f"c{c:02d}" for c in rs.name_places(rule, naming)]
         assert sm.place_names(env) == expected
         assert sm.place_name(env, 3) == expected[3]

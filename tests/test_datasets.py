@@ -1,4 +1,4 @@
-"""semmap.datasets: loading the real COLD-semCTG files and downloading them from a
+"""semmap.io.cold: loading the real COLD-semCTG files and downloading them from a
 local HTTP server (127.0.0.1 only; no other network address is contacted)."""
 import functools
 import hashlib
@@ -13,8 +13,10 @@ import numpy as np
 import pooch
 import pytest
 
-from semmap import datasets
-from semmap.datasets import (
+from semmap.exceptions import InputError
+from semmap.io import arff
+from semmap.io import cold as datasets
+from semmap.io.cold import (
     OBJECT_NAMES,
     ChecksumError,
     DataError,
@@ -145,18 +147,22 @@ def test_dedicated_reader_equals_scipys_parse_on_every_published_file(cold_dir):
     assert len(files) == 36
     for file in files:
         columns = (("x", "y") if file.parent.name == "paths" else ()) + OBJECT_NAMES + ("category",)
-        fast = datasets._read_simple_arff(file, columns)
-        assert fast is not None, file
-        general = datasets._read_general_arff(file, columns)
-        for a, b in zip(fast, general):
-            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), file
+        fast = arff._read_plain(file, InputError)
+        assert fast is not None and fast.names == columns, file
+        general = arff._read_general(file, InputError)
+        assert general.names == fast.names and general.kinds == fast.kinds, file
+        for name in columns[:-1]:
+            a, b = fast.values(name), general.values(name)
+            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), (file, name)
+        a, b = fast.integers("category"), general.integers("category")
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), file
 
 
 def test_loading_the_data_does_not_import_scipy(cold_dir):
     import subprocess
     import sys
 
-    code = ("import sys, semmap; from semmap.datasets import load_cold; load_cold(sys.argv[1]); "
+    code = ("import sys, semmap; from semmap.io.cold import load_cold; load_cold(sys.argv[1]); "
             "print(sorted(m for m in ('scipy', 'numba', 'matplotlib', 'torch') if m in sys.modules))")
     res = subprocess.run([sys.executable, "-c", code, str(cold_dir)], capture_output=True, text=True, timeout=120,
                          env=dict(os.environ, PYTHONPATH=str(Path(datasets.__file__).parents[1])))
@@ -406,7 +412,7 @@ def test_server_down_raises_download_error(tmp_path):
 
 
 def test_the_inferred_category_names_follow_from_the_data(sequences):
-    from semmap.datasets import COLD_INFERRED_NAMES, category_names, characteristic_objects
+    from semmap.io.cold import COLD_INFERRED_NAMES, category_names, characteristic_objects
 
     categories = np.concatenate([s.node_categories for s in sequences])
     counts = np.bincount(categories, minlength=11)

@@ -1,4 +1,4 @@
-"""Tests of ``semmap demo`` (semmap.demo.run_demo) on the default simulated buildings.
+"""Tests of ``semmap demo`` (semmap.tools.demo.run_demo) on the default simulated buildings.
 
 The demo is deterministic: the margins asserted here are those measured on
 these seeds (with config A, unchanged), with some room to spare. Measured
@@ -13,7 +13,7 @@ import pytest
 
 from semmap import SemanticMapper, sim
 from semmap.cli import main
-from semmap.demo import HEADERS, LEGEND, BuildingResult, run_demo
+from semmap.tools.demo import HEADERS, LEGEND, BuildingResult, run_demo
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

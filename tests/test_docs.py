@@ -101,20 +101,20 @@ def test_no_file_cites_the_internal_specification():
 #: Each function that implements an equation of docs/method.md, and the equations its
 #: docstring must name.
 IMPLEMENTATIONS = {
-    "semmap.topological_map._activation": [1],
-    "semmap.topological_map._winner": [2],
-    "semmap.topological_map._object_value": [5],
-    "semmap.topological_map.semmap_step": [1, 7],
-    "semmap.place_clustering._activation_pair": [8, 9],
-    "semmap.place_clustering._activation": [9],
-    "semmap.place_clustering._winner": [10],
-    "semmap.place_clustering._neighbours": [11],
-    "semmap.place_clustering._adapt": [12, 13, 14],
-    "semmap.place_clustering.som_learn_step": [10, 15, 16],
-    "semmap.place_clustering._remove_losers": [16],
-    "semmap.place_clustering.som_predict": [17],
-    "semmap.metrics.accuracy": [18],
-    "semmap.metrics.clustering_error": [19, 20],
+    "semmap.core.topological_map._activation": [1],
+    "semmap.core.topological_map._winner": [2],
+    "semmap.core.topological_map._object_value": [5],
+    "semmap.core.topological_map.semmap_step": [1, 7],
+    "semmap.core.place_clustering._activation_pair": [8, 9],
+    "semmap.core.place_clustering._activation": [9],
+    "semmap.core.place_clustering._winner": [10],
+    "semmap.core.place_clustering._neighbours": [11],
+    "semmap.core.place_clustering._adapt": [12, 13, 14],
+    "semmap.core.place_clustering.som_learn_step": [10, 15, 16],
+    "semmap.core.place_clustering._remove_losers": [16],
+    "semmap.core.place_clustering.som_predict": [17],
+    "semmap.core.metrics.accuracy": [18],
+    "semmap.core.metrics.clustering_error": [19, 20],
 }
 
 

@@ -10,9 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semmap import SemanticMapper, get_config
-from semmap import experiments as ex
+from semmap.experiments import paper as ex
+from semmap.experiments.protocol import repetition_rng
+from semmap.experiments.statistics import mean_std
 from semmap.cli import main
-from semmap.datasets import sequence_names
+from semmap.io.cold import sequence_names
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +46,7 @@ def test_replaying_cached_transitions_equals_streaming_through_the_mapper(cache)
     condition, repetition, seed = 3, 1, 5  # Both/Saarbrucken
     som = ex.train_condition(cache, cfg, condition, repetition, seed)
     train_names = list(sequence_names("Both"))
-    order = [train_names[i] for i in ex._rep_rng(seed, condition, repetition).permutation(len(train_names))]
+    order = [train_names[i] for i in repetition_rng(seed, condition, repetition).permutation(len(train_names))]
     mapper = SemanticMapper(cfg)
     for name in order:
         seq = cache.sequences[name]
@@ -124,7 +126,7 @@ def test_reproduce_command_writes_results_and_report(cold_dir, tmp_path, capsys)
 def test_naming_names_with_the_vote_of_labelled_places(cache):
     """One naming run equals labelling the same places through SemanticMapper: the
     same names, the same share of test nodes named with their true category."""
-    from semmap.naming import vote
+    from semmap.core.naming import vote
 
     cfg = get_config("A")
     run = ex.naming_run(cache, cfg, 1, 0, 5)   # Freiburg / Freiburg
@@ -170,14 +172,14 @@ def test_all_data_tests_are_scipy_stats(a, b, digits):
     without ties is scipy's own)."""
     from scipy import stats
 
-    from semmap._stats import mann_whitney_u, welch_t
+    from semmap.experiments.statistics import mann_whitney_u, welch_t
 
     a, b = np.array(a), np.array(b)
     if digits is not None:
         a, b = np.round(a, digits), np.round(b, digits)
     mw = stats.mannwhitneyu(a, b, alternative="two-sided")
     assert mann_whitney_u(a, b) == (float(mw.statistic), float(mw.pvalue))
-    stats_of = (*ex._mean_std(a), a.size, *ex._mean_std(b), b.size)
+    stats_of = (*mean_std(a), a.size, *mean_std(b), b.size)
     tt = stats.ttest_ind_from_stats(*stats_of, equal_var=False)
     t, p = welch_t(*stats_of)
     assert np.array_equal([t, p], [tt.statistic, tt.pvalue], equal_nan=True)
@@ -188,7 +190,7 @@ def test_tests_of_a_constant_sample_are_exact_and_silent():
 
     from scipy import stats
 
-    from semmap.experiments import _stat_tests
+    from semmap.experiments.statistics import stat_tests as _stat_tests
 
     varied = np.array([0.26214526, 0.42544493, 0.31457431, 0.31457431, 0.28835979])
     constant = np.full(5, 0.31457431)  # every repetition scored the same
@@ -251,7 +253,7 @@ def test_ctrl_c_stops_the_figure_process_too(cold_dir, tmp_path):
         for proc in Path("/proc").iterdir():
             try:
                 if proc.name.isdigit() and f"SEMMAP_TEST_TAG={tag}".encode() in (proc / "environ").read_bytes() \
-                        and b"_figures_worker" in (proc / "cmdline").read_bytes():
+                        and b"figures_worker" in (proc / "cmdline").read_bytes():
                     found.append(int(proc.name))
             except OSError:
                 pass

@@ -15,10 +15,10 @@ import pytest
 SCRIPT = textwrap.dedent(r"""
     import json, sys
     import numpy as np
-    import semmap.topological_map as tm
+    import semmap.core.topological_map as tm
     from semmap import OLARFDSSOM, SemanticMapper, TopologicalMap, get_config
-    from semmap._jit import JIT_ENABLED
-    from semmap.datasets import load_cold
+    from semmap.kernels.jit import JIT_ENABLED
+    from semmap.io.cold import load_cold
 
     data_dir, out_file = sys.argv[1], sys.argv[2]
     seqs = load_cold(data_dir)
@@ -70,7 +70,7 @@ SCRIPT = textwrap.dedent(r"""
 
 def _env(disable: bool, kernels=None) -> dict:
     """Pure Python (``disable``), the kernels compiled ahead of time in ``kernels``
-    (semmap/_aot.py), or numba's JIT (neither)."""
+    (semmap.kernels.compiled), or numba's JIT (neither)."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("SEMMAP_DISABLE_JIT", "NUMBA_DISABLE_JIT", "SEMMAP_DISABLE_AOT", "SEMMAP_KERNEL_CACHE")}
     if disable:
@@ -131,8 +131,8 @@ def test_cached_kernel_is_recompiled_when_an_inlined_helper_changes(tmp_path):
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
     helper = pkg / "helper.py"
-    helper.write_text("from semmap._jit import njit_inline\n\n@njit_inline\ndef f(x):\n    return x + 1.0\n")
-    (pkg / "caller.py").write_text("from semmap._jit import njit\nfrom .helper import f\n\n"
+    helper.write_text("from semmap.kernels.jit import njit_inline\n\n@njit_inline\ndef f(x):\n    return x + 1.0\n")
+    (pkg / "caller.py").write_text("from semmap.kernels.jit import njit\nfrom .helper import f\n\n"
                                    "@njit\ndef g(x):\n    return f(x) * 10.0\n")
     code = ("from kpkg.caller import g; v = g(1.0); "
             "print(v, sum(g.stats.cache_hits.values()), sum(g.stats.cache_misses.values()))")
@@ -167,7 +167,7 @@ def test_first_calls_from_several_threads_at_once():
             out[i] = (m.maps_["e"].n_nodes, m.model_.n_clusters_)
         threads = [threading.Thread(target=run, args=(i,)) for i in range(4)]
         [t.start() for t in threads]; [t.join() for t in threads]
-        from semmap.topological_map import semmap_step
+        from semmap.core.topological_map import semmap_step
         print(json.dumps([sorted(out.values()), type(semmap_step).__name__]))
     """)
     env = dict(_env(False), PYTHONPATH=os.path.dirname(os.path.dirname(semmap.__file__)))

@@ -305,8 +305,8 @@ def test_cold_pipeline_config_a(cold_sequences):
     assert acc > majority_rate, (acc, majority_rate)
     assert 0.45 < acc < 0.95
     assert 2 <= len(set(pred.tolist())) <= sm.model_.n_clusters_
-    # cross-check with semmap.metrics
-    from semmap.metrics import accuracy
+    # cross-check with semmap.core.metrics
+    from semmap.core.metrics import accuracy
     assert accuracy(true, pred) == pytest.approx(acc)
 
 

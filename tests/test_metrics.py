@@ -1,4 +1,4 @@
-"""Hand-computed cases and properties of semmap.metrics (docs/method.md, section 4)."""
+"""Hand-computed cases and properties of semmap.core.metrics (docs/method.md, section 4)."""
 import math
 
 import numpy as np
@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from semmap.exceptions import InputError
-from semmap.metrics import (
+from semmap.core.metrics import (
     accuracy,
     max_matching,
     clustering_error,
@@ -236,7 +236,7 @@ def test_relabelled_truth_is_perfect_and_full_space_ce_is_symmetric(pair, seed):
 @settings(max_examples=300, deadline=None)
 @given(st.integers(0, 9), st.integers(0, 9), st.sampled_from([2, 3, 50, 10 ** 6]), st.integers(0, 2 ** 32))
 def test_max_matching_is_scipys_optimal_assignment(rows, cols, high, seed):
-    """The clustering error's matching (semmap.metrics.max_matching) reaches the same
+    """The clustering error's matching (semmap.core.metrics.max_matching) reaches the same
     optimum as scipy's linear_sum_assignment, ties (small ranges) included."""
     from scipy.optimize import linear_sum_assignment
 

@@ -157,7 +157,7 @@ def test_commands_on_the_demo_model(tmp_path):
 # ----------------------------------------------------------------- one writer
 HOLD = """
 import sys
-from semmap.persistence import model_lock
+from semmap.core.persistence import model_lock
 with model_lock(sys.argv[1], owner="a test robot"):
     print("held", flush=True)
     sys.stdin.readline()

@@ -1,5 +1,5 @@
 """Names that last (labels anchored at object vectors, the majority vote) and the
-place queries over a map's graph (semmap.naming, SemanticMapper)."""
+place queries over a map's graph (semmap.core.naming, SemanticMapper)."""
 from __future__ import annotations
 
 import json
@@ -17,16 +17,16 @@ from hypothesis import given, settings, strategies as st
 
 from semmap import InputError, ModelFileError, ModelLockedError, NotFittedError, SemanticMapper
 from semmap.exceptions import StaleModelError
-from semmap.naming import LabelBook, vote
-from semmap.persistence import holds_lock, model_lock, read_archive, write_archive
-from semmap.topological_map import TopologicalMap
+from semmap.core.naming import LabelBook, vote
+from semmap.core.persistence import holds_lock, model_lock, read_archive, write_archive
+from semmap.core.topological_map import TopologicalMap
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 # ----------------------------------------------------------------------- helpers
 def expected_names(records: list[dict]) -> dict[int, str]:
-    """The majority rule written out independently of semmap.naming: per cluster, the
+    """The majority rule written out independently of semmap.core.naming: per cluster, the
     most frequent text of the labels naming it; a tie goes to the most recent label."""
     by_cluster: dict[int, list[dict]] = {}
     for r in sorted(records, key=lambda r: (r["time"], r["index"])):
@@ -396,7 +396,7 @@ def test_inconsistent_label_records_are_refused(tmp_path, change):
 # ----------------------------------------------------------------- one writer
 HOLD = """
 import sys, time
-from semmap.persistence import model_lock
+from semmap.core.persistence import model_lock
 with model_lock(sys.argv[1], owner="test holder"):
     print("held", flush=True)
     sys.stdin.readline()
@@ -434,7 +434,7 @@ def test_a_lock_file_removed_by_its_last_holder_is_not_trusted(tmp_path):
     that guards against it, and that the lock still works after such a swap:"""
     from filelock import FileLock
 
-    from semmap.persistence import _still_the_lock_file
+    from semmap.core.persistence import _still_the_lock_file
 
     path = tmp_path / "m.semmap.lock"
     stale = FileLock(str(path))
@@ -485,8 +485,8 @@ def test_autosave_respects_a_newer_save(tmp_path):
 
 
 def test_figures_list_the_labels_not_shown_as_names():
-    from semmap import plot
-    from semmap.summary import label_notes
+    from semmap.reporting import plots as plot
+    from semmap.views.summary import label_notes
 
     sm = small_mapper()
     cid = sm.category_of("lab", 0)

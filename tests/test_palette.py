@@ -1,4 +1,4 @@
-"""semmap.palette: 20 colours that stay apart (CIEDE2000), the first seven also for
+"""semmap.core.palette: 20 colours that stay apart (CIEDE2000), the first seven also for
 simulated protanopia and deuteranopia; fixed colours per name; one colour per category
 in a view."""
 from __future__ import annotations
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from semmap.palette import (
+from semmap.core.palette import (
     CATEGORY_COLORS,
     EXTRA_COLORS,
     PALETTE,

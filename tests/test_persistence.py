@@ -1,4 +1,4 @@
-"""Saving and loading a SemanticMapper (semmap.persistence): exact continuation,
+"""Saving and loading a SemanticMapper (semmap.core.persistence): exact continuation,
 atomic saves, and clear errors for damaged files."""
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import zipfile
 import numpy as np
 import pytest
 
-import semmap.persistence as persistence
+import semmap.core.persistence as persistence
 from semmap import InputError, ModelFileError, SemanticMapper, get_config
 
 from test_mapper import same_bits, snapshot, snapshots_equal, trained_mapper

@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 
 from semmap import sim
 from semmap.exceptions import InputError
-from semmap.plot import (
+from semmap.reporting.plots import (
     category_color,
     plot_floor_plan,
     plot_over_time,

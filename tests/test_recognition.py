@@ -25,7 +25,7 @@ from semmap.recognition import (  # noqa: E402
     ObjectRecognizer,
     recognize_frames,
 )
-from semmap.sources import Frame  # noqa: E402
+from semmap.io.sources import Frame  # noqa: E402
 
 CATEGORIES = Inception_V3_Weights.IMAGENET1K_V1.meta["categories"]
 
@@ -318,6 +318,6 @@ def test_gpu_matches_cpu(random_weights, random_recognizer):
 
 
 def test_semmap_does_not_import_torch():
-    code = ("import sys, semmap, semmap.recognition, semmap.sources; "
+    code = ("import sys, semmap, semmap.recognition, semmap.io.sources; "
             "assert 'torch' not in sys.modules and 'torchvision' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)

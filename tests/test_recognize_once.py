@@ -15,7 +15,7 @@ from test_map_command import FAST, fast_weights, one_torch_thread, tour, tour_ba
 
 from semmap import SemanticMapper  # noqa: E402
 from semmap.cli import main  # noqa: E402
-from semmap.sources import Frame, ObjectVectorSource, subsample  # noqa: E402
+from semmap.io.sources import Frame, ObjectVectorSource, subsample  # noqa: E402
 
 
 def cli(capsys, *argv) -> tuple[int, str, str]:

@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import semmap.mapper as mapper_module
+import semmap.core.mapper as mapper_module
 from semmap.exceptions import InputError, NotFittedError
-from semmap.mapper import SemanticMapper
+from semmap.core.mapper import SemanticMapper
 
 CONFIG = {"base": "A", "semmap": {"n_max": 400}, "olarfdssom": {"n_max": 60}}
 ENVS = ("north", "south", "east")
@@ -279,7 +279,7 @@ def test_training_thread_and_querying_threads_never_see_a_torn_state(tmp_path):
 SAVER = textwrap.dedent('''
     import sys, time
     import numpy as np
-    from semmap.mapper import SemanticMapper
+    from semmap.core.mapper import SemanticMapper
     path, seconds = sys.argv[1], float(sys.argv[2])
     sm = SemanticMapper({config!r})
     rng = np.random.default_rng(0)
@@ -317,7 +317,7 @@ def test_another_process_always_loads_a_complete_file(tmp_path):
 
 
 def test_first_sample_of_a_map_is_atomic(monkeypatch):
-    import semmap.topological_map as tm
+    import semmap.core.topological_map as tm
 
     sm = SemanticMapper("A")
     sm.new_environment("lab")

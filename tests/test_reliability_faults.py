@@ -35,11 +35,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import semmap.mapper as mapper_module
-import semmap.persistence as persistence
+import semmap.core.mapper as mapper_module
+import semmap.core.persistence as persistence
 from semmap.exceptions import InputError, ModelFileError
-from semmap.mapper import SemanticMapper
-from semmap.persistence import FORMAT_VERSION, read_archive, write_archive
+from semmap.core.mapper import SemanticMapper
+from semmap.core.persistence import FORMAT_VERSION, read_archive, write_archive
 
 # --------------------------------------------------------------------------- helpers
 
@@ -119,7 +119,7 @@ CHILD = textwrap.dedent('''
     import sys
     from pathlib import Path
     import numpy as np
-    from semmap.mapper import SemanticMapper
+    from semmap.core.mapper import SemanticMapper
     {digest}
     path, seed = Path(sys.argv[1]), int(sys.argv[2])
     config = {config!r}
@@ -211,8 +211,8 @@ def test_sigkill_during_repeated_saves_always_leaves_a_completed_save(tmp_path):
 KILL_AT_RENAME = textwrap.dedent('''
     import os, signal, sys
     import numpy as np
-    import semmap.persistence as persistence
-    from semmap.mapper import SemanticMapper
+    import semmap.core.persistence as persistence
+    from semmap.core.mapper import SemanticMapper
     path = sys.argv[1]
     sm = SemanticMapper.load(path)
     sm.observe_many(np.random.default_rng(int(sys.argv[2])).random((50, 2)) * 30, np.full((50, 18), 0.3))
@@ -480,7 +480,7 @@ PROBE = textwrap.dedent('''
     import sys
     import numpy as np
     from semmap.exceptions import ModelFileError
-    from semmap.mapper import SemanticMapper
+    from semmap.core.mapper import SemanticMapper
     try:
         sm = SemanticMapper.load(sys.argv[1])
     except ModelFileError:

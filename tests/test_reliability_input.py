@@ -34,13 +34,13 @@ import pytest
 from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
 
-from semmap.datasets import OBJECT_NAMES, DataError, load_sequence
+from semmap.io.cold import OBJECT_NAMES, DataError, load_sequence
 from semmap.exceptions import InputError, NotFittedError
-from semmap.mapper import SemanticMapper
-from semmap.place_clustering import OLARFDSSOM
-from semmap.sources import ObjectVectorSource, PoseTrack, RosbagSource
-from semmap.topological_map import TopologicalMap
-from semmap.validation import MAX_ABS_VALUE
+from semmap.core.mapper import SemanticMapper
+from semmap.core.place_clustering import OLARFDSSOM
+from semmap.io.sources import ObjectVectorSource, PoseTrack, RosbagSource
+from semmap.core.topological_map import TopologicalMap
+from semmap.core.validation import MAX_ABS_VALUE
 
 # --------------------------------------------------------------------------- case counting
 
@@ -227,7 +227,7 @@ VALID, INVALID, EITHER = "valid", "invalid", "either"
 
 @_quiet
 def expect_array(obj, ndim, dim=None, unit=False, allow_empty=False):
-    """The documented contract of semmap.validation: real numbers (int, uint or
+    """The documented contract of semmap.core.validation: real numbers (int, uint or
     float dtype; bool may go either way), the right number of dimensions and
     columns, not empty, finite, magnitude <= MAX_ABS_VALUE, certainties in
     [0, 1]. Returns (verdict, clean float64 array or None)."""

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from semmap import sim
-from semmap.mapper import SemanticMapper
+from semmap.core.mapper import SemanticMapper
 
 pytestmark = pytest.mark.slow
 

@@ -3,19 +3,24 @@ from __future__ import annotations
 
 import csv
 import json
-from types import SimpleNamespace
 
 import pytest
 
 from semmap import get_config
-from semmap.config import LHS_RANGES
-from semmap.search import lhs_configs, run_search
+from semmap.cli import main
+from semmap.core.config import LHS_RANGES
+from semmap.experiments.search import lhs_configs
+from semmap.experiments.search import run_search as library_run_search
+
+
+def run_search(settings: dict):
+    return library_run_search(**settings)
 
 
 def _args(out, cold_dir, **kw):
-    base = dict(samples=4, repetitions=1, workers=1, scheduler=None, seed=3, data=str(cold_dir), out=str(out))
+    base = dict(samples=4, repetitions=1, workers=1, scheduler=None, seed=3, data_dir=str(cold_dir), out=str(out))
     base.update(kw)
-    return SimpleNamespace(**base)
+    return base
 
 
 def test_lhs_covers_the_ranges_and_is_seeded():
@@ -36,7 +41,8 @@ def test_lhs_covers_the_ranges_and_is_seeded():
 
 
 def test_search_writes_sorted_results_and_a_usable_best_config(cold_dir, tmp_path, capsys):
-    assert run_search(_args(tmp_path, cold_dir, workers=2)) == 0
+    assert main(["search", "--samples", "4", "--repetitions", "1", "--workers", "2", "--seed", "3",
+                 "--data", str(cold_dir), "--out", str(tmp_path)]) == 0
     rows = list(csv.DictReader(open(tmp_path / "results.csv")))
     assert len(rows) == 4
     scores = [float(r["1 - CE"]) for r in rows]

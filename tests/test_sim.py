@@ -516,7 +516,7 @@ def test_node_categories_follow_the_room_of_the_center():
 def test_semmap_nodes_of_default_buildings_are_categorizable(recordings):
     """Like COLD's vertex files: corridor places mostly see nothing, and room
     places see their category's characteristic objects, little else."""
-    topological_map = pytest.importorskip("semmap.topological_map")
+    topological_map = pytest.importorskip("semmap.core.topological_map")
     for rec in recordings:
         tm = topological_map.TopologicalMap(a_t=0.553947076, e=0.013933267, s_t=5)
         tm.learn_many(rec.positions, rec.objects)
@@ -534,7 +534,7 @@ def test_semmap_nodes_of_default_buildings_are_categorizable(recordings):
 
 def test_semmap_maps_of_default_buildings_have_valid_edges(buildings, recordings):
     """SEMMAP maps (docs/method.md, section 2) with the published parameters: ~1 m node spacing, edges through doors only."""
-    topological_map = pytest.importorskip("semmap.topological_map")
+    topological_map = pytest.importorskip("semmap.core.topological_map")
     for rec in recordings:
         tm = topological_map.TopologicalMap(a_t=0.553947076, e=0.013933267, s_t=5)
         tm.learn_many(rec.positions, rec.objects)

@@ -1,4 +1,4 @@
-"""Tests of semmap.sources: image folders with pose tables, ROS 1/2 bags, object-vector files.
+"""Tests of semmap.io.sources: image folders with pose tables, ROS 1/2 bags, object-vector files.
 
 Every bag is written here with rosbags' own writers, so the tests need no ROS and no
 downloaded data. Images are tiny (32x32) so the whole module runs in a few seconds.
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from semmap.exceptions import InputError
-from semmap.sources import (
+from semmap.io.sources import (
     Frame,
     ImageFolderSource,
     ObjectVectorSource,
@@ -299,7 +299,7 @@ def test_corrupt_messages_are_skipped_and_counted(tmp_path, caplog):
     records.append(("/image", RAW, 0.4, make.raw_image(0.4, pattern(4))))
     records.append(("/odom", ODOM, 0.45, b"\x00"))  # corrupt pose
     source = RosbagSource(write_bag(tmp_path / "bad.bag", 1, records))
-    with caplog.at_level(logging.WARNING, logger="semmap.sources"):
+    with caplog.at_level(logging.WARNING, logger="semmap.io.sources"):
         frames = list(source)
     assert [round(f.timestamp - BASE_TIME, 6) for f in frames] == [0.1, 0.4]
     assert source.stats.skipped == {"corrupt message": 1, "corrupt image data": 1, "corrupt pose message": 1}
@@ -463,7 +463,7 @@ def test_unreadable_image_is_skipped_and_counted(tmp_path, caplog):
     write_images(folder, ["1.png", "2.png", "3.png"], corrupt={"2.png"})
     write_csv(folder / "poses.csv", "timestamp,x,y\n1,0,0\n2,1,0\n3,2,0\n")
     source = ImageFolderSource(folder)
-    with caplog.at_level(logging.WARNING, logger="semmap.sources"):
+    with caplog.at_level(logging.WARNING, logger="semmap.io.sources"):
         frames = list(source)
     assert [f.origin for f in frames] == ["1.png", "3.png"]
     assert source.stats.skipped == {"unreadable image": 1}
@@ -665,7 +665,7 @@ def test_many_skips_are_logged_once_each_then_summarised(tmp_path, caplog):
     write_images(folder, names, corrupt=set(names[1:]))
     write_csv(folder / "poses.csv", "timestamp,x,y\n" + "".join(f"{i},{i},0\n" for i in range(8)))
     source = ImageFolderSource(folder)
-    with caplog.at_level(logging.WARNING, logger="semmap.sources"):
+    with caplog.at_level(logging.WARNING, logger="semmap.io.sources"):
         frames = list(source)
     assert len(frames) == 1 and source.stats.skipped == {"unreadable image": 7}
     assert len(source.stats.examples["unreadable image"]) == 5

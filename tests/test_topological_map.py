@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import semmap
-import semmap.topological_map as tm
+import semmap.core.topological_map as tm
 from semmap import InputError, NotFittedError, TopologicalMap
 
 A_T = 0.553947076

@@ -29,12 +29,12 @@ from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
 from semmap import InputError, SemanticMapper  # noqa: E402
 from semmap.cli import main  # noqa: E402
-from semmap.live import feed  # noqa: E402
-from semmap.palette import cluster_colors, hex_to_rgb  # noqa: E402
-from semmap.sources import ObjectVectorSource  # noqa: E402
-from semmap.viewers import open_outputs  # noqa: E402
-from semmap.viewers.mcap import McapRecorder, export_mcap  # noqa: E402
-from semmap.viewers.ros2 import export_ros2_bag  # noqa: E402
+from semmap.views.live import feed  # noqa: E402
+from semmap.core.palette import cluster_colors, hex_to_rgb  # noqa: E402
+from semmap.io.sources import ObjectVectorSource  # noqa: E402
+from semmap.views.viewers import open_outputs  # noqa: E402
+from semmap.views.viewers.mcap import McapRecorder, export_mcap  # noqa: E402
+from semmap.views.viewers.ros2 import export_ros2_bag  # noqa: E402
 
 SMALL_COLD = "path_cold_saarbrucken_3_cloudy_3_20_semCTG.arff"
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
@@ -338,8 +338,8 @@ def test_a_missing_extra_is_named_in_one_line(tmp_path, capsys, monkeypatch, col
 
 
 def test_importing_semmap_and_its_viewers_loads_no_viewer_package():
-    code = ("import sys, semmap, semmap.viewers, semmap.viewers.mcap, semmap.viewers.ros2, "
-            "semmap.viewers.foxglove_live, semmap.cli; "
+    code = ("import sys, semmap, semmap.views.viewers, semmap.views.viewers.mcap, semmap.views.viewers.ros2, "
+            "semmap.views.viewers.foxglove_live, semmap.cli; "
             "print(sorted(m for m in ('foxglove', 'rosbags', 'mcap', 'PIL') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=Path(__file__).resolve().parents[1])
@@ -351,9 +351,9 @@ def test_importing_semmap_and_its_viewers_loads_no_viewer_package():
 
 from hypothesis import given, settings, strategies as st  # noqa: E402
 
-from semmap.viewers._foxglove import FoxgloveChannels  # noqa: E402
-from semmap.viewers.ros2 import markers  # noqa: E402
-from semmap.viewers.scene import scene_of  # noqa: E402
+from semmap.views.viewers._foxglove import FoxgloveChannels  # noqa: E402
+from semmap.views.viewers.ros2 import markers  # noqa: E402
+from semmap.views.viewers.scene import scene_of  # noqa: E402
 
 
 @st.composite

@@ -28,10 +28,10 @@ websockets = pytest.importorskip("websockets")
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate  # noqa: E402
 
 from semmap import SemanticMapper  # noqa: E402
-from semmap.live import feed  # noqa: E402
-from semmap.sources import ObjectVectorSource  # noqa: E402
-from semmap.viewers import finish_outputs, open_outputs  # noqa: E402
-from semmap.viewers.foxglove_live import FoxgloveServer  # noqa: E402
+from semmap.views.live import feed  # noqa: E402
+from semmap.io.sources import ObjectVectorSource  # noqa: E402
+from semmap.views.viewers import finish_outputs, open_outputs  # noqa: E402
+from semmap.views.viewers.foxglove_live import FoxgloveServer  # noqa: E402
 
 from test_viewers import (  # noqa: E402  (helpers only)
     SMALL_COLD,

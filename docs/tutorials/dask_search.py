@@ -17,7 +17,7 @@ from pathlib import Path
 from distributed import LocalCluster
 
 import semmap
-from semmap.datasets import cold_data_dir
+from semmap.io.cold import cold_data_dir
 
 
 def main() -> None:

@@ -10,7 +10,7 @@ dimensions a source's values stay near fixed levels, in the others they are nois
 import numpy as np
 
 from semmap import OLARFDSSOM
-from semmap.metrics import accuracy, clustering_error, n_clusters
+from semmap.core.metrics import accuracy, clustering_error, n_clusters
 
 rng = np.random.default_rng(0)
 m = 8                                                    # dimensions

@@ -6,8 +6,8 @@ The data folder defaults to $SEMMAP_DATA, then the user cache (`semmap data down
 import sys
 
 from semmap import get_config
-from semmap import experiments as ex
-from semmap.datasets import cold_data_dir, load_cold
+from semmap.experiments import paper as ex
+from semmap.io.cold import cold_data_dir, load_cold
 
 data_dir = cold_data_dir(sys.argv[1] if len(sys.argv) > 1 and sys.argv[1] else None)
 repetitions = int(sys.argv[2]) if len(sys.argv) > 2 else 30

@@ -28,9 +28,9 @@ require("river", "river")
 
 from river import base  # noqa: E402
 
-from ..config import CONFIGS  # noqa: E402
+from ..core.config import CONFIGS  # noqa: E402
+from ..core.place_clustering import OLARFDSSOM  # noqa: E402
 from ..exceptions import InputError  # noqa: E402
-from ..place_clustering import OLARFDSSOM  # noqa: E402
 
 __all__ = ["OLARFDSSOMClusterer"]
 

@@ -27,8 +27,8 @@ require("sklearn", "sklearn")
 from sklearn.base import BaseEstimator, ClusterMixin  # noqa: E402
 from sklearn.utils.validation import check_is_fitted, validate_data  # noqa: E402
 
-from ..config import CONFIGS  # noqa: E402
-from ..place_clustering import OLARFDSSOM  # noqa: E402
+from ..core.config import CONFIGS  # noqa: E402
+from ..core.place_clustering import OLARFDSSOM  # noqa: E402
 
 __all__ = ["OLARFDSSOMClusterer", "EXPECTED_FAILED_CHECKS"]
 

@@ -1,0 +1,131 @@
+"""``semmap``'s entry point: one line for every error a user can cause, one for Ctrl-C."""
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import time
+from pathlib import Path
+
+from ..exceptions import InputError
+from .parser import build_parser
+
+
+def _new_folders(path) -> list[Path]:
+    """The folders that creating ``path`` would make (missing ones, outermost first)."""
+    path = Path(path)
+    return [p for p in (*reversed(path.parents), path) if not p.exists()]
+
+
+def _check_out(args) -> list[Path]:
+    """Refuse an --out that is a file; the folders a failed command should not leave behind."""
+    out = getattr(args, "out", None)
+    if out is None or getattr(args, "out_is_file", False):  # recognize --out names a file
+        return []
+    if getattr(args, "out_is_file", False):  # `recognize --out FILE`: a file, in folders made for it
+        if Path(out).is_dir():
+            raise InputError(f"--out {out}: is a folder, expected a file")
+        return _new_folders(Path(out).parent)
+    if Path(out).exists() and not Path(out).is_dir():
+        raise InputError(f"--out {out}: is a file, expected a folder")
+    return _new_folders(out)
+
+
+def _remove_if_empty(folders: list[Path]) -> None:
+    for folder in reversed(folders):
+        with contextlib.suppress(OSError):
+            folder.rmdir()  # only removes an empty folder
+
+
+def _interrupted() -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not interrupt the goodbye
+    print("semmap: interrupted", file=sys.stderr, flush=True)
+    return 130
+
+
+class _CtrlC:
+    """While the command runs, Ctrl-C raises KeyboardInterrupt as usual and is also
+    remembered: an extension module interrupted while it loads (numpy) may report it
+    as an ImportError of its own, which must read as the interrupt it was."""
+
+    #: Seconds after a Ctrl-C within which another one is the same press repeated.
+    REPEAT = 1.0
+
+    def __init__(self):
+        self.seen = False
+        self._last = None
+        self._previous = None
+
+    def _handler(self, signum, frame):
+        now = time.monotonic()
+        if self._last is not None and now - self._last < self.REPEAT:
+            return  # the command is stopping already; a quick second press must not break its goodbye
+        self.seen, self._last = True, now
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        import threading
+
+        # only the main thread may set handlers; leave a handler someone else installed
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        if self._previous is not None and signal.getsignal(signal.SIGINT) == self._handler:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
+# Commands whose arrays are small: OpenBLAS's thread pool (started when numpy loads)
+# costs them more than it gives; `map` and `recognize` run a network, whose library
+# may use OpenBLAS's threads too.
+_SMALL_ARRAYS = {"demo", "reproduce", "serve", "export", "show", "label", "query", "search", "data", "compile"}
+
+
+def _one_blas_thread(command: str) -> None:
+    """One OpenBLAS thread for the commands of small arrays, unless the user chose
+    (OPENBLAS_NUM_THREADS): its pool of threads took 0.2-0.45 s of processor time in
+    `semmap reproduce all-data`, which is 1.2 s in all. Only before numpy loads."""
+    import os
+
+    if command in _SMALL_ARRAYS and "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def main(argv=None) -> int:
+    """Run the ``semmap`` command; returns the exit status (0, 2 on an error, 130 on Ctrl-C).
+
+    Every error a user can cause is one line ``semmap: error: ...`` on stderr, and
+    Ctrl-C at any moment (the imports of a command included) one line
+    ``semmap: interrupted``. A failed command leaves no output folder it created empty.
+    """
+    created: list[Path] = []
+    with _CtrlC() as ctrl_c:
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            if not getattr(args, "func", None):
+                parser.print_help()
+                return 0
+            created = _check_out(args)
+            _one_blas_thread(args.command)
+            return int(args.func(args) or 0)
+        except KeyboardInterrupt:
+            _remove_if_empty(created)
+            return _interrupted()
+        except InputError as exc:
+            _remove_if_empty(created)
+            print(f"semmap: error: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:  # the file system refused something (permissions, a full disk, ...)
+            _remove_if_empty(created)
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            print(f"semmap: error: {where}{exc.strerror or exc}", file=sys.stderr)
+            return 2
+        except Exception:
+            if not ctrl_c.seen:
+                raise  # a bug: its traceback is what a report needs
+            _remove_if_empty(created)
+            return _interrupted()

@@ -1,0 +1,821 @@
+"""The on-line semantic mapping pipeline (docs/method.md, section 1): SEMMAP feeding OLARFDSSOM.
+
+One :class:`~semmap.core.place_clustering.OLARFDSSOM` (the place model) is shared by
+every environment; each environment (building) has its own
+:class:`~semmap.core.topological_map.TopologicalMap`. Every transition of the current
+map hands the object vector of the place just left to the place model's
+training, so the model keeps learning, building after building, without
+forgetting; the category of any node of any map can be asked for at any time.
+"""
+from __future__ import annotations
+
+import os
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
+from ..kernels.jit import njit
+from .categorizers import (
+    PLACE_NAMING,
+    blend_neighbours,
+    categorizer_from_json,
+    categorizer_to_json,
+    get_categorizer,
+    map_vote,
+    nearest_named_place,
+)
+from .config import CONFIGS, Config, get_config
+from .locking import Lockable
+from .naming import LabelBook, characteristic_objects, shortest_to, weighted_graph
+from .persistence import holds_lock, model_lock, read_archive, saved_checksum, write_archive
+from .place_clustering import I_NODES, OLARFDSSOM, Q_NMAX, som_learn_step
+from .snapshot import CategorySummary, MapSnapshot, Place
+from .topological_map import TopologicalMap, has_room, semmap_step
+from .validation import as_certainties, as_certainty_matrix, as_position, as_positions
+
+__all__ = ["SemanticMapper", "observe_run"]
+
+
+@njit
+def observe_run(P, R, start, sem_arrays, sem_prm, som_arrays, som_prm, emit, max_transitions,
+                alpha, previous, has_previous, blended):
+    """Stream samples ``start..`` of (P, R) through SEMMAP, training OLARFDSSOM on
+    every emitted vector (docs/method.md, section 1); stops early when either needs more room or after
+    ``max_transitions`` transitions (so that an auto-save can run). Returns
+    (index of the first sample not processed, transitions); ``emit`` is scratch.
+
+    With path context (the ``mapcontext`` categorizer, :mod:`semmap.core.categorizers`;
+    ``previous`` not empty), OLARFDSSOM learns ``(o + alpha * previous) / (1 + alpha)``
+    instead of the emitted ``o``: ``previous`` / ``has_previous[0]`` carry the last
+    emitted vector of the environment from call to call, and ``blended`` is scratch.
+    Without it, ``previous`` has no entries and the emitted vector is learned as it is.
+
+    Examples
+    --------
+    What :meth:`SemanticMapper.observe_many` runs, over the arrays of the current
+    map and of the place model:
+
+    >>> import numpy as np
+    >>> sm = SemanticMapper("A")
+    >>> sm.new_environment("lab")
+    'lab'
+    >>> sm.observe([0.0, 0.0], [1.0, 0.0])  # the first node; allocates the arrays
+    0
+    >>> m, som = sm.maps_["lab"], sm.model_
+    >>> P, R = np.array([[2.0, 0.0], [4.0, 0.0]]), np.array([[0.0, 1.0], [0.0, 1.0]])
+    >>> no_context = np.empty(0), np.zeros(1, dtype=np.int64), np.empty(0)
+    >>> observe_run(P, R, 0, *m.kernel_state(), *som.kernel_state(), np.empty(2), 10, 0.0, *no_context)
+    (2, 2)
+    >>> m.n_nodes, som.n_clusters_
+    (3, 2)
+    """
+    som_capacity = som_arrays[0].shape[0]
+    som_state = som_arrays[6]
+    transitions = 0
+    for t in range(start, P.shape[0]):
+        if not has_room(sem_arrays, sem_prm) or (
+            som_state[I_NODES] >= som_capacity and som_capacity < som_prm[Q_NMAX]
+        ):
+            return t, transitions
+        if semmap_step(P[t], R[t], sem_arrays, sem_prm, emit) == 1:
+            learned = emit
+            if previous.shape[0] > 0:  # path context
+                if has_previous[0] == 1:
+                    for i in range(emit.shape[0]):
+                        blended[i] = (emit[i] + alpha * previous[i]) / (1.0 + alpha)
+                else:
+                    for i in range(emit.shape[0]):
+                        blended[i] = emit[i]
+                for i in range(emit.shape[0]):
+                    previous[i] = emit[i]
+                has_previous[0] = 1
+                learned = blended
+            som_learn_step(learned, som_arrays, som_prm)
+            transitions += 1
+            if transitions >= max_transitions:
+                return t + 1, transitions
+    return P.shape[0], transitions
+
+
+# the path context of observe_run when there is none
+_NO_VECTOR = np.empty(0)
+_NO_FLAG = np.zeros(1, dtype=np.int64)
+
+#: Samples per compiled call when auto-saving every T seconds (time is checked between calls).
+_TIMED_CHUNK = 4096
+#: Seconds a save waits for another holder of the model file's lock (a short command) to finish.
+SAVE_WAIT = 1.0
+
+
+class SemanticMapper(Lockable):
+    """Incremental semantic mapper: topological maps + on-line place categories.
+
+    Parameters
+    ----------
+    config : str, mapping, Config or path
+        ``"A"`` or ``"B"`` (docs/method.md, section 6), a parameter mapping, or a JSON file.
+    object_names : sequence of str, optional
+        Names of the n objects of the recognizer (for reports and checks).
+    autosave : path, optional
+        Save the model there every ``autosave_every`` transitions and/or every
+        ``autosave_seconds`` seconds (checked when a transition happens).
+    categorizer : str or MapContext, default "olarfdssom"
+        How places are categorized: ``"olarfdssom"``, the paper's method, or
+        ``"mapcontext"``, OLARFDSSOM with the topological map's context, or a
+        :class:`~semmap.core.categorizers.MapContext` with other parameters
+        (:mod:`semmap.core.categorizers`, docs/categorizer.md).
+    autosave_every : int, optional
+        Transitions between auto-saves. A transition is the robot moving on to
+        another node (one vector handed to the place model), not a sample: a
+        robot standing in one place makes none.
+    autosave_seconds : float, optional
+        Seconds between auto-saves, checked at transitions.
+
+    Attributes
+    ----------
+    model_ : OLARFDSSOM, the shared place model
+    maps_ : dict of str -> TopologicalMap, one map per environment, in creation order
+    environment_ : str, the environment being observed
+    labels_ : dict of int -> str, the name of each named cluster now (same as ``names()``)
+    label_book_ : the labels people gave (see :meth:`labels`; :mod:`semmap.core.naming`)
+    config_ : Config
+    n_transitions_ : int, vectors handed to the place model so far
+
+    Examples
+    --------
+    >>> sm = SemanticMapper("A")
+    >>> sm.new_environment("lab")
+    'lab'
+    >>> for x in range(5):
+    ...     node = sm.observe([2.0 * x, 0.0], [0.9, 0.0, 0.0] if x < 3 else [0.0, 0.0, 0.8])
+    >>> sm.maps_["lab"].n_nodes, sm.n_transitions_
+    (5, 4)
+    >>> sm.categories("lab").tolist()
+    [0, 0, 0, 1, 1]
+    >>> sm.label(1, "kitchen")["cluster"]
+    1
+    >>> sm.name_of(sm.category_of("lab", 4)), sm.name_at("lab", 3)
+    ('kitchen', 'kitchen')
+    >>> sm.path("lab", 0, "kitchen")
+    ([0, 1, 2, 3], 6.0)
+    """
+
+    def __init__(self, config="A", object_names=None, autosave=None, autosave_every=None,
+                 autosave_seconds=None, categorizer="olarfdssom"):
+        self.config = config
+        self.object_names = object_names
+        self.autosave = autosave
+        self.autosave_every = autosave_every
+        self.autosave_seconds = autosave_seconds
+        self.categorizer = categorizer
+
+    # -- state -------------------------------------------------------------------
+    def _ensure_state(self) -> None:
+        if "config_" in self.__dict__:
+            return
+        with self.lock():
+            if "config_" in self.__dict__:
+                return
+            cfg = get_config(self.config)
+            if self.object_names is not None:
+                names = [str(n) for n in self.object_names]
+                if not names or len(set(names)) != len(names):
+                    raise InputError("object_names: expected distinct names, at least one")
+            for key, val in (("autosave_every", self.autosave_every), ("autosave_seconds", self.autosave_seconds)):
+                if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float)) or val <= 0):
+                    raise InputError(f"{key}: expected a positive number, got {val!r}")
+            self.context_ = get_categorizer(self.categorizer)
+            # path context (mapcontext): per environment, the last emitted vector and whether there is one
+            self._path_previous: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+            self.model_ = OLARFDSSOM.from_config(cfg.olarfdssom)
+            self.maps_: dict[str, TopologicalMap] = {}
+            self.environment_: str | None = None
+            self.label_book_ = LabelBook()
+            self._bases: dict[str, str] = {}  # model file -> checksum of the save this mapper last read or wrote
+            self.n_transitions_ = 0
+            self.autosave_error_: Exception | None = None
+            self._last_autosave = (0, time.monotonic())
+            self.config_: Config = cfg  # last: its presence means the state is complete
+
+    def _new_map(self) -> TopologicalMap:
+        return TopologicalMap(**self.config_.semmap)
+
+    @property
+    def n_objects(self) -> int | None:
+        """Dimension of the object vectors (fixed by the first observation)."""
+        self._ensure_state()
+        if self.object_names is not None:
+            return len(self.object_names)
+        with self.lock():
+            return self.model_.n_features_in_ or next(
+                (m.n_objects for m in self.maps_.values() if m.n_objects is not None), None)
+
+    def new_environment(self, name: str | None = None) -> str:
+        """Start a fresh map (a new building); the place model carries over."""
+        with self.lock():
+            self._ensure_state()
+            if name is None:
+                k = len(self.maps_)
+                while f"env{k}" in self.maps_:
+                    k += 1
+                name = f"env{k}"
+            if not isinstance(name, str) or not name:
+                raise InputError(f"environment name: expected a non-empty string, got {name!r}")
+            if name in self.maps_:
+                raise InputError(f"environment {name!r} exists already")
+            self.maps_[name] = self._new_map()
+            self.environment_ = name
+            return name
+
+    def switch_environment(self, name: str) -> None:
+        """Continue observing in an existing environment."""
+        if not isinstance(name, str):
+            raise InputError(f"environment name: expected a string, got {name!r}")
+        with self.lock():
+            self._map(name)
+            self.environment_ = name
+
+    def _map(self, env: str | None) -> TopologicalMap:
+        self._ensure_state()
+        if env is None:
+            env = self.environment_
+            if env is None:
+                raise InputError("no environment yet: call new_environment() or observe() first")
+        try:
+            return self.maps_[env]
+        except (KeyError, TypeError):
+            raise InputError(f"unknown environment {env!r}; known: {list(self.maps_)}") from None
+
+    def _current_map(self) -> TopologicalMap:
+        if self.environment_ is None:
+            self.new_environment("default")
+        return self.maps_[self.environment_]
+
+    def _models_for(self, n: int) -> tuple[TopologicalMap, OLARFDSSOM]:
+        """The current map and the place model, for n-dimensional objects (checked
+        against the dimension fixed by the first observation)."""
+        want = self.n_objects
+        if want is not None and n != want:
+            raise InputError(f"objects: expected dimension {want}, got {n}")
+        return self._current_map(), self.model_
+
+    @staticmethod
+    def _make_room(m: TopologicalMap, som: OLARFDSSOM, n: int) -> None:
+        """Allocate or grow both models for one more step; the caller holds both
+        models' locks, so no reader ever sees a half-made state."""
+        m.make_room(n)
+        som.make_room(n)
+
+    # -- learning ------------------------------------------------------------------
+    def observe(self, position, objects) -> int:
+        """Feed one sample (position, object certainties) of the current
+        environment; returns the node the robot is at now (an index into the
+        environment's map), unlike :meth:`observe_many`, which returns a count."""
+        with self.lock():
+            self._ensure_state()
+            p = as_position(position)
+            r = as_certainties(objects)
+            m, som = self._models_for(r.shape[0])
+            emit = np.empty(r.shape[0])
+            with som.lock(), m.lock():
+                self._make_room(m, som, r.shape[0])
+                if semmap_step(p, r, *m.kernel_state(), emit) == 1:
+                    som_learn_step(self._with_context(emit), *som.kernel_state())
+                    self.n_transitions_ += 1
+                    self._maybe_autosave()
+            return m.current_node_
+
+    def observe_many(self, positions, objects) -> int:
+        """Feed samples in order (same result as ``observe`` on each, one compiled
+        loop); returns the number of transitions they made (moves from one node to
+        another, each training the place model once), not a node: ask
+        ``maps_[environment_].current_node_`` for where the robot is."""
+        with self.lock():
+            self._ensure_state()
+            P = as_positions(positions)
+            R = as_certainty_matrix(objects)
+            if P.shape[0] != R.shape[0]:
+                raise InputError(f"positions and objects: {P.shape[0]} positions but {R.shape[0]} object rows")
+            m, som = self._models_for(R.shape[1])
+            t = 0
+            total = 0
+            scratch = np.empty(R.shape[1])
+            with som.lock(), m.lock():
+                while t < P.shape[0]:
+                    self._make_room(m, som, R.shape[1])
+                    limit, end = 2 ** 62, P.shape[0]
+                    if self.autosave is not None:  # stop where a save falls due
+                        if self.autosave_every is not None:
+                            limit = max(1, self.autosave_every - (self.n_transitions_ - self._last_autosave[0]))
+                        elif self.autosave_seconds is None:
+                            limit = 1
+                        if self.autosave_seconds is not None:
+                            end = min(end, t + _TIMED_CHUNK)
+                    if self.context_ is None:
+                        alpha, previous, has_previous, blended = 0.0, _NO_VECTOR, _NO_FLAG, _NO_VECTOR
+                    else:
+                        alpha = float(self.context_.alpha)
+                        previous, has_previous = self._previous_of(self.environment_, R.shape[1])
+                        blended = np.empty(R.shape[1])
+                    t, k = observe_run(P[:end], R[:end], t, *m.kernel_state(), *som.kernel_state(), scratch, limit,
+                                       alpha, previous, has_previous, blended)
+                    total += k
+                    self.n_transitions_ += k
+                    if k:
+                        self._maybe_autosave()
+            return total
+
+    def _previous_of(self, env: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The path context of ``env``: its last emitted vector and a has-one flag."""
+        if env not in self._path_previous:
+            self._path_previous[env] = (np.zeros(n), np.zeros(1, dtype=np.int64))
+        return self._path_previous[env]
+
+    def _with_context(self, emit: np.ndarray) -> np.ndarray:
+        """The vector OLARFDSSOM learns for the emitted ``emit`` (mapcontext: blended
+        with the previous one of this environment, as in observe_run)."""
+        if self.context_ is None:
+            return emit
+        previous, has_previous = self._previous_of(self.environment_, emit.shape[0])
+        alpha = float(self.context_.alpha)
+        out = (emit + alpha * previous) / (1.0 + alpha) if has_previous[0] == 1 else emit.copy()
+        previous[:] = emit
+        has_previous[0] = 1
+        return out
+
+    def _maybe_autosave(self) -> None:
+        if self.autosave is None:
+            return
+        last_count, last_time = self._last_autosave
+        due = (self.autosave_every is not None and self.n_transitions_ - last_count >= self.autosave_every) or (
+            self.autosave_seconds is not None and time.monotonic() - last_time >= self.autosave_seconds)
+        if self.autosave_every is None and self.autosave_seconds is None:
+            due = True
+        if due:
+            try:
+                self.save(self.autosave)
+            except (OSError, ModelLockedError) as exc:
+                # the sample is learned; failing here would make a retry learn it twice.
+                # The save stays due and is tried again at the next transition.
+                self.autosave_error_ = exc
+                warnings.warn(f"semmap: auto-save to {self.autosave} failed: {exc}", RuntimeWarning,
+                              stacklevel=3)
+            else:
+                self.autosave_error_ = None
+
+    # -- querying --------------------------------------------------------------------
+    def categories(self, env: str | None = None) -> np.ndarray:
+        """Cluster id of every node of ``env`` (default: the current one), in node order."""
+        with self.lock():
+            m = self._map(env)
+            if self.model_.n_clusters_ == 0:
+                raise NotFittedError("no place categories learned yet (no transition so far)")
+            objects = m.objects_
+            if objects.shape[0] == 0:
+                return np.zeros(0, dtype=np.int64)
+            return self._categorize(m)
+
+    def _categorize(self, m: TopologicalMap) -> np.ndarray:
+        """The category of every node of map ``m`` (the caller holds the lock; the
+        model has clusters): its cluster, and with mapcontext the map's vote."""
+        found = self.model_.predict(m.objects_)
+        if self.context_ is not None and self.context_.self_weight is not None:
+            found = map_vote(found, m.objects_, m.edges_, self.context_)
+        return found
+
+    def category_of(self, env: str | None, node: int) -> int:
+        """Cluster id of one node of ``env``."""
+        with self.lock():
+            m = self._map(env)
+            if isinstance(node, bool) or not isinstance(node, (int, np.integer)) or not 0 <= node < m.n_nodes:
+                raise InputError(f"node {node!r}: environment {env or self.environment_!r} has nodes 0..{m.n_nodes - 1}")
+            if self.model_.n_clusters_ == 0:
+                raise NotFittedError("no place categories learned yet (no transition so far)")
+            if self.context_ is not None and self.context_.self_weight is not None:
+                return int(self.categories(env)[int(node)])  # the vote needs the node's neighbours
+            return self.model_.predict_one(m.object_vector(int(node)))
+
+    # -- names ------------------------------------------------------------------------
+    # A label is kept as (anchor, text, time); the cluster it names is the one that
+    # predicts its anchor now, and a cluster's name is the vote of the labels naming
+    # it (semmap.core.naming). No cluster id is stored, so no further learning can lose it.
+    def _cluster_index(self, cluster_id) -> int:
+        """Row of a current cluster id in the place model; InputError otherwise."""
+        ids = self.model_.cluster_ids_.tolist() if self.model_.n_clusters_ else []
+        if isinstance(cluster_id, bool) or not isinstance(cluster_id, (int, np.integer)) or int(cluster_id) not in ids:
+            raise InputError(f"cluster {cluster_id!r}: not a current cluster id ({sorted(ids)})")
+        return ids.index(int(cluster_id))
+
+    def _record(self, index: int) -> dict:
+        return next(r for r in self.label_book_.records(self.model_) if r["index"] == index)
+
+    def label(self, cluster_id: int, text: str) -> dict:
+        """Name a cluster: a label anchored at the cluster's center now (saved with
+        the model). Returns the label as :meth:`labels` lists it."""
+        with self.lock():
+            self._ensure_state()
+            row = self._cluster_index(cluster_id)
+            lab = self.label_book_.add(text, self.model_.centers_[row], "cluster", int(cluster_id))
+            return self._record(lab.index)
+
+    def label_place(self, environment: str, node: int, text: str) -> dict:
+        """"This place is a kitchen": a label anchored at the object vector of
+        ``node`` of ``environment`` now. Returns the label as :meth:`labels` lists it."""
+        with self.lock():
+            m = self._map(environment)
+            node = self._node(environment, m, node)
+            if self.model_.n_clusters_ == 0:
+                raise NotFittedError("no place categories learned yet: label a place once the robot has left it")
+            anchor = m.object_vector(node)
+            lab = self.label_book_.add(text, anchor, "place", self.model_.predict_one(anchor),
+                                       environment=environment, node=node)
+            return self._record(lab.index)
+
+    def unlabel(self, index: int) -> dict:
+        """Remove the label number ``index`` (see :meth:`labels`); returns it as it was listed."""
+        with self.lock():
+            self._ensure_state()
+            record = next((r for r in self.label_book_.records(self.model_) if r["index"] == index
+                           and not isinstance(index, bool)), None)
+            self.label_book_.remove(index)
+            return record
+
+    def labels(self) -> list[dict]:
+        """Every label, oldest first: ``index`` (its number, never reused), ``text``,
+        ``kind`` (``"cluster"`` or ``"place"``), ``environment`` and ``node`` (of a
+        place label), ``time`` (unix s), ``cluster`` (the cluster it names now),
+        ``status`` (``"names"``: its text is that cluster's name; ``"outvoted"``: the
+        cluster carries another name), and ``given_to`` (the cluster it named when
+        given; a cluster id not in ``clusters()`` any more means that cluster is gone).
+        A label read from an old file whose cluster was already gone there has
+        ``cluster`` None and status ``"unanchored"``."""
+        with self.lock():
+            self._ensure_state()
+            return self.label_book_.records(self.model_)
+
+    def names(self) -> dict[int, str]:
+        """Current cluster id -> name: the text of most of the labels naming it (ties:
+        the most recent)."""
+        with self.lock():
+            self._ensure_state()
+            return self.label_book_.names(self.model_)
+
+    @property
+    def labels_(self) -> dict[int, str]:
+        return self.names()
+
+    def name_of(self, cluster_id: int) -> str | None:
+        """The name of a cluster now, or None."""
+        if isinstance(cluster_id, bool) or not isinstance(cluster_id, (int, np.integer)):
+            raise InputError(f"cluster id: expected an integer, got {cluster_id!r}")
+        return self.names().get(int(cluster_id))
+
+    def name_at(self, environment: str, node: int) -> str | None:
+        """The name of the category of ``node`` of ``environment`` now, or None."""
+        with self.lock():
+            return self.names().get(self.category_of(environment, node))
+
+    def place_names(self, environment: str | None = None) -> list[str | None]:
+        """The name of every node of ``environment`` (default: the current one)
+        from the labels by the naming rule of the research loop
+        (:data:`~semmap.core.categorizers.PLACE_NAMING`, docs/categorizer.md), which
+        makes a few place labels go further than the clusters' names: the text
+        of the nearest labelled place, a label of another category counting
+        farther, every object vector blended with its map neighbours' (so that
+        places that saw no object are told apart by what was seen around
+        them). A place label counts with its place as it is now; a cluster
+        label with its anchor. None for every node while there is no label."""
+        with self.lock():
+            m = self._map(environment)
+            n = m.n_nodes
+            labels = [lab for lab in self.label_book_.labels if lab.anchor is not None]
+            if n == 0 or not labels or self.model_.n_clusters_ == 0:
+                return [None] * n
+            rule = PLACE_NAMING
+            blended, categories = {}, {}
+
+            def view(env):  # an environment's blended vectors and categories, once
+                if env not in blended:
+                    mm = self.maps_[env]
+                    blended[env] = blend_neighbours(mm.objects_, mm.edges_, rule["context"])
+                    categories[env] = self._categorize(mm) if mm.n_nodes else np.zeros(0, dtype=np.int64)
+                return blended[env], categories[env]
+
+            env = environment if environment is not None else self.environment_
+            X, found = view(env)
+            anchors, label_categories = [], []
+            for lab in labels:
+                if (lab.kind == "place" and lab.environment in self.maps_
+                        and lab.node is not None and lab.node < self.maps_[lab.environment].n_nodes):
+                    Xl, cl = view(lab.environment)
+                    anchors.append(Xl[lab.node])
+                    label_categories.append(int(cl[lab.node]))
+                else:
+                    anchors.append(lab.anchor)
+                    label_categories.append(int(self.model_.predict_one(lab.anchor)))
+            A = np.stack(anchors)
+            D = ((X[:, None, :] - A[None, :, :]) ** 2).sum(axis=-1)
+            chosen = nearest_named_place(D, found, np.array(label_categories), rule["penalty"])
+            return [labels[k].text for k in chosen]
+
+    def place_name(self, environment: str, node: int) -> str | None:
+        """The name of one place by :meth:`place_names`."""
+        with self.lock():
+            m = self._map(environment)
+            return self.place_names(environment)[self._node(environment, m, node)]
+
+    # -- questions a map can answer -------------------------------------------------------
+    def _node(self, env, m: TopologicalMap, node) -> int:
+        if isinstance(node, bool) or not isinstance(node, (int, np.integer)) or not 0 <= node < m.n_nodes:
+            raise InputError(f"node {node!r}: environment {env or self.environment_!r} has "
+                             + (f"nodes 0..{m.n_nodes - 1}" if m.n_nodes else "no nodes yet"))
+        return int(node)
+
+    def clusters(self, environment: str | None = None) -> list[dict]:
+        """The place categories now, in the place model's order: ``id``, ``name``
+        (None if unnamed), ``nodes`` (how many nodes of ``environment``, or of all
+        maps, it holds) and ``objects`` (its characteristic objects, ``[[object name,
+        center value], ...]`` largest first, see :func:`semmap.core.naming.characteristic_objects`)."""
+        with self.lock():
+            self._ensure_state()
+            if self.model_.n_clusters_ == 0:
+                return []
+            maps = [self._map(environment)] if environment is not None else list(self.maps_.values())
+            counts: dict[int, int] = {}
+            for m in maps:
+                if m.n_nodes:
+                    for c in self._categorize(m).tolist():
+                        counts[c] = counts.get(c, 0) + 1
+            names = self.names()
+            object_names = self.object_names
+            return [{"id": cid, "name": names.get(cid), "nodes": counts.get(cid, 0),
+                     "objects": characteristic_objects(center, object_names)}
+                    for cid, center in zip(self.model_.cluster_ids_.tolist(), self.model_.centers_)]
+
+    def _targets(self, target) -> tuple[set[int], str]:
+        """The cluster ids a query target (a name or a cluster id) stands for, and words for errors."""
+        if isinstance(target, str):
+            text = target.strip()
+            named = {c for c, n in self.names().items() if n == text}
+            if not named:
+                known = sorted(set(self.names().values()))
+                raise InputError(f"no category is named {target!r} ("
+                                 + (f"names: {', '.join(map(repr, known))}" if known else "no category has a name yet")
+                                 + ")")
+            return named, f"named {text!r}"
+        self._cluster_index(target)
+        return {int(target)}, f"of category {int(target)}"
+
+    def places(self, target, environment: str | None = None) -> list[int]:
+        """The nodes of ``environment`` (default: the current one) whose category is
+        ``target``: a name or a cluster id."""
+        with self.lock():
+            m = self._map(environment)
+            if self.model_.n_clusters_ == 0:
+                raise NotFittedError("no place categories learned yet (no transition so far)")
+            clusters, _ = self._targets(target)
+            if not m.n_nodes:
+                return []
+            return [j for j, c in enumerate(self._categorize(m).tolist()) if c in clusters]
+
+    def path(self, environment: str, start_node: int, target) -> tuple[list[int], float]:
+        """The shortest path over the map's edges from ``start_node`` to the nearest
+        place whose category is ``target`` (a name or a cluster id): (nodes from
+        ``start_node`` to that place, length), the length summed over the distances
+        between consecutive node centers (metres, if positions are)."""
+        with self.lock():
+            m = self._map(environment)
+            if not m.n_nodes:
+                raise InputError(f"environment {environment!r} has no nodes yet")
+            start = self._node(environment, m, start_node)
+            return self._path(environment, m, start, target)
+
+    def _path(self, environment, m: TopologicalMap, start: int, target) -> tuple[list[int], float]:
+        targets = self.places(target, environment)
+        _, words = self._targets(target)
+        return shortest_to(weighted_graph(m.centers_, m.edges_), start, targets,
+                           f"{words} in environment {environment!r}")
+
+    def nearest(self, environment: str, position, target) -> tuple[int, float]:
+        """The nearest place of category ``target`` (a name or a cluster id) from
+        ``position``: (node, length), the length from ``position`` to the center of
+        the node it falls in, then along the map's edges (see :meth:`path`)."""
+        with self.lock():
+            m = self._map(environment)
+            p = as_position(position)
+            if not m.n_nodes:
+                raise InputError(f"environment {environment!r} has no nodes yet")
+            start = m.nearest_node(p)
+            nodes, length = self._path(environment, m, start, target)
+            return nodes[-1], float(np.hypot(*(p - m.centers_[start]))) + length
+
+    # -- what a view of the model reads ------------------------------------------------
+    def snapshot(self, environment: str | None = None) -> MapSnapshot:
+        """The model and the map of ``environment`` (default: the current one) at one
+        moment, taken under the lock (:class:`~semmap.core.snapshot.MapSnapshot`): what the
+        web page, the viewers and ``semmap show`` show. The arrays are copies.
+
+        Examples
+        --------
+        >>> sm = SemanticMapper("A", object_names=["stove", "desk", "sofa"])
+        >>> sm.new_environment("lab")
+        'lab'
+        >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 2)
+        4
+        >>> _ = sm.label(1, "kitchen")
+        >>> snap = sm.snapshot()
+        >>> snap.environment, snap.n_nodes, snap.node_categories.tolist(), snap.node_names[-1]
+        ('lab', 5, [0, 0, 0, 1, 1], 'kitchen')
+        >>> [(c.id, c.name, c.nodes) for c in snap.categories]
+        [(0, None, 3), (1, 'kitchen', 2)]
+        """
+        with self.lock():
+            self._ensure_state()
+            env = environment if environment is not None else self.environment_
+            if env is not None:
+                self._map(env)  # an unknown environment: InputError
+            n = self.n_objects or 0
+            object_names = (tuple(str(o) for o in self.object_names) if self.object_names is not None
+                            else tuple(f"object {i}" for i in range(n)))
+            fitted = self.model_.n_clusters_ > 0
+            per_map = {name: (self._categorize(m) if fitted and m.n_nodes else np.zeros(0, dtype=np.int64))
+                       for name, m in self.maps_.items()}
+            names = self.names()
+            counts: dict[int, int] = {}
+            for cats in per_map.values():
+                for c in cats.tolist():
+                    counts[c] = counts.get(c, 0) + 1
+            here: dict[int, int] = {}
+            for c in (per_map[env].tolist() if env is not None else []):
+                here[c] = here.get(c, 0) + 1
+            categories = tuple(
+                CategorySummary(int(cid), names.get(int(cid)), counts.get(int(cid), 0), here.get(int(cid), 0),
+                                characteristic_objects(center, self.object_names))
+                for cid, center in zip(self.model_.cluster_ids_.tolist(), self.model_.centers_)) if fitted else ()
+            if env is None:
+                centers, edges, objects = np.zeros((0, 2)), np.zeros((0, 2), dtype=np.int64), np.zeros((0, n))
+                node_categories, current = None, None
+            else:
+                m = self.maps_[env]
+                centers, edges, objects = m.centers_, m.edges_, m.objects_
+                objects = objects if objects.shape[1] == n else np.zeros((0, n))
+                node_categories = per_map[env] if fitted else None
+                current = m.current_node_ if 0 <= m.current_node_ < m.n_nodes else None
+            node_names = (tuple(names.get(int(c)) for c in node_categories) if node_categories is not None
+                          else (None,) * centers.shape[0])
+            return MapSnapshot(
+                environments={name: (m.n_nodes, m.n_edges) for name, m in self.maps_.items()},
+                current_environment=self.environment_, n_transitions=int(self.n_transitions_),
+                object_names=object_names, named_objects=self.object_names is not None, categories=categories,
+                labels=tuple(self.labels()), environment=env, centers=centers, edges=edges, objects=objects,
+                node_categories=node_categories, node_names=node_names,
+                current_node=None if current is None else int(current))
+
+    def current_place(self, environment: str | None = None) -> Place:
+        """Where the robot is in ``environment`` (default: the current one): its node,
+        that node's category and the place's name, without categorizing the whole map
+        (cheap enough to ask after every sample).
+
+        Examples
+        --------
+        >>> sm = SemanticMapper("A")
+        >>> sm.new_environment("lab")
+        'lab'
+        >>> sm.current_place()
+        Place(environment='lab', node=None, category=None, name=None)
+        """
+        with self.lock():
+            self._ensure_state()
+            if environment is None and self.environment_ is None:
+                raise InputError("the model has no environment yet: nothing to show")
+            env = environment if environment is not None else self.environment_
+            m = self._map(env)
+            node = m.current_node_
+            if not 0 <= node < m.n_nodes:
+                return Place(env, None, None, None)
+            category = int(self.category_of(env, node)) if self.model_.n_clusters_ else None
+            name = self.names().get(category) if category is not None else None
+            return Place(env, int(node), category, name)
+
+    # -- persistence -------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Save everything to ``path`` atomically (a crash never loses the previous save).
+
+        The save holds the file's lock (:func:`semmap.core.persistence.model_lock`; it waits
+        up to ``SAVE_WAIT`` s for another holder) unless this process holds it already,
+        and refuses, with :class:`~semmap.StaleModelError`, to overwrite a file that
+        another process saved since this mapper loaded or last saved it: that work
+        would be lost. The mapper is unchanged either way."""
+        with self.lock():
+            self._ensure_state()
+            records, label_arrays = self.label_book_.to_file(self.n_objects)
+            arrays = {f"model/{k}": v for k, v in self.model_.get_state().items()}
+            arrays.update(label_arrays)
+            envs = list(self.maps_)
+            for i, name in enumerate(envs):
+                arrays.update({f"env{i}/{k}": v for k, v in self.maps_[name].get_state().items()})
+                if name in self._path_previous:
+                    arrays[f"context{i}/previous"], arrays[f"context{i}/has_previous"] = self._path_previous[name]
+            meta = {
+                "kind": "SemanticMapper",
+                "config": self.config_.to_dict(),
+                "object_names": None if self.object_names is None else [str(n) for n in self.object_names],
+                "environments": envs,
+                "current_environment": self.environment_,
+                "labels": {str(k): v for k, v in self.names().items()},  # what older semmap versions read
+                "label_records": records,
+                "next_label_index": self.label_book_.next_index,
+                "n_transitions": self.n_transitions_,
+                "categorizer": categorizer_to_json(self.categorizer),
+            }
+            if holds_lock(path):
+                out = self._write(path, meta, arrays)
+            else:
+                with model_lock(path, owner="SemanticMapper.save", timeout=SAVE_WAIT):
+                    out = self._write(path, meta, arrays)
+            self._last_autosave = (self.n_transitions_, time.monotonic())
+            return out
+
+    def _write(self, path, meta: dict, arrays: dict) -> Path:
+        """Write under the file's lock, unless another process saved there since our base."""
+        key = os.path.realpath(path)
+        base = self._bases.get(key)
+        now = saved_checksum(path) if base is not None else None
+        if now is not None and now != base:
+            raise StaleModelError(
+                f"model file {path} was saved by another process after this model read it; not "
+                "overwritten (that work would be lost). This model is unchanged: save it to another "
+                "file, or load the file again and redo the change")
+        out = write_archive(path, meta, arrays)
+        self._bases[key] = saved_checksum(out)
+        return out
+
+    @classmethod
+    def load(cls, path, **kwargs) -> "SemanticMapper":
+        """Load a model saved by :meth:`save`; it continues exactly where it stopped.
+        ``kwargs`` (e.g. ``autosave=``) override the constructor parameters."""
+        from ..exceptions import ModelFileError
+
+        meta, arrays = read_archive(path)
+        if meta.get("kind") != "SemanticMapper":
+            raise ModelFileError(f"model file {path}: holds a {meta.get('kind')!r}, not a SemanticMapper")
+        missing = [k for k in ("config", "environments", "current_environment", "labels", "n_transitions")
+                   if k not in meta]
+        if missing:
+            raise ModelFileError(f"model file {path}: inconsistent content (missing {', '.join(missing)})")
+        try:  # files from before categorizers have none: the paper's
+            categorizer = categorizer_from_json(meta.get("categorizer"))
+        except (InputError, TypeError) as exc:
+            raise ModelFileError(f"model file {path}: inconsistent content ({exc})") from None
+        # a published configuration is given by its name again, as it was to the constructor
+        config = next((name for name, c in CONFIGS.items() if c.to_dict() == meta["config"]), meta["config"])
+        params = {"config": config, "object_names": meta.get("object_names"), "categorizer": categorizer}
+        params.update(kwargs)  # keywords override what the file says
+        sm = cls(**params)
+        try:
+            sm._ensure_state()
+            sm.model_.set_state({k[len("model/"):]: v for k, v in arrays.items() if k.startswith("model/")})
+            for i, name in enumerate(meta["environments"]):
+                prefix = f"env{i}/"
+                m = sm._new_map()
+                m.set_state({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)})
+                sm.maps_[name] = m
+                if f"context{i}/previous" in arrays:
+                    sm._path_previous[name] = (np.array(arrays[f"context{i}/previous"], dtype=np.float64),
+                                               np.array(arrays[f"context{i}/has_previous"], dtype=np.int64))
+            current = meta["current_environment"]
+            if current is not None and current not in sm.maps_:
+                raise ModelFileError(f"model file {path}: current environment {current!r} is not among "
+                                     f"the saved ones {list(sm.maps_)}")
+            sm.environment_ = current
+            if not isinstance(meta["labels"], dict):
+                raise ModelFileError(f"model file {path}: inconsistent content (labels must be a mapping, "
+                                     f"got {meta['labels']!r})")
+            old_labels = {int(k): str(v) for k, v in meta["labels"].items()}
+            if "label_records" in meta:
+                sm.label_book_ = LabelBook.from_file(path, meta["label_records"], meta.get("next_label_index"),
+                                                     arrays, sm.model_.n_features_in_)
+            else:  # written before labels had anchors
+                sm.label_book_ = LabelBook.from_old_labels(old_labels, sm.model_, os.path.getmtime(path))
+                lost = [f"{cid}: {text!r}" for cid, text in sorted(old_labels.items())
+                        if cid not in set(sm.model_.cluster_ids_.tolist() if sm.model_.n_clusters_ else [])]
+                if lost:
+                    warnings.warn(f"semmap: model file {path} names clusters that it does not hold any more "
+                                  f"({', '.join(lost)}); these labels are kept, marked \"unanchored\", and name "
+                                  "nothing: give them again with label_place() or remove them with unlabel()",
+                                  RuntimeWarning, stacklevel=2)
+            sm.n_transitions_ = int(meta["n_transitions"])
+            sm._last_autosave = (sm.n_transitions_, time.monotonic())
+            sm._bases[os.path.realpath(path)] = meta["checksum"]
+        except ModelFileError:
+            raise
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            raise ModelFileError(f"model file {path}: inconsistent content ({exc!r})") from None
+        return sm
+
+    def __repr__(self) -> str:
+        extra = "" if self.categorizer == "olarfdssom" else f", categorizer={self.categorizer!r}"
+        return f"SemanticMapper(config={self.config!r}{extra})"

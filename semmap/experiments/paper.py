@@ -1,0 +1,286 @@
+"""The published evaluation on COLD-semCTG (docs/method.md, section 7), as reusable functions.
+
+* :func:`topology` -- the 18 maps: nodes, edges, edge-length outliers;
+* :func:`comparison` -- config B, train on sequence 1 then 2, score sequence 2
+  (the protocol of Constante et al. 2013);
+* :func:`all_data` -- config A, 6 train/test conditions x R repetitions, each
+  repetition shuffling the training order; mean (std) of CE, accuracy and
+  cluster count, and a test of Both/X against X/X;
+* :func:`over_time` -- one shuffled order of all 18 sequences; each sequence
+  scored right after its own training and again after all (no forgetting);
+* :func:`naming` -- after training as in the all-data protocol, a person names
+  ``k`` places per true category (k = 1, 2, 5) of the training environments; the
+  share of test nodes whose name (the vote of :mod:`semmap.core.naming`) is their true
+  category, beside the nearest-labelled-place baseline that uses the same labels
+  without any clustering.
+
+What they share (conditions, orders, the node-stream cache, scoring) is
+:mod:`semmap.experiments.protocol`.
+"""
+from __future__ import annotations
+
+from typing import Sequence as Seq
+
+import numpy as np
+
+from ..core.config import Config
+from ..core.metrics import accuracy, topology_stats
+from ..core.place_clustering import OLARFDSSOM
+from ..io.cold import sequence_names
+from .protocol import (
+    ALL_DATA_CONDITIONS,
+    COMPARISON_PAIRS,
+    PUBLISHED_COMPARISON,
+    SIMILAR_TOLERANCE,
+    BuiltMap,
+    MapCache,
+    node_vectors,
+    public,
+    repetition_rng,
+    score,
+    train_categories,
+    train_condition,
+)
+from .protocol import train as train_model
+from .statistics import stat_tests, summarize
+
+__all__ = [
+    "BuiltMap", "MapCache", "score", "train_condition", "all_data_run", "topology", "comparison", "all_data", "over_time",
+    "naming_run", "naming", "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE",
+    "NAMING_K",
+]
+
+#: Labelled places per true category in the naming experiment.
+NAMING_K = (1, 2, 5)
+
+
+# ----------------------------------------------------------------------- topology
+def topology(cache: MapCache, cfg: Config) -> dict:
+    """Nodes and edges of every map, edge-length outliers (docs/method.md, section 4).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = topology(cache, get_config("A"))  # doctest: +SKIP
+    >>> res["nodes"], res["edges"], res["outlier_edges"]  # doctest: +SKIP
+    (695, 710, 0)
+    """
+    per = {}
+    for name in cache.sequences:
+        built = cache.get(name, cfg.semmap)
+        stats = topology_stats(built.centers, built.edges)
+        per[name] = {"nodes": int(stats["n_nodes"]), "edges": int(stats["n_edges"]),
+                     "median_edge_length": float(stats["median_edge_length"]),
+                     "max_edge_length": float(stats["max_edge_length"]),
+                     "outlier_edges": int(stats["n_outlier_edges"])}
+    return {
+        "nodes": sum(v["nodes"] for v in per.values()),
+        "edges": sum(v["edges"] for v in per.values()),
+        "outlier_edges": sum(v["outlier_edges"] for v in per.values()),
+        "per_sequence": per,
+    }
+
+
+# ---------------------------------------------------------------------- comparison
+def comparison(cache: MapCache, cfg: Config) -> dict:
+    """Train on sequence 1 then sequence 2 (unlabelled), categorize sequence 2.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = comparison(cache, get_config("B"))  # doctest: +SKIP
+    >>> round(res["Freiburg1/Freiburg2"]["accuracy"], 4), res["Freiburg1/Freiburg2"]["published"]["SPMK"]  # doctest: +SKIP
+    (0.6977, 0.781)
+    """
+    out = {}
+    for key, (first, second) in COMPARISON_PAIRS.items():
+        som = train_model(cache, cfg, [first, second])
+        res = public(score(som, cache, cfg, [second]))
+        res["published"] = PUBLISHED_COMPARISON[key]
+        out[key] = res
+    return out
+
+
+# ------------------------------------------------------------------------ all data
+def all_data_run(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int, model=None) -> dict:
+    """One repetition of one all-data condition (pure function of its arguments);
+    ``model`` as in :func:`train_condition`.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> sorted(all_data_run(cache, get_config("A"), 0, 0, seed=0))  # doctest: +SKIP
+    ['accuracy', 'ce', 'ce_all_dims', 'clusters']
+    """
+    som = train_condition(cache, cfg, condition, repetition, seed, model)
+    return public(score(som, cache, cfg, list(sequence_names(ALL_DATA_CONDITIONS[condition][1]))))
+
+
+def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None) -> dict:
+    """The all-data experiment: every condition x ``repetitions`` (docs/method.md, section 7).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = all_data(cache, get_config("A"), repetitions=30, seed=0)  # doctest: +SKIP
+    >>> round(res["Both/Freiburg"]["ce_mean"], 3), res["Both/Freiburg"]["categories"]  # doctest: +SKIP
+    (0.603, 11)
+    """
+    out = {}
+    raw = {}
+    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
+        runs = []
+        for r in range(repetitions):
+            runs.append(all_data_run(cache, cfg, ci, r, seed))
+            if progress is not None:
+                progress.update(1)
+        key = f"{train}/{test}"
+        raw[key] = (np.array([x["ce"] for x in runs]), np.array([x["accuracy"] for x in runs]))
+        out[key] = {**summarize(runs, ("ce", "accuracy", "clusters")),
+                    "categories": train_categories(cache, ci), "repetitions": int(repetitions)}
+    tests = {}
+    for site in ("Freiburg", "Saarbrucken"):
+        both, own = raw[f"Both/{site}"], raw[f"{site}/{site}"]
+        if repetitions > 1:
+            tests[f"Both/{site} vs {site}/{site}"] = {"ce": stat_tests(both[0], own[0]),
+                                                       "accuracy": stat_tests(both[1], own[1])}
+    out["tests"] = tests
+    return out
+
+
+# -------------------------------------------------------------------------- naming
+def naming_run(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int,
+               ks: Seq[int] = NAMING_K) -> dict:
+    """One repetition of one all-data condition, named by a person: for each k,
+    ``k`` places per true category drawn at random from the nodes of the training
+    environments are labelled with their category (as ``SemanticMapper.label_place``
+    would: anchored at the node's object vector, in the order drawn); each test node
+    takes the name of its cluster (the vote of :func:`semmap.core.naming.vote`; none if no
+    label falls in that cluster). Also the baseline without clustering: each test node
+    takes the text of the nearest labelled place in object space (Euclidean).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> run = naming_run(cache, get_config("A"), 0, 0, seed=0, ks=(1,))  # doctest: +SKIP
+    >>> 0.0 <= run["k=1"]["rate"] <= 1.0  # doctest: +SKIP
+    True
+    """
+    from ..core.naming import vote
+
+    train, test = ALL_DATA_CONDITIONS[condition]
+    som = train_condition(cache, cfg, condition, repetition, seed)
+    X_train, y_train = node_vectors(cache, cfg, list(sequence_names(train)))
+    X_test, y_test = node_vectors(cache, cfg, list(sequence_names(test)))
+    found = som.predict(X_test)
+    truth = np.array([str(c) for c in y_test.tolist()], dtype=object)
+    rng = repetition_rng(seed, 1000 + condition, repetition)
+    out = {"accuracy": float(accuracy(y_test, found)), "test_nodes": int(y_test.size)}
+    for k in ks:
+        chosen = np.concatenate([rng.choice(np.flatnonzero(y_train == c), size=min(k, int(np.sum(y_train == c))),
+                                            replace=False) for c in np.unique(y_train)])
+        chosen = chosen[rng.permutation(chosen.size)]  # the order the person gives them in
+        texts = [str(c) for c in y_train[chosen].tolist()]
+        names = vote(som.predict(X_train[chosen]).tolist(), texts)
+        named = np.array([names.get(c) for c in found.tolist()], dtype=object)
+        d2 = ((X_test[:, None, :] - X_train[chosen][None, :, :]) ** 2).sum(axis=2)
+        nearest = np.array(texts, dtype=object)[np.argmin(d2, axis=1)]
+        out[f"k={k}"] = {"rate": float(np.mean(named == truth)), "unnamed": int(sum(n is None for n in named)),
+                         "baseline_rate": float(np.mean(nearest == truth)), "labels": int(chosen.size),
+                         "named_clusters": len(names)}
+    return out
+
+
+def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, ks: Seq[int] = NAMING_K,
+           progress=None) -> dict:
+    """The naming experiment over every all-data condition x ``repetitions``: mean
+    (std) of the naming rate, of the baseline's rate and of the unnamed test nodes
+    per k, next to the all-data accuracy of the same models.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = naming(cache, get_config("A"), repetitions=2, ks=(1,))  # doctest: +SKIP
+    >>> sorted(res) == [f"{train}/{test}" for train, test in ALL_DATA_CONDITIONS]  # doctest: +SKIP
+    True
+    """
+    out = {}
+    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
+        runs = []
+        for r in range(repetitions):
+            runs.append(naming_run(cache, cfg, ci, r, seed, ks))
+            if progress is not None:
+                progress.update(1)
+        row = {**summarize(runs, ("accuracy",)), "test_nodes": runs[0]["test_nodes"],
+               "repetitions": int(repetitions)}
+        for k in ks:
+            per_k = [{"rate": x[f"k={k}"]["rate"], "baseline": x[f"k={k}"]["baseline_rate"],
+                      "unnamed": x[f"k={k}"]["unnamed"]} for x in runs]
+            row[f"k={k}"] = {**summarize(per_k, ("rate", "baseline", "unnamed")),
+                             "labels": runs[0][f"k={k}"]["labels"],
+                             "baseline_wins": int(sum(r["baseline"] > r["rate"] for r in per_k))}
+        out[f"{train}/{test}"] = row
+    return out
+
+
+# ----------------------------------------------------------------------- over time
+def over_time(cache: MapCache, cfg: Config, seed: int = 0) -> dict:
+    """Score each sequence right after its training and after all 18 (docs/method.md, section 7).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = over_time(cache, get_config("A"), seed=0)  # doctest: +SKIP
+    >>> len(res["sequences"]), round(res["ce_similar_or_better"], 2)  # doctest: +SKIP
+    (18, 0.94)
+    """
+    names = list(sequence_names("Both"))
+    order = [names[i] for i in repetition_rng(seed, 99).permutation(len(names))]
+    som = OLARFDSSOM.from_config(cfg.olarfdssom)
+    own = {}
+    for name in order:
+        emitted = cache.get(name, cfg.semmap).emitted
+        if emitted.shape[0]:
+            som.partial_fit(emitted)
+        own[name] = public(score(som, cache, cfg, [name]))
+    rows = []
+    for name in order:
+        end = public(score(som, cache, cfg, [name]))
+        rows.append({"name": name, "ce_after_own": own[name]["ce"], "ce_after_all": end["ce"],
+                     "accuracy_after_own": own[name]["accuracy"], "accuracy_after_all": end["accuracy"]})
+    n = len(rows)
+    share = lambda k: sum(r[f"{k}_after_all"] >= r[f"{k}_after_own"] - SIMILAR_TOLERANCE for r in rows) / n
+    better = lambda k: sum(r[f"{k}_after_all"] >= r[f"{k}_after_own"] for r in rows) / n
+    return {
+        "order": order, "sequences": rows, "similar_tolerance": SIMILAR_TOLERANCE,
+        "ce_similar_or_better": share("ce"), "accuracy_similar_or_better": share("accuracy"),
+        "ce_better_or_equal": better("ce"), "accuracy_better_or_equal": better("accuracy"),
+    }

@@ -1,0 +1,160 @@
+"""``semmap reproduce categorizer``: the candidate against the paper, the baselines and the nearest-named rule."""
+from __future__ import annotations
+
+from dataclasses import asdict
+
+import numpy as np
+
+from ...core.categorizers import MapContext
+from ...core.config import Config
+from ...core.naming import vote
+from ...io.cold import sequence_names
+from ..protocol import ALL_DATA_CONDITIONS, TUNING_CONDITIONS, MapCache, train_categories
+from ..statistics import stat_tests, summarize
+from .candidates import Candidate, NamingRule
+from .runs import NAMING_K, draw_labels, runs
+from .screening import screen
+from .tuning import tune
+
+
+# -------------------------------------------------------------------- experiment
+def _load_tuned():
+    """The shipped tuned parameters of the baselines, or None (module or file missing)."""
+    try:
+        from ...exceptions import InputError
+        from ..baselines import load_tuned
+
+        try:
+            return load_tuned()
+        except InputError:
+            return None
+    except ImportError:
+        return None
+
+
+def baseline_runs(cache: MapCache, cfg: Config, method: str, params: dict, condition: int, repetitions: int,
+                  seed: int, ks=(1,)) -> list[dict]:
+    """The runs of one tuned baseline (:func:`semmap.experiments.baselines.runs`), each with the
+    cluster-rule naming shares of the same label draws as :func:`run_condition`."""
+    from ..baselines import runs as baseline_model_runs
+
+    train, test = ALL_DATA_CONDITIONS[condition]
+    true = np.concatenate([cache.sequences[n].node_categories for n in sequence_names(test)])
+
+    def naming(repetition, model):
+        found = {n: np.asarray(model.predict(cache.get(n, cfg.semmap).node_objects))
+                 for n in set(sequence_names(train)) | set(sequence_names(test))}
+        pred = np.concatenate([found[n] for n in sequence_names(test)])
+        shares = {}
+        for k in ks:
+            places, cats = draw_labels(cache, cfg, condition, repetition, seed, k)
+            names = vote(np.array([found[n][j] for n, j in places]), cats)
+            shares[f"naming_k{k}"] = float(np.mean(np.array([names.get(int(c), -1) for c in pred]) == true))
+        return shares
+
+    return baseline_model_runs(cache, method, params, condition, repetitions, seed, timed=False, each=naming)
+
+
+def best_baseline(cache: MapCache, cfg: Config, condition: int, repetitions: int, seed: int, tuned: dict | None):
+    """The tuned on-line baseline of :mod:`semmap.experiments.baselines` with the best mean
+    accuracy on ``condition`` (each with the parameters tuned for its test site),
+    or None without tuned parameters. Returns (summary, runs)."""
+    if tuned is None:
+        return None, None
+    from ..baselines.methods import BASELINES
+
+    test = ALL_DATA_CONDITIONS[condition][1]
+    best = None
+    for method in BASELINES:
+        done = baseline_runs(cache, cfg, method, tuned["methods"][method][test]["params"], condition,
+                             repetitions, seed)
+        summary = {"method": method, **summarize(done, ("accuracy", "clusters", "naming_k1"))}
+        if best is None or summary["accuracy_mean"] > best[0]["accuracy_mean"]:
+            best = (summary, done)
+    return best
+
+
+def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext", repetitions: int = 30,
+                           seed: int = 0, tune_repetitions: int = 10, progress=None, tuned="shipped",
+                           screen_repetitions: int = 30, screening: dict | None = None) -> dict:
+    """``results.json["categorizer"]``: per condition the paper's method, the best
+    tuned baseline, the nearest-named rule and the candidate, with Mann-Whitney
+    tests of the candidate against each.
+
+    For the conditions tested on one site, everything about the candidate comes
+    from the other site's training sequences: :func:`screen` (which ideas go on,
+    and the naming rule), then :func:`tune` on the screening's grid for that
+    site. ``screening``: a result of :func:`screen` to reuse (default: run it).
+    ``tuned``: the baselines' tuned parameters (default: those shipped with
+    :mod:`semmap.experiments.baselines`; None: no baseline).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = categorizer_experiment(cache, get_config("A"), repetitions=2, tune_repetitions=1)  # doctest: +SKIP
+    >>> res["name"], sorted(res["conditions"]["Both/Freiburg"])  # doctest: +SKIP
+    ('mapcontext', ['best_baseline', 'nearest_named', 'paper', 'semmap'])
+    """
+    tuned = _load_tuned() if tuned == "shipped" else tuned
+    if screening is None:
+        screening = screen(cache, cfg, screen_repetitions, seed, progress)
+    grids = {site: screening["picked"][site]["grid"] for site in TUNING_CONDITIONS}
+    tuning = tune(cache, cfg, tune_repetitions, seed, progress, grids=grids)
+    conditions, tests = {}, {}
+    keys = ["accuracy", "ce", "ce_all_dims", "clusters", *[f"{rule}_k{k}" for k in NAMING_K for rule in
+                                             ("naming", "cluster_naming", "nearest_in_cluster", "unnamed")]]
+    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
+        key = f"{train}/{test}"
+        ctx = MapContext(**{k: tuning["chosen"][test][k] for k in ("alpha", "self_weight", "hops", "decay",
+                                                                   "zero_weight")})
+        rule = NamingRule(**screening["picked"][test]["naming_rule"])
+        paper = runs(cache, cfg, ci, repetitions, seed, None)
+        ours = runs(cache, cfg, ci, repetitions, seed, Candidate(ctx, naming=rule))
+        if progress is not None:
+            progress.update(1)
+        nearest = [{f"naming_k{k}": r[f"nearest_k{k}"] for k in NAMING_K} for r in paper]
+        baseline, baseline_done = best_baseline(cache, cfg, ci, repetitions, seed, tuned)
+        entry = {
+            "paper": summarize(paper, keys),
+            "best_baseline": baseline,
+            "nearest_named": {"accuracy_mean": None, "clusters_mean": None,
+                              **summarize(nearest, [f"naming_k{k}" for k in NAMING_K])},
+            "semmap": {**summarize(ours, keys), "params": asdict(ctx), "naming_rule": asdict(rule)},
+            "categories": train_categories(cache, ci),
+            "dataset_categories": int(np.unique(np.concatenate([s.node_categories for s in cache.sequences.values()])).size),
+        }
+        conditions[key] = entry
+        arr = lambda runs, k: np.array([r[k] for r in runs], dtype=float)
+        tests[key] = {
+            "accuracy vs paper": stat_tests(arr(ours, "accuracy"), arr(paper, "accuracy")),
+            "naming_k1 vs paper": stat_tests(arr(ours, "naming_k1"), arr(paper, "naming_k1")),
+            "naming_k1 vs nearest_named": stat_tests(arr(ours, "naming_k1"), arr(nearest, "naming_k1")),
+        }
+        if baseline is not None:
+            tests[key]["accuracy vs best_baseline"] = stat_tests(arr(ours, "accuracy"), arr(baseline_done, "accuracy"))
+    return {"name": name, "repetitions": repetitions, "seed": seed, "conditions": conditions, "tests": tests,
+            "screening": screening, "tuning": tuning, "targets": targets({"conditions": conditions})}
+
+
+# ----------------------------------------------------------------------- report
+ACCURACY_MARGIN = 0.05  # the targets of docs/categorizer.md: +0.05 accuracy, +0.05 naming over nearest-named
+
+
+def targets(res: dict) -> dict:
+    """Per condition: how far the candidate is from each target (positive: met by that much)."""
+    out = {}
+    for key, v in res["conditions"].items():
+        ours, paper, base = v["semmap"], v["paper"], v["best_baseline"]
+        rivals = [paper["accuracy_mean"]] + ([base["accuracy_mean"]] if base else [])
+        out[key] = {
+            "accuracy_over_rivals": ours["accuracy_mean"] - max(rivals) - ACCURACY_MARGIN,
+            "clusters_under_categories": v["dataset_categories"] - ours["clusters_mean"],
+            "naming_over_paper_accuracy": ours["naming_k1_mean"] - paper["accuracy_mean"],
+            "naming_over_nearest": ours["naming_k1_mean"] - v["nearest_named"]["naming_k1_mean"] - ACCURACY_MARGIN,
+            "baseline_known": base is not None,
+        }
+    return out

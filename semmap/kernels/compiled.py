@@ -1,0 +1,241 @@
+"""The kernels compiled ahead of time: finding and loading numba's machine code.
+
+With numba's just-in-time compiler, every fresh process pays for numba itself
+before its first kernel runs: importing numba and building its typing and
+lowering registries (which import scipy.linalg) take about 0.5 s, and freeing
+them at exit more, while mapping the 18 COLD sequences takes 8 ms. ``semmap
+compile`` (:mod:`semmap.tools.compile_kernels`) has numba compile every kernel
+once more, ahead of time, into one extension module; a process that finds it
+runs the kernels from it and never imports numba. This module is the loader:
+it needs nothing of semmap above it, nor numba.
+
+The module holds the very functions numba's JIT compiles, for the argument
+types semmap's calls gave them, with the same options (no fastmath, no
+reference-counting runtime, this machine's CPU): the results are bit-identical,
+which tests/test_jit_paths.py checks on the COLD data. A call whose arguments match none of
+the compiled types (numba's unboxing checks only item sizes, so
+:class:`Signature` checks dtype, dimensions, layout and writability itself) and
+every call when no module matches these sources, this Python, numpy and CPU goes
+to numba's JIT as before. The module's name carries a digest of all of these,
+so an edited kernel, another numpy or another machine never loads a stale one.
+
+Where: ``$SEMMAP_KERNEL_CACHE`` if set, else ``__pycache__`` beside semmap's
+own modules (like the ``.pyc`` files), else the user cache
+(``~/.cache/semmap/kernels`` on Linux). ``SEMMAP_DISABLE_AOT=1`` ignores the
+module (numba's JIT then, as without one).
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import json
+import os
+import platform
+import sys
+import threading
+from pathlib import Path
+
+from .sources import PACKAGE_ROOT, kernel_sources_stamp
+
+__all__ = ["load", "module_path", "module_key", "manifest_path", "cache_folders", "extension_suffix", "Signature",
+           "status", "disabled", "ENV_DIR", "ENV_DISABLE", "PREFIX", "FORMAT"]
+ENV_DIR = "SEMMAP_KERNEL_CACHE"
+ENV_DISABLE = "SEMMAP_DISABLE_AOT"
+PREFIX = "_semmap_kernels_"
+FORMAT = 1  # of the module's manifest (how call signatures are described); part of the module's key
+
+
+def _cpu_description() -> str:
+    """What identifies this CPU's instruction set, read without numba or LLVM:
+    the model and feature flags of /proc/cpuinfo where there is one."""
+    try:
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            keep = [line.strip() for line in f
+                    if line.startswith(("model name", "flags", "Features", "CPU part", "vendor_id"))]
+        # one CPU's lines are enough (the first of each key)
+        seen, lines = set(), []
+        for line in keep:
+            key = line.split(":", 1)[0].strip()
+            if key not in seen:
+                seen.add(key)
+                lines.append(line)
+        if lines:
+            return "\n".join(lines)
+    except OSError:
+        pass
+    return f"{platform.machine()} {platform.processor()}"
+
+
+def module_key() -> str:
+    """Digest of everything the compiled module depends on: the kernels' sources,
+    the Python and numpy versions (the module is built against their C APIs) and
+    the CPU (it is compiled for this one's instruction set)."""
+    import numpy
+
+    h = hashlib.sha256()
+    for part in (kernel_sources_stamp(), str(FORMAT), sys.version, sys.platform, platform.machine(),
+                 numpy.__version__, _cpu_description()):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()[:20]
+
+
+def cache_folders() -> list[Path]:
+    """Where compiled kernels are looked for and written, in that order."""
+    if os.environ.get(ENV_DIR):
+        return [Path(os.environ[ENV_DIR]).expanduser()]
+    if sys.platform == "darwin":
+        user = Path.home() / "Library" / "Caches" / "semmap" / "kernels"
+    elif os.name == "nt":
+        user = Path(os.environ.get("LOCALAPPDATA", Path.home())) / "semmap" / "Cache" / "kernels"
+    else:
+        user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "semmap" / "kernels"
+    return [PACKAGE_ROOT / "__pycache__", user]
+
+
+def extension_suffix() -> str:
+    """The file ending of this Python's extension modules."""
+    return importlib.machinery.EXTENSION_SUFFIXES[0]
+
+
+def module_path(key: str | None = None) -> Path | None:
+    """The compiled module for these sources on this machine, if one exists."""
+    name = PREFIX + (key or module_key())
+    for folder in cache_folders():
+        path = folder / (name + extension_suffix())
+        if path.is_file() and path.with_suffix("").with_suffix(".json").is_file():
+            return path
+    return None
+
+
+def manifest_path(path: Path) -> Path:
+    """The manifest (kernel name -> compiled signatures) of the compiled module at ``path``."""
+    # "x.cpython-311-x86_64-linux-gnu.so" -> "x.json"
+    return path.parent / (path.name.split(".", 1)[0] + ".json")
+
+
+# -- argument types -------------------------------------------------------------
+
+
+# numpy's array flag bits (NPY_ARRAY_C_CONTIGUOUS, ... of its C API; tested against
+# the flags' properties)
+_C, _F, _ALIGNED, _WRITEABLE = 0x0001, 0x0002, 0x0100, 0x0400
+
+
+class Signature:
+    """Whether call arguments have exactly the numba types a function was compiled
+    for, as numba's ``typeof`` would give them (an array is 'C' when C-contiguous,
+    else 'F' when Fortran-contiguous, else 'A'; a read-only array needs a read-only
+    signature; Python ``int``, ``float`` and ``bool`` are int64, float64 and
+    boolean).
+
+    Tuples are semmap's state (the same tuple object on every call of a model), so
+    the last tuple that matched at each position is remembered and not checked again.
+
+    >>> import numpy as np
+    >>> s = Signature([["array", "<f8", 2, "C", True, True], ["int64"]])
+    >>> s.matches((np.zeros((2, 3)), 1)), s.matches((np.zeros((3, 2)).T, 1)), s.matches((np.zeros((2, 3)), 1.0))
+    (True, False, False)
+    """
+
+    def __init__(self, specs):
+        self.specs = specs
+        self._checks = [self._check(s) for s in specs]
+
+    def matches(self, args) -> bool:
+        if len(args) != len(self._checks):
+            return False
+        for check, value in zip(self._checks, args):
+            if not check(value):
+                return False
+        return True
+
+    @classmethod
+    def _check(cls, spec):
+        import numpy as np
+
+        kind = spec[0]
+        if kind == "array":
+            _, dtype, ndim, layout, readonly, aligned = spec
+            dtype = np.dtype(dtype)
+            # one test of numpy's flag bits (ndarray.flags.num) instead of a
+            # property per flag: this runs on every kernel call, 4 arrays a sample
+            # for the one-sample observe()
+            mask, want = {"C": (_C, _C), "F": (_C | _F, _F), "A": (_C | _F, 0)}[layout]
+            if aligned:  # code for unaligned arrays reads aligned ones the same
+                mask, want = mask | _ALIGNED, want | _ALIGNED
+            if not readonly:  # code that does not write reads a writable array the same
+                mask, want = mask | _WRITEABLE, want | _WRITEABLE
+            ndarray = np.ndarray
+
+            def check(a):
+                return (type(a) is ndarray and a.ndim == ndim and (a.dtype is dtype or a.dtype == dtype)
+                        and a.flags.num & mask == want)
+            return check
+        if kind == "tuple":
+            inner = [cls._check(s) for s in spec[1]]
+            last = [None]
+
+            def check(t):
+                if t is last[0]:
+                    return True
+                if type(t) is not tuple or len(t) != len(inner):
+                    return False
+                for c, v in zip(inner, t):
+                    if not c(v):
+                        return False
+                last[0] = t
+                return True
+            return check
+        if kind == "int64":
+            return lambda v: type(v) is int or type(v) is np.int64
+        if kind == "float64":
+            return lambda v: type(v) is float or type(v) is np.float64
+        if kind == "bool":
+            return lambda v: type(v) is bool or type(v) is np.bool_
+        raise ValueError(f"unknown argument type {spec!r}")
+
+
+# -- loading --------------------------------------------------------------------
+
+_table: dict | None = None
+_table_lock = threading.Lock()
+
+
+def disabled() -> bool:
+    """Whether ``SEMMAP_DISABLE_AOT`` asks to ignore compiled kernels."""
+    return os.environ.get(ENV_DISABLE, "0") not in ("", "0")
+
+
+def load() -> dict:
+    """``{kernel name: [(Signature, compiled function), ...]}`` from the compiled
+    module for these sources on this machine; empty when there is none, it is
+    disabled, or it cannot be loaded (numba's JIT is then used)."""
+    global _table
+    if _table is not None:
+        return _table
+    with _table_lock:
+        if _table is not None:
+            return _table
+        table = {}
+        path = None if disabled() else module_path()
+        if path is not None:
+            try:
+                manifest = json.loads(manifest_path(path).read_text())
+                spec = importlib.util.spec_from_file_location(path.name.split(".", 1)[0], path)
+                module = importlib.util.module_from_spec(spec)
+                spec.loader.exec_module(module)
+                for kernel, entries in manifest["kernels"].items():
+                    table[kernel] = [(Signature(specs).matches, getattr(module, name)) for name, specs in entries]
+            except Exception:  # a broken or foreign file: the JIT it is, as without one
+                table = {}
+        _table = table
+        return table
+
+
+def status() -> dict:
+    """Where the compiled kernels are, or why there are none (``semmap compile --status``)."""
+    key = module_key()
+    path = None if disabled() else module_path(key)
+    return {"key": key, "module": str(path) if path else None, "disabled": disabled(),
+            "folders": [str(f) for f in cache_folders()]}

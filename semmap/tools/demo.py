@@ -1,0 +1,255 @@
+"""``semmap demo``: the whole pipeline on simulated buildings, one after another.
+
+The robot tours N procedurally generated office buildings (:mod:`semmap.sim`),
+each several times, as COLD has three runs of each path
+(:func:`semmap.sim.default_recordings`). Every run gets a fresh SEMMAP map;
+all maps feed one OLARFDSSOM place model, which keeps learning from run to run
+and from building to building. Because the simulator knows the walls and the
+rooms, every map can be scored: edge validity (edges that cross no wall),
+``1 - CE`` and accuracy of the found categories against the true room
+categories, the majority baseline (the share of the most common category: what
+labelling every place with it would score), and the number of clusters. Every building is scored, over the nodes
+of all its runs, with the final model: later buildings must not have made the
+earlier ones worse. Then a person names the categories: one labelled place per
+room type of the first run (``SemanticMapper.label_place``), and the demo reports
+how many nodes of the other runs get the name of their true room type.
+
+Examples
+--------
+>>> out = run_demo(seed=0, buildings=1, runs=1, out=None, echo=lambda s: None)
+>>> [r.name for r in out["results"]], out["results"][0].runs
+(['linear-0'], 1)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import sim
+from ..core.mapper import SemanticMapper
+from ..core.metrics import SCORE_DEFINITION, SCORE_NAME, accuracy, clustering_error, n_clusters
+from ..exceptions import InputError
+from ..views.live import feed
+
+__all__ = ["BuildingResult", "run_demo", "name_from_first_run", "HEADERS", "LEGEND"]
+
+#: Columns of the printed table, in order.
+HEADERS = ["building", "runs", "samples", "nodes", "edges", "edge validity", SCORE_NAME, "accuracy",
+           "majority baseline", "clusters"]
+
+#: What the columns mean, printed under the table.
+LEGEND = "\n".join([
+    "nodes, edges and scores: over the nodes of all runs of each building, with the final place model "
+    "(the figures show the first run alone, so their share of agreeing nodes differs from the accuracy here)",
+    "edge validity: share of edges that cross no wall",
+    f"{SCORE_DEFINITION}",
+    "accuracy: share of nodes whose cluster stands for their true room category (the true category of most "
+    "of the cluster's nodes)",
+    "majority baseline: the accuracy of calling every node the building's most common category; "
+    "accuracy must beat it",
+    "clusters: place clusters among the building's nodes",
+])
+
+
+@dataclass
+class BuildingResult:
+    """Scores of one building, over the map nodes of all its runs.
+
+    Examples
+    --------
+    >>> r = BuildingResult("linear-0", runs=3, samples=900, nodes=120, edges=130, edge_validity=1.0,
+    ...                    ce=0.71, accuracy=0.83, majority_rate=0.4, clusters=9)
+    >>> r.row()[:2], r.row()[-1]
+    (['linear-0', 3], 9)
+    """
+
+    name: str
+    runs: int
+    samples: int
+    nodes: int
+    edges: int
+    edge_validity: float
+    ce: float
+    accuracy: float
+    majority_rate: float
+    clusters: int
+
+    def row(self) -> list:
+        return [self.name, self.runs, self.samples, self.nodes, self.edges, f"{self.edge_validity:.3f}",
+                f"{self.ce:.3f}", f"{self.accuracy:.3f}", f"{self.majority_rate:.3f}", self.clusters]
+
+
+def _score(mapper: SemanticMapper, building, recordings) -> tuple[BuildingResult, list]:
+    """Score ``building`` over its runs; also returns (true, found) per run."""
+    rel = dict(zip(mapper.model_.cluster_ids_.tolist(), mapper.model_.relevances_))
+    per_run, bad_edges, n_edges, nodes = [], 0, 0, 0
+    for rec in recordings:
+        m = mapper.maps_[rec.name]
+        true = sim.node_categories(m.centers_, building)
+        found = mapper.categories(rec.name)
+        per_run.append((true, found))
+        bad_edges += int(sim.invalid_edges(m.centers_, m.edges_, building).sum())
+        n_edges += m.n_edges
+        nodes += m.n_nodes
+    true = np.concatenate([t for t, _ in per_run])
+    found = np.concatenate([f for _, f in per_run])
+    res = BuildingResult(
+        name=building.name, runs=len(recordings), samples=sum(len(r) for r in recordings),
+        nodes=nodes, edges=n_edges,
+        edge_validity=1.0 if n_edges == 0 else 1.0 - bad_edges / n_edges,
+        ce=float(clustering_error(true, found, relevances=rel)),
+        accuracy=float(accuracy(true, found)),
+        majority_rate=float(np.bincount(true).max() / true.size),
+        clusters=int(n_clusters(found)),
+    )
+    return res, per_run
+
+
+def name_from_first_run(mapper: SemanticMapper, recordings) -> dict:
+    """Label one place per room type of the first run (its most typical node: the
+    nearest to the mean object vector of that type's nodes), then score the names of the nodes
+    of every other run: ``labels``, ``nodes``, ``named_right`` (the share of those
+    nodes named with their true room type; a node without a name counts as wrong)
+    and ``unnamed``.
+
+    Examples
+    --------
+    The demo calls it after its tours (its result is ``run_demo(...)["naming"]``):
+
+    >>> out = run_demo(seed=0, buildings=1, runs=2, out=None, echo=lambda line: None)
+    >>> sorted(out["naming"]), 0.0 <= out["naming"]["named_right"] <= 1.0
+    (['labels', 'named_right', 'nodes', 'unnamed'], True)
+    """
+    names = recordings[0].category_names
+    first = recordings[0]
+    true = sim.node_categories(mapper.maps_[first.name].centers_, first.building)
+    objects = mapper.maps_[first.name].objects_
+    labels = 0
+    for c in np.unique(true).tolist():
+        # the most typical place of the type: nearest (object space) to the mean of its nodes
+        members = np.flatnonzero(true == c)
+        typical = members[np.argmin(((objects[members] - objects[members].mean(axis=0)) ** 2).sum(axis=1))]
+        mapper.label_place(first.name, int(typical), names[c])
+        labels += 1
+    right = unnamed = nodes = 0
+    for rec in recordings[1:]:
+        m = mapper.maps_[rec.name]
+        truth = sim.node_categories(m.centers_, rec.building)
+        for j in range(m.n_nodes):
+            name = mapper.name_at(rec.name, j)
+            right += name == names[truth[j]]
+            unnamed += name is None
+        nodes += m.n_nodes
+    return {"labels": labels, "nodes": nodes, "named_right": right / nodes if nodes else float("nan"),
+            "unnamed": unnamed}
+
+
+def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/demo", config="A",
+             figures: bool = True, echo=print, runs: int = 3, outputs=(), rate: float | None = None) -> dict:
+    """Run the demo.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the buildings and the runs (:func:`semmap.sim.default_recordings`).
+    buildings : int
+        Number of buildings (layouts linear, L, loop, linear, ...).
+    out : path or None
+        Folder for the saved model (``model.semmap``) and, with ``figures``,
+        three PNGs per building (floor plan, topological map, semantic map of
+        its first run). Nothing is written when None.
+    config : str, mapping or path
+        Parameter configuration (docs/method.md, section 6), "A" by default.
+    figures : bool
+    echo : callable
+        Receives the printed lines (the results table first).
+    runs : int
+        Runs per building, all streamed into the one place model.
+    outputs : sequence of semmap.views.live.LiveOutput
+        Views that follow the mapping (the web page, Foxglove), updated as
+        the samples stream in (:func:`semmap.views.live.feed`); the caller closes them.
+    rate : float or None
+        Samples per second of the replay (None: as fast as possible), so that
+        a person watching ``outputs`` sees the buildings fill in.
+
+    Returns
+    -------
+    dict
+        ``results`` (one :class:`BuildingResult` per building), ``mapper``
+        (the trained :class:`~semmap.SemanticMapper`), ``recordings``,
+        ``table`` (the printed table), ``naming`` (:func:`name_from_first_run`)
+        and ``files`` (what was written).
+
+    Examples
+    --------
+    >>> out = run_demo(seed=0, buildings=1, runs=1, out=None, echo=lambda line: None)
+    >>> result = out["results"][0]
+    >>> result.name, result.nodes > 10, 0.0 <= result.ce <= 1.0
+    ('linear-0', True, True)
+    """
+    from ..reporting.tables import table
+
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise InputError(f"runs: expected a positive number of runs per building, got {runs!r}")
+    recordings = sim.default_recordings(buildings, runs=runs, seed=seed)
+    mapper = SemanticMapper(config, object_names=list(recordings[0].object_names))
+    for rec in recordings:
+        mapper.new_environment(rec.name)
+        if outputs or rate:
+            feed(mapper, rec.positions, rec.objects, outputs, stamps=rec.times, rate=rate)
+        else:
+            mapper.observe_many(rec.positions, rec.objects)
+    by_building: dict[str, list] = {}
+    for rec in recordings:
+        by_building.setdefault(rec.building.name, []).append(rec)
+    results, scored = [], []
+    for recs in by_building.values():
+        res, per_run = _score(mapper, recs[0].building, recs)
+        results.append(res)
+        scored.append((recs[0], *per_run[0]))
+    text = table(HEADERS, [r.row() for r in results])
+    echo(text)
+    echo(LEGEND)
+    echo(f"place model: {mapper.model_.n_clusters_} categories after {mapper.n_transitions_} transitions "
+         f"in {len(results)} building{'s' if len(results) > 1 else ''}, {runs} run{'s' if runs > 1 else ''} each")
+    naming = name_from_first_run(mapper, recordings)
+    if naming["nodes"]:
+        echo(f"names: one labelled place per room type of {recordings[0].name} ({naming['labels']} labels) "
+             f"name {naming['named_right']:.0%} of the {naming['nodes']} nodes of the other runs with their "
+             f"true room type ({naming['unnamed']} without a name)")
+    else:
+        echo(f"names: {naming['labels']} labels, one per room type of {recordings[0].name} (no other run to name)")
+    written = []
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        written.append(mapper.save(out / "model.semmap"))
+        if figures:
+            from ..reporting import plots as plot
+            from ..views.summary import label_notes
+
+            cat_names = recordings[0].category_names
+            notes = label_notes(mapper)
+            for rec, true, found in scored:
+                b = rec.building
+                m = mapper.maps_[rec.name]
+                stem = b.name.replace("/", "_")
+                run = f"run 1 of {runs}" if runs > 1 else "one run"
+                figs = {
+                    "floor_plan": plot.plot_floor_plan(b, trajectory=rec.positions),
+                    "topological_map": plot.plot_topological_map(
+                        m.centers_, m.edges_, rec.positions, building=b,
+                        title=f"Topological map of {b.name} ({run})"),
+                    "semantic_map": plot.plot_semantic_map(
+                        m.centers_, m.edges_, found, true=true, labels=mapper.labels_, category_names=cat_names,
+                        label_notes=notes, trajectory=rec.positions, building=b, title=f"Semantic map of {b.name} ({run})"),
+                }
+                for kind, fig in figs.items():
+                    path = out / f"{stem}_{kind}.png"
+                    fig.savefig(path, dpi=110, bbox_inches="tight")
+                    written.append(path)
+        echo("wrote " + ", ".join(str(p) for p in written))
+    return {"results": results, "mapper": mapper, "recordings": recordings, "table": text, "naming": naming,
+            "files": written}

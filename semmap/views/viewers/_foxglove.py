@@ -1,0 +1,143 @@
+"""The scene as Foxglove messages, logged to the channels of one SDK context.
+
+The MCAP recorder and the live WebSocket server are two sinks of the same
+:class:`FoxgloveChannels`, so they write the same topics with the same
+messages:
+
+* ``/semmap/map``   ``foxglove.SceneUpdate``: a sphere per node (entity ``node/<j>``,
+  with its category and name as metadata), the edges as one line list (entity
+  ``edges``) and a text per named category (entity ``name/<cluster id>``);
+  every update is the whole map, after a deletion of everything older;
+* ``/semmap/pose``  ``foxglove.PoseInFrame``: where the robot is;
+* ``/semmap/place`` JSON (schema ``semmap.Place``): environment, node, category, name;
+* ``/semmap/image`` ``foxglove.CompressedImage`` (JPEG), when images are recorded.
+"""
+from __future__ import annotations
+
+import io
+import json
+
+from ...core.palette import hex_to_rgb
+from . import scene as sc
+from ._extras import require
+
+__all__ = ["TOPIC_MAP", "TOPIC_POSE", "TOPIC_PLACE", "TOPIC_IMAGE", "PLACE_SCHEMA", "FoxgloveChannels"]
+
+TOPIC_MAP = "/semmap/map"
+TOPIC_POSE = "/semmap/pose"
+TOPIC_PLACE = "/semmap/place"
+TOPIC_IMAGE = "/semmap/image"
+#: JSON schema of the ``/semmap/place`` messages.
+PLACE_SCHEMA = {
+    "type": "object",
+    "title": "semmap.Place",
+    "description": "The place the robot is at: its node, that node's category (cluster id) and name.",
+    "properties": {
+        "environment": {"type": "string"},
+        "node": {"type": ["integer", "null"]},
+        "category": {"type": ["integer", "null"]},
+        "name": {"type": ["string", "null"]},
+    },
+}
+
+
+class FoxgloveChannels:
+    """The semmap topics in a ``foxglove.Context`` (one per output, so that an MCAP
+    file and a server never mix their messages)."""
+
+    def __init__(self, context=None, images: bool = False):
+        fg = require("foxglove")
+        from foxglove.channels import CompressedImageChannel, PoseInFrameChannel, SceneUpdateChannel
+
+        self._fg = fg
+        self.context = context if context is not None else fg.Context()
+        self.map = SceneUpdateChannel(TOPIC_MAP, context=self.context)
+        self.pose = PoseInFrameChannel(TOPIC_POSE, context=self.context)
+        self.place = fg.Channel(TOPIC_PLACE, context=self.context, message_encoding="json", schema=fg.Schema(
+            name="semmap.Place", encoding="jsonschema", data=json.dumps(PLACE_SCHEMA).encode()))
+        self.image = CompressedImageChannel(TOPIC_IMAGE, context=self.context) if images else None
+
+    # ------------------------------------------------------------------ messages
+    def scene_update(self, scene: sc.Scene, stamp: float):
+        """The whole scene as one ``SceneUpdate`` at ``stamp`` (s)."""
+        from foxglove.messages import (
+            Color,
+            KeyValuePair,
+            LinePrimitive,
+            LinePrimitiveLineType,
+            Point3,
+            Pose,
+            Quaternion,
+            SceneEntity,
+            SceneEntityDeletion,
+            SceneEntityDeletionType,
+            SceneUpdate,
+            SpherePrimitive,
+            TextPrimitive,
+            Timestamp,
+            Vector3,
+        )
+
+        t = Timestamp(*divmod(sc.stamp_ns(stamp), 10 ** 9))
+
+        def color(hex_color: str) -> Color:
+            r, g, b = hex_to_rgb(hex_color)
+            return Color(r=r, g=g, b=b, a=1.0)
+
+        def pose(x: float, y: float, z: float = 0.0) -> Pose:
+            return Pose(position=Vector3(x=x, y=y, z=z), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
+
+        d = sc.NODE_DIAMETER
+        entities = [
+            SceneEntity(timestamp=t, frame_id=sc.FRAME, id=f"node/{n.index}", metadata=[
+                KeyValuePair(key="environment", value=scene.environment),
+                KeyValuePair(key="node", value=str(n.index)),
+                KeyValuePair(key="category", value="" if n.category is None else str(n.category)),
+                KeyValuePair(key="name", value=n.name or "")],
+                spheres=[SpherePrimitive(pose=pose(n.x, n.y), size=Vector3(x=d, y=d, z=d), color=color(n.color))])
+            for n in scene.nodes]
+        if scene.edges:
+            points = [Point3(x=scene.nodes[j].x, y=scene.nodes[j].y, z=0.0) for edge in scene.edges for j in edge]
+            entities.append(SceneEntity(timestamp=t, frame_id=sc.FRAME, id="edges", lines=[LinePrimitive(
+                type=LinePrimitiveLineType.LineList, pose=pose(0.0, 0.0), thickness=sc.EDGE_WIDTH,
+                points=points, color=color(sc.EDGE_COLOR))]))
+        for text in scene.texts:
+            entities.append(SceneEntity(timestamp=t, frame_id=sc.FRAME, id=f"name/{text.category}", texts=[
+                TextPrimitive(pose=pose(text.x, text.y, sc.TEXT_HEIGHT), billboard=True, font_size=sc.TEXT_SIZE,
+                              color=color(text.color), text=text.text)]))
+        return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=t, type=SceneEntityDeletionType.All)],
+                           entities=entities)
+
+    # ------------------------------------------------------------------ logging
+    def log_scene(self, scene: sc.Scene, stamp: float) -> None:
+        self.map.log(self.scene_update(scene, stamp), log_time=sc.stamp_ns(stamp))
+
+    def log_place(self, place: dict, stamp: float) -> None:
+        self.place.log(place, log_time=sc.stamp_ns(stamp))
+
+    def log_pose(self, position, stamp: float) -> None:
+        from foxglove.messages import Pose, PoseInFrame, Quaternion, Timestamp, Vector3
+
+        ns = sc.stamp_ns(stamp)
+        self.pose.log(PoseInFrame(
+            timestamp=Timestamp(*divmod(ns, 10 ** 9)), frame_id=sc.FRAME,
+            pose=Pose(position=Vector3(x=float(position[0]), y=float(position[1]), z=0.0),
+                      orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))), log_time=ns)
+
+    def log_image(self, rgb, stamp: float) -> None:
+        """An RGB ``(H, W, 3)`` uint8 image as a JPEG ``CompressedImage``."""
+        if self.image is None:
+            return
+        from foxglove.messages import CompressedImage, Timestamp
+
+        Image = require("PIL.Image")
+        buffer = io.BytesIO()
+        Image.fromarray(rgb).save(buffer, format="JPEG", quality=85)
+        ns = sc.stamp_ns(stamp)
+        self.image.log(CompressedImage(timestamp=Timestamp(*divmod(ns, 10 ** 9)), frame_id="camera",
+                                       data=buffer.getvalue(), format="jpeg"), log_time=ns)
+
+    def close(self) -> None:
+        for channel in (self.map, self.pose, self.place, self.image):
+            if channel is not None:
+                channel.close()

@@ -1,0 +1,141 @@
+"""What the MCAP and ROS 2 bag recorders share: time stamps, throttling, and a
+file that is complete or absent (:mod:`semmap.views.viewers._partial`)."""
+from __future__ import annotations
+
+import math
+
+from ...exceptions import InputError
+from ._partial import PartialOutput
+from .scene import Scene, place_of, scene_of
+
+__all__ = ["Recorder", "MOVES_EVERY"]
+
+#: While only node positions drift (no node, edge, category or name changed), the
+#: map is written every MOVES_EVERY intervals instead of every interval.
+MOVES_EVERY = 10
+
+
+class Recorder:
+    """A live output (:mod:`semmap.views.live`) that records to a new file or folder.
+
+    Subclasses open the writer (``_open``) and write the messages (``_pose``,
+    ``_image``, ``_place``, ``_map``, ``_finish``). The map of ``environment``
+    (default: the one being observed) is looked at after at least ``interval``
+    seconds of input time; it is written when a node, an edge, a category or a
+    name changed, or when only positions changed and ``MOVES_EVERY`` intervals
+    passed, and always at the end if it differs from the last one written.
+    """
+
+    #: How the output is named in messages ("MCAP file", "ROS 2 bag").
+    what = "recording"
+
+    def __init__(self, path, *, environment: str | None = None, interval: float = 1.0):
+        if isinstance(interval, bool) or not isinstance(interval, (int, float)) or not interval >= 0:
+            raise InputError(f"interval: expected a non-negative number of seconds, got {interval!r}")
+        self.environment = environment
+        self.interval = float(interval)
+        self.output = PartialOutput(path, self.what)
+        self.path = self.output.path
+        try:
+            self._open(self.output.temporary)
+        except BaseException:
+            self.output.discard()
+            raise
+        self._mapper = None
+        self._stamp: float | None = None       # last input time seen
+        self._looked: float | None = None      # input time the map was last looked at
+        self._written: float | None = None     # input time of the last map written
+        self._written_scene: Scene | None = None
+        self._last_place = None
+        self.closed = False
+        #: Messages written, per kind.
+        self.counts = {"map": 0, "pose": 0, "place": 0}
+
+    # -- to implement ------------------------------------------------------------
+    def _open(self, path) -> None:
+        raise NotImplementedError
+
+    def _pose(self, position, stamp: float) -> None:
+        raise NotImplementedError
+
+    def _image(self, rgb, stamp: float) -> bool:
+        """Write an image; False when this recorder keeps no images."""
+        return False
+
+    def _place(self, place: dict, stamp: float) -> None:
+        raise NotImplementedError
+
+    def _map(self, scene: Scene, stamp: float) -> None:
+        raise NotImplementedError
+
+    def _finish(self) -> None:
+        """Close the writer (the file is then complete)."""
+        raise NotImplementedError
+
+    # -- live output ---------------------------------------------------------------
+    def _check_stamp(self, stamp) -> float:
+        stamp = float(stamp)
+        if not math.isfinite(stamp) or stamp < 0:
+            raise InputError(f"time stamp {stamp!r}: a {self.what} needs finite times from 0 s "
+                             "(the Unix epoch) on")
+        return stamp
+
+    def frame(self, frame) -> None:
+        """One observed sample: the robot pose (and image) at its time stamp."""
+        stamp = (self._stamp or 0.0) if frame.timestamp is None else self._check_stamp(frame.timestamp)
+        self._stamp = stamp
+        self._pose(frame.position, stamp)
+        self.counts["pose"] += 1
+        if getattr(frame, "image", None) is not None and self._image(frame.image, stamp):
+            self.counts["image"] = self.counts.get("image", 0) + 1
+
+    def update(self, mapper, stamp: float | None) -> None:
+        if stamp is not None:
+            self._stamp = self._check_stamp(stamp)
+        elif self._stamp is None:
+            self._stamp = 0.0
+        self._mapper = mapper
+        place = place_of(mapper, self.environment)
+        if place != self._last_place:
+            self._place(place, self._stamp)
+            self.counts["place"] += 1
+            self._last_place = place
+        if self._looked is None or self._stamp - self._looked >= self.interval:
+            self._looked = self._stamp
+            self._look(final=False)
+
+    def _look(self, final: bool) -> None:
+        scene = scene_of(self._mapper, self.environment)
+        last = self._written_scene
+        if last is not None and scene.key() == last.key():
+            return
+        moved_only = last is not None and scene.structure() == last.structure()
+        if not final and moved_only and self._stamp - self._written < MOVES_EVERY * self.interval:
+            return
+        self._map(scene, self._stamp)
+        self.counts["map"] += 1
+        self._written, self._written_scene = self._stamp, scene
+
+    def close(self) -> None:
+        """Write the final map, finish the file and move it into place (if anything
+        fails, the partial output is removed and the error raised)."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            if self._mapper is not None:
+                self._look(final=True)
+            self._finish()
+            self.output.commit()
+        except BaseException:
+            self.output.discard()
+            raise
+
+    def abort(self) -> None:
+        """Stop and keep nothing."""
+        if not self.closed:
+            self.closed = True
+            try:
+                self._finish()
+            finally:
+                self.output.discard()
