@@ -72,8 +72,8 @@ def test_every_baseline_runs_the_protocol_reproducibly(cache, method):
 def test_olarfdssom_through_the_hook_is_the_published_protocol(cache):
     cfg = get_config("A")
     for condition in (0, 5):
-        runs = runs(cache, "OLARFDSSOM", cfg.olarfdssom, condition, repetitions=3, seed=2)
-        for r, run in enumerate(runs):
+        done = runs(cache, "OLARFDSSOM", cfg.olarfdssom, condition, repetitions=3, seed=2)
+        for r, run in enumerate(done):
             published = ex.all_data_run(cache, cfg, condition, r, 2)
             assert _untimed(run) == published
             assert run["ce"] != run["ce_all_dims"]  # its relevances make a difference

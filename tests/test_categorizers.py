@@ -249,7 +249,16 @@ def test_nearest_label_ties_go_to_the_latest_label():
 
 @pytest.fixture
 def small_screen(monkeypatch):
-    """A few ideas of each screening stage (the whole screening is `semmap reproduce categorizer --screen`)."""
+    """A few ideas of each screening stage (the whole screening is `semmap reproduce categorizer --screen`),
+    where the screening reads them and where these tests do."""
+    from semmap.experiments.research import screening
+
+    for module in (rs, screening):
+        _small_screen(monkeypatch, module)
+
+
+def _small_screen(monkeypatch, rs_module):
+    rs = rs_module
     monkeypatch.setattr(rs, "SCREEN_ALONE", (rs.SCREEN_ALONE[0], rs.SCREEN_ALONE[8], rs.SCREEN_ALONE[-1]))
     added = [a for a in rs.SCREEN_ADDED if a[2] in (dict(alpha=0.5), dict(zero_weight=0.0), dict(rounds=2))]
     monkeypatch.setattr(rs, "SCREEN_ADDED", tuple(added))
@@ -266,7 +275,9 @@ def test_screening_sees_only_the_tuning_conditions_and_decides_per_site(cache, s
         seen.append(condition)
         return run(cache, cfg, condition, *args, **kwargs)
 
-    monkeypatch.setattr(rs, "run_condition", recording)
+    from semmap.experiments.research import repetitions as research_runs
+
+    monkeypatch.setattr(research_runs, "run_condition", recording)
     res = rs.screen(cache, CFG, repetitions=2)
     assert set(seen) == set(rs.TUNING_CONDITIONS.values())
     assert len(seen) == 2 * rs.screen_steps()
@@ -298,7 +309,9 @@ def test_screening_sees_only_the_tuning_conditions_and_decides_per_site(cache, s
         path_wins = rows["+ path context, alpha 0.5"]["accuracy_mean"] > rows[picked["vote"]]["accuracy_mean"]
         assert any(g.alpha == 0.5 for g in grid) == path_wins
     json.dumps(res)
-    text = rs.screening_tables(res)
+    from semmap.reporting.research_tables import screening_tables
+
+    text = screening_tables(res)
     assert "Stage A" in text and "Stage C" in text and "Saarbrucken/Saarbrucken (for Freiburg tests)" in text
 
 
@@ -326,7 +339,9 @@ def test_categorizer_experiment_writes_the_results_form(cache, small_screen):
         assert chosen["tuned_on"] == "/".join(ex.ALL_DATA_CONDITIONS[rs.TUNING_CONDITIONS[site]])
         assert not chosen["tuned_on"].endswith(site)  # never tuned on the sequences it is tested on
     json.dumps(res)  # fits results.json
-    text = "\n".join(rs.report_section(res))
+    from semmap.reporting.research_tables import report_section
+
+    text = "\n".join(report_section(res))
     assert "## Categorizer" in text and "Both/Freiburg" in text and "nearest-named" in text and "Stage B" in text
 
 
@@ -388,8 +403,10 @@ def test_label_propagation_and_map_context_name_places_that_saw_nothing():
 
 def test_blend_and_elongation_and_auc():
     X = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
-    assert np.array_equal(rs.blend_neighbours(X, np.zeros((0, 2)), 1.0), X)
-    assert rs.blend_neighbours(X, np.array([[0, 1], [1, 2]]), 1.0)[1].tolist() == [0.25, 0.25]
+    from semmap.core.categorizers import blend_neighbours
+
+    assert np.array_equal(blend_neighbours(X, np.zeros((0, 2)), 1.0), X)
+    assert blend_neighbours(X, np.array([[0, 1], [1, 2]]), 1.0)[1].tolist() == [0.25, 0.25]
     square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
     ring = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
     assert np.allclose(rs.elongation(square, ring), 1.0)
@@ -457,7 +474,8 @@ def test_best_baseline_uses_the_same_orders_and_labels(cache):
     assert 0 < summary["accuracy_mean"] <= 1 and 0 <= summary["naming_k1_mean"] <= 1
     again = rs.baseline_runs(cache, CFG, summary["method"], tuned["methods"][summary["method"]]["Freiburg"]["params"],
                               1, 1, 0)
-    assert again == runs  # seeded: same result
+    untimed = lambda rows: [{k: v for k, v in r.items() if k != "seconds_per_sample"} for r in rows]
+    assert untimed(again) == untimed(runs)  # seeded: same result (but for the CPU time it took)
     assert rs.best_baseline(cache, CFG, 1, 1, 0, None) == (None, None)
 
 

@@ -220,7 +220,7 @@ def test_missing_file_is_named(cold_dir, tmp_path):
     "damage, expected",
     [
         (lambda text: text.replace("@attribute bookcase real", "@attribute bookshelf real"), "unexpected columns"),
-        (lambda text: text.replace("\n0.0,0.0,0.0,", "\n0.0,abc,0.0,", 1), "not a valid ARFF file"),
+        (lambda text: text.replace("\n0.0,0.0,0.0,", "\n0.0,abc,0.0,", 1), "not a readable ARFF file"),
         (lambda text: text.replace("\n0.0,0.0,0.0,", "\n0.0,?,0.0,", 1), "missing or non-finite value in row"),
         (lambda text: text.replace("\n0.0,0.0,0.0,", "\n0.0,0.0,7.5,", 1), "outside \\[0, 1\\]"),
         (lambda text: text.split("@data")[0] + "@data\n", "no data rows"),

@@ -122,8 +122,9 @@ def test_compiled_and_pure_paths_are_bit_identical(cold_dir, tmp_path, kernel_fo
 
 def test_cached_kernel_is_recompiled_when_an_inlined_helper_changes(tmp_path):
     """numba checks only the cached function's own file; semmap's kernels also
-    carry a digest of their folder's kernel modules, so editing the module of
-    an inlined helper recompiles the caller instead of running stale code."""
+    carry a digest of every kernel module (kernels of another package: of every
+    module of their folder), so editing the module of an inlined helper
+    recompiles the caller instead of running stale code."""
     pytest.importorskip("numba")
     import semmap
 

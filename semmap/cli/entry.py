@@ -100,6 +100,13 @@ def main(argv=None) -> int:
     Every error a user can cause is one line ``semmap: error: ...`` on stderr, and
     Ctrl-C at any moment (the imports of a command included) one line
     ``semmap: interrupted``. A failed command leaves no output folder it created empty.
+
+    Examples
+    --------
+    >>> main(["compile", "--status"])  # doctest: +ELLIPSIS
+    compiled kernels: ...
+    looked in: ...
+    0
     """
     created: list[Path] = []
     with _CtrlC() as ctrl_c:

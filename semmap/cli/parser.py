@@ -89,6 +89,13 @@ def add_serve(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The parser of every ``semmap`` command.
+
+    Examples
+    --------
+    >>> build_parser().parse_args(["demo", "--buildings", "2"]).buildings
+    2
+    """
     parser = Parser(
         prog="semmap", description="Incremental semantic mapping with unsupervised on-line learning "
                                    "(SEMMAP + OLARFDSSOM).")

@@ -25,6 +25,11 @@ class CategorySummary:
     ``nodes_here`` how many of the snapshot's environment, and ``objects`` its
     characteristic objects, ``[[object name, center value], ...]`` largest first
     (:func:`semmap.core.naming.characteristic_objects`).
+
+    Examples
+    --------
+    >>> CategorySummary(3, "kitchen", nodes=12, nodes_here=5, objects=[["stove", 0.8]]).name
+    'kitchen'
     """
 
     id: int
@@ -37,7 +42,13 @@ class CategorySummary:
 @dataclass(frozen=True)
 class Place:
     """Where the robot is: an environment, the node it is at (None before its
-    first sample there), that node's category and the name of the place."""
+    first sample there), that node's category and the name of the place.
+
+    Examples
+    --------
+    >>> Place("lab", 4, 1, "kitchen").as_dict()
+    {'environment': 'lab', 'node': 4, 'category': 1, 'name': 'kitchen'}
+    """
 
     environment: str
     node: int | None
@@ -63,6 +74,17 @@ class MapSnapshot:
     each node's ``node_categories`` (None before the first category exists) and
     ``node_names`` (the name of each place), and ``current_node`` (None before
     the first sample there).
+
+    Examples
+    --------
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> _ = sm.new_environment("lab")
+    >>> sm.observe_many([[0.0, 0.0], [5.0, 0.0]], [[0.9, 0.0], [0.0, 0.9]])
+    1
+    >>> snap = sm.snapshot()
+    >>> snap.environments, snap.n_nodes, snap.names
+    ({'lab': (2, 1)}, 2, {})
     """
 
     environments: dict

@@ -18,14 +18,20 @@ from pathlib import Path
 
 from ..exceptions import InputError
 
-__all__ = ["run_jobs", "execute", "cold_cache", "read_records", "append_record"]
+__all__ = ["run_jobs", "execute", "cold_cache"]
 
 _WORKER_CACHE: dict = {}
 
 
 def cold_cache(data_dir: str, origin: str | None = None):
     """One :class:`~semmap.experiments.protocol.MapCache` of the COLD data in
-    ``data_dir`` per process (maps are reused across jobs)."""
+    ``data_dir`` per process (maps are reused across jobs).
+
+    Examples
+    --------
+    >>> cold_cache("cold-semctg") is cold_cache("cold-semctg")  # doctest: +SKIP
+    True
+    """
     from ..io.cold import load_cold
     from .protocol import MapCache
 
@@ -111,7 +117,14 @@ def run_jobs(out: Path, meta: dict, jobs: list[tuple], fn, workers=None, schedul
 
 
 def execute(jobs, workers, scheduler, fn):
-    """Yield finished records of ``fn(*job)``, in completion order."""
+    """Yield finished records of ``fn(*job)``, in completion order (one process when
+    ``workers`` is 1, else a pool of ``workers`` processes, or the Dask cluster at ``scheduler``).
+
+    Examples
+    --------
+    >>> [r["x"] for r in execute([(0, 3), (1, 4)], 1, None, lambda index, x: {"index": index, "x": x * x})]
+    [9, 16]
+    """
     if not jobs:
         return
     if scheduler:

@@ -28,8 +28,8 @@ from ..io.cold import Sequence, sequence_names
 
 __all__ = [
     "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE", "TUNING_CONDITIONS",
-    "condition_key", "condition_order", "repetition_rng", "training_order", "BuiltMap", "MapCache", "train",
-    "train_condition", "score", "public", "node_vectors", "train_categories", "data_checksums",
+    "condition_key", "condition_order", "repetition_rng", "training_order", "BuiltMap", "MapCache",
+    "train_condition", "score",
 ]
 
 #: (train sub-datasets, test sub-dataset) of the all-data experiment, in report order.
@@ -60,6 +60,8 @@ TUNING_CONDITIONS = {"Freiburg": 4, "Saarbrucken": 1}
 def condition_key(condition: int) -> str:
     """``"train/test"`` of an all-data condition (the key of results.json).
 
+    Examples
+    --------
     >>> condition_key(0)
     'Both/Freiburg'
     """
@@ -69,6 +71,8 @@ def condition_key(condition: int) -> str:
 def condition_order(keys) -> list[str]:
     """The condition keys among ``keys`` in report order (results.json sorts its keys).
 
+    Examples
+    --------
     >>> condition_order(["Freiburg/Freiburg", "Both/Freiburg"])
     ['Both/Freiburg', 'Freiburg/Freiburg']
     """
@@ -79,6 +83,8 @@ def condition_order(keys) -> list[str]:
 def repetition_rng(seed: int, *keys: int) -> np.random.Generator:
     """The random stream of one repetition: a ``SeedSequence`` spawned from ``seed`` and ``keys``.
 
+    Examples
+    --------
     >>> int(repetition_rng(0, 1, 2).integers(10)) == int(repetition_rng(0, 1, 2).integers(10))
     True
     """

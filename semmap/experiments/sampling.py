@@ -35,6 +35,8 @@ def scale(u: float, low, high, kind: str = "float"):
     """Point ``u`` of [0, 1) onto the range [low, high]: ``"float"`` linearly, ``"log"``
     linearly in the logarithm, ``"int"`` onto the integers low..high (each an equal share).
 
+    Examples
+    --------
     >>> scale(0.5, 0.0, 2.0), scale(0.5, 1.0, 100.0, "log"), scale(0.99, 2, 15, "int")
     (1.0, 10.000000000000002, 15)
     """
@@ -49,6 +51,8 @@ def e_n_of(u: float, e_b: float) -> float:
     """The neighbour learning rate e_n of a sample: ``u`` of the way from its minimum to ``e_b``
     (docs/method.md, section 6: e_n is sampled as a fraction of e_b).
 
+    Examples
+    --------
     >>> e_n_of(0.5, 0.1001)  # halfway from 0.0001 to 0.1001
     0.0501
     """

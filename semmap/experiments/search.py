@@ -24,8 +24,7 @@ from ..exceptions import InputError
 from .jobs import cold_cache, run_jobs
 from .sampling import e_n_of, lhs_unit, scale
 
-__all__ = ["lhs_configs", "score_config", "score_sample", "run_search", "ranked", "write_results",
-           "PARAMETERS"]
+__all__ = ["lhs_configs", "score_config", "run_search", "PARAMETERS"]
 
 #: The sampled dimensions, in LHS column order.
 PARAMETERS = ("a_t", "lp", "beta", "maxcomp", "e_b", "e_n", "s", "c", "s_t")

@@ -22,6 +22,8 @@ def summarize(runs, keys) -> dict:
     """``{key_mean, key_std}`` for each of ``keys`` over ``runs`` (dicts): the mean and the
     sample standard deviation (ddof 1; 0 for a single run).
 
+    Examples
+    --------
     >>> summarize([{"a": 1.0}, {"a": 3.0}], ["a"])
     {'a_mean': 2.0, 'a_std': 1.4142135623730951}
     """
@@ -37,6 +39,8 @@ def mean_std(x: np.ndarray) -> tuple[float, float]:
     """Mean and sample standard deviation; exactly (x[0], 0) for a constant sample, whose
     computed mean may differ from x[0] in the last bit (scipy then warns of precision loss).
 
+    Examples
+    --------
     >>> mean_std(np.array([0.1, 0.1, 0.1]))
     (0.1, 0.0)
     """
@@ -48,6 +52,8 @@ def mean_std(x: np.ndarray) -> tuple[float, float]:
 def stat_tests(a, b) -> dict:
     """Mann-Whitney U and Welch's t-test of two samples (two-sided p-values).
 
+    Examples
+    --------
     >>> sorted(stat_tests(np.array([0.1, 0.2, 0.3]), np.array([0.2, 0.3, 0.4])))
     ['mannwhitney_p', 'mannwhitney_u', 'welch_t', 'welch_t_p']
     """
@@ -75,7 +81,14 @@ def _average_ranks(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def mann_whitney_u(a, b) -> tuple[float, float]:
     """U statistic of ``a`` and the two-sided p-value (asymptotic, tie-corrected,
-    with continuity correction), as ``scipy.stats.mannwhitneyu(a, b)``."""
+    with continuity correction), as ``scipy.stats.mannwhitneyu(a, b)``.
+
+    Examples
+    --------
+    >>> u, p = mann_whitney_u(np.arange(10.0), np.arange(10.0) + 5)
+    >>> u, round(p, 4)
+    (12.5, 0.0051)
+    """
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     n1, n2 = a.size, b.size
     ranks, ties = _average_ranks(np.concatenate([a, b]))
@@ -99,7 +112,14 @@ def mann_whitney_u(a, b) -> tuple[float, float]:
 def welch_t(mean1: float, std1: float, n1: int, mean2: float, std2: float, n2: int) -> tuple[float, float]:
     """t statistic and two-sided p-value of Welch's t-test from the samples' means,
     sample standard deviations and sizes, as
-    ``scipy.stats.ttest_ind_from_stats(..., equal_var=False)``."""
+    ``scipy.stats.ttest_ind_from_stats(..., equal_var=False)``.
+
+    Examples
+    --------
+    >>> t, p = welch_t(0.6, 0.05, 30, 0.55, 0.05, 30)
+    >>> round(t, 3), round(p, 4)
+    (3.873, 0.0003)
+    """
     from scipy.special import stdtr
 
     vn1, vn2 = np.float64(std1) ** 2 / n1, np.float64(std2) ** 2 / n2

@@ -79,7 +79,18 @@ class ArffTable:
 
 def read_arff(path, error: type[InputError] = InputError) -> ArffTable:
     """Read the ARFF file ``path`` (see the module docstring); ``error`` is the
-    :class:`~semmap.exceptions.InputError` subclass every problem raises."""
+    :class:`~semmap.exceptions.InputError` subclass every problem raises.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "bad.arff"
+    >>> _ = path.write_text("@relation r\\n@attribute x numeric\\n@data\\nhigh\\n")
+    >>> read_arff(path)
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: ...bad.arff: not a readable ARFF file (could not convert string to float: 'high')
+    """
     path = Path(path)
     table = _read_plain(path, error)
     return table if table is not None else _read_general(path, error)
@@ -138,8 +149,8 @@ def _read_general(path: Path, error) -> ArffTable:
 
     try:
         data, meta = arff.loadarff(path)
-    except (arff.ArffError, ValueError, UnicodeDecodeError, NotImplementedError, OSError) as exc:
-        raise error(f"{path}: not a valid ARFF file ({exc})") from None
+    except Exception as exc:  # scipy's parser raises many kinds (and IndexError on a short row)
+        raise error(f"{path}: not a readable ARFF file ({exc})") from None
     names = tuple(meta.names())
     check_arff_rows(path, len(names), error)
     kinds = tuple(meta[name][0] for name in names)

@@ -38,8 +38,7 @@ from pathlib import Path
 
 from .sources import PACKAGE_ROOT, kernel_sources_stamp
 
-__all__ = ["load", "module_path", "module_key", "manifest_path", "cache_folders", "extension_suffix", "Signature",
-           "status", "disabled", "ENV_DIR", "ENV_DISABLE", "PREFIX", "FORMAT"]
+__all__ = ["load", "status", "Signature", "ENV_DIR", "ENV_DISABLE"]
 ENV_DIR = "SEMMAP_KERNEL_CACHE"
 ENV_DISABLE = "SEMMAP_DISABLE_AOT"
 PREFIX = "_semmap_kernels_"
@@ -132,6 +131,8 @@ class Signature:
     Tuples are semmap's state (the same tuple object on every call of a model), so
     the last tuple that matched at each position is remembered and not checked again.
 
+    Examples
+    --------
     >>> import numpy as np
     >>> s = Signature([["array", "<f8", 2, "C", True, True], ["int64"]])
     >>> s.matches((np.zeros((2, 3)), 1)), s.matches((np.zeros((3, 2)).T, 1)), s.matches((np.zeros((2, 3)), 1.0))
@@ -210,7 +211,14 @@ def disabled() -> bool:
 def load() -> dict:
     """``{kernel name: [(Signature, compiled function), ...]}`` from the compiled
     module for these sources on this machine; empty when there is none, it is
-    disabled, or it cannot be loaded (numba's JIT is then used)."""
+    disabled, or it cannot be loaded (numba's JIT is then used).
+
+    Examples
+    --------
+    >>> table = load()
+    >>> all(callable(run) for entries in table.values() for _, run in entries)
+    True
+    """
     global _table
     if _table is not None:
         return _table
@@ -234,7 +242,13 @@ def load() -> dict:
 
 
 def status() -> dict:
-    """Where the compiled kernels are, or why there are none (``semmap compile --status``)."""
+    """Where the compiled kernels are, or why there are none (``semmap compile --status``).
+
+    Examples
+    --------
+    >>> sorted(status())
+    ['disabled', 'folders', 'key', 'module']
+    """
     key = module_key()
     path = None if disabled() else module_path(key)
     return {"key": key, "module": str(path) if path else None, "disabled": disabled(),

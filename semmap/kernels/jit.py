@@ -16,9 +16,9 @@ import importlib.util
 import os
 import threading
 
-from .sources import kernel_sources_stamp
+from .sources import KERNEL_MODULES, folder_stamp, kernel_sources_stamp
 
-__all__ = ["njit", "njit_inline", "JIT_ENABLED", "compile_pending", "record_calls", "all_kernels"]
+__all__ = ["njit", "njit_inline", "JIT_ENABLED"]
 
 
 def _jit_wanted() -> bool:
@@ -77,7 +77,9 @@ def _stamped_cache(fn):
             return getattr(self._inner, name)
 
         def get_source_stamp(self):
-            return (self._inner.get_source_stamp(), kernel_sources_stamp())
+            theirs = (kernel_sources_stamp() if fn.__module__ in KERNEL_MODULES
+                      else folder_stamp(os.path.dirname(os.path.abspath(fn.__code__.co_filename))))
+            return (self._inner.get_source_stamp(), theirs)
 
     class _Impl(caching.CompileResultCacheImpl):
         def __init__(self, py_func):
@@ -225,7 +227,14 @@ def _kernel(fn, **options):
 if JIT_ENABLED:
 
     def njit(fn):
-        """Compile ``fn`` with numba (nopython, cached, no fastmath) on first use."""
+        """Compile ``fn`` with numba (nopython, cached, no fastmath) on first use.
+
+        Examples
+        --------
+        >>> from semmap.core.place_clustering import som_predict  # a kernel: @njit def som_predict(...)
+        >>> som_predict.__name__
+        'som_predict'
+        """
         return _kernel(fn)
 
     def njit_inline(fn):
@@ -234,6 +243,12 @@ if JIT_ENABLED:
         Used for the small helpers of the per-sample step: a real call passes
         every array argument with an atomic reference-count increment and
         decrement, which would cost more than the arithmetic itself.
+
+        Examples
+        --------
+        >>> from semmap.core.topological_map import semmap_step  # inlined into the mapper's loop
+        >>> semmap_step.__name__
+        'semmap_step'
         """
         return _kernel(fn, inline="always")
 

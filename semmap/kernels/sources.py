@@ -12,7 +12,7 @@ import functools
 import hashlib
 from pathlib import Path
 
-__all__ = ["KERNEL_MODULES", "PACKAGE_ROOT", "kernel_files", "kernel_sources_stamp"]
+__all__ = ["KERNEL_MODULES", "kernel_sources_stamp"]
 
 #: The folder of the ``semmap`` package.
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
@@ -41,8 +41,31 @@ def kernel_sources_stamp() -> str:
     update of one module, another module's cache would silently keep the old
     machine code. Every semmap kernel's cache entry, and the compiled kernels'
     module, are therefore stamped with this digest too.
+
+    Examples
+    --------
+    >>> len(kernel_sources_stamp()), kernel_sources_stamp() == kernel_sources_stamp()
+    (64, True)
     """
+    return _digest(kernel_files())
+
+
+@functools.lru_cache(maxsize=None)
+def folder_stamp(folder: str) -> str:
+    """SHA-256 over every module of ``folder``: the stamp of kernels that a package
+    other than semmap builds with :func:`semmap.kernels.jit.njit` (semmap cannot
+    know which of its modules they inline, so it takes all of them).
+
+    Examples
+    --------
+    >>> folder_stamp(str(PACKAGE_ROOT / "kernels")) == folder_stamp(str(PACKAGE_ROOT / "kernels"))
+    True
+    """
+    return _digest(sorted(Path(folder).glob("*.py")))
+
+
+def _digest(files) -> str:
     h = hashlib.sha256()
-    for f in kernel_files():
+    for f in files:
         h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()

@@ -36,7 +36,6 @@ from ..exceptions import InputError
 __all__ = [
     "CATEGORY_COLORS",
     "category_color",
-    "plot_baselines",
     "plot_floor_plan",
     "plot_topological_map",
     "plot_semantic_map",

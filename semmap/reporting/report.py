@@ -16,7 +16,6 @@ from .tables import (
     topology_table,
 )
 
-__all__ = ["markdown", "write"]
 
 
 def markdown(results: dict, figures: dict[str, str], sequences=None) -> str:

@@ -5,7 +5,6 @@ from ..experiments.protocol import TUNING_CONDITIONS
 from ..experiments.research import targets
 from .tables import mean_std, p_value, table
 
-__all__ = ["categorizer_tables", "screening_tables", "report_section"]
 
 
 def _cell(entry, key, digits=3):

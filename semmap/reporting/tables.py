@@ -4,13 +4,14 @@ from __future__ import annotations
 from ..core.metrics import SCORE_DEFINITION, SCORE_NAME
 from ..experiments.protocol import condition_order
 
-__all__ = ["table", "mean_std", "p_value", "topology_table", "comparison_table", "all_data_table", "tests_table",
-           "baselines_table", "over_time_table", "categories_table", "naming_table", "search_table"]
+__all__ = ["table", "mean_std", "p_value"]
 
 
 def mean_std(mean: float, std: float, digits: int = 3) -> str:
     """``"mean (std)"`` with ``digits`` decimals.
 
+    Examples
+    --------
     >>> mean_std(0.51234, 0.0345)
     '0.512 (0.035)'
     """
@@ -21,6 +22,8 @@ def p_value(test: dict | None) -> str:
     """The Mann-Whitney p-value of a test of :func:`semmap.experiments.statistics.stat_tests`,
     two significant digits (empty without a test).
 
+    Examples
+    --------
     >>> p_value({"mannwhitney_p": 0.01234}), p_value(None)
     ('0.012', '')
     """
@@ -28,7 +31,15 @@ def p_value(test: dict | None) -> str:
 
 
 def table(headers: list[str], rows: list[list]) -> str:
-    """A GitHub-flavoured Markdown table (also readable in a terminal)."""
+    """A GitHub-flavoured Markdown table (also readable in a terminal).
+
+    Examples
+    --------
+    >>> print(table(["method", "accuracy"], [["OLARFDSSOM", "0.61"]]))
+    | method     | accuracy |
+    |------------|----------|
+    | OLARFDSSOM | 0.61     |
+    """
     cells = [[str(c) for c in r] for r in rows]
     widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h) for i, h in enumerate(headers)]
     line = lambda r: "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |"

@@ -19,7 +19,7 @@ from ..kernels import jit
 from ..kernels.compiled import PREFIX, cache_folders, extension_suffix, manifest_path, module_key
 from ..kernels.sources import KERNEL_MODULES
 
-__all__ = ["build", "exercise", "kernels", "spec_of"]
+__all__ = ["build", "exercise"]
 
 
 def spec_of(t):
@@ -47,7 +47,15 @@ def exercise() -> None:
     user's code do (read-only and writable inputs, one sample and many, both
     published configurations, the map-context categorizer, save and load, the
     grid search of large maps, the clustering error), so that :func:`build`
-    learns the argument types each kernel gets in use."""
+    learns the argument types each kernel gets in use.
+
+    Examples
+    --------
+    >>> from semmap.kernels import jit
+    >>> calls = jit.record_calls(exercise)  # doctest: +SKIP
+    >>> sorted(kernel.key for kernel in calls)[:1]  # doctest: +SKIP
+    ['semmap.core.mapper.observe_run']
+    """
     import numpy as np
 
     from ..core import topological_map
@@ -125,6 +133,12 @@ def build(progress=None) -> Path:
     Returns the module's path; writes into the first folder of ``$SEMMAP_KERNEL_CACHE``,
     semmap's ``__pycache__`` and the user cache that can be written, replacing
     other versions there (a module appears complete or not at all).
+
+    Examples
+    --------
+    >>> path = build(progress=print)  # doctest: +SKIP
+    running every kernel once, as Python, to learn the argument types semmap's calls give them
+    ...
     """
     from ..exceptions import InputError
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..core.palette import cluster_colors
 
-__all__ = ["NODE_OBJECTS", "UNCATEGORIZED_COLOR", "ShownCategory", "ShownNode", "NameTag", "MapView", "view_of"]
+__all__ = ["NODE_OBJECTS", "UNCATEGORIZED_COLOR", "MapView", "view_of"]
 
 #: Objects listed per node (its largest certainties).
 NODE_OBJECTS = 3
@@ -78,7 +78,19 @@ class NameTag:
 
 @dataclass(frozen=True)
 class MapView:
-    """A :class:`~semmap.core.snapshot.MapSnapshot` ready to show (see the module docstring)."""
+    """A :class:`~semmap.core.snapshot.MapSnapshot` ready to show (see the module docstring).
+
+    Examples
+    --------
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> _ = sm.new_environment("lab")
+    >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 2)
+    4
+    >>> view = view_of(sm)
+    >>> [n.category for n in view.nodes], [c.color for c in view.categories]
+    ([0, 0, 0, 1, 1], ['#E69F00', '#56B4E9'])
+    """
 
     environments: dict
     current_environment: str | None
@@ -113,6 +125,13 @@ def view_of(mapper, environment: str | None = None) -> MapView:
     ------
     InputError
         An unknown environment.
+
+    Examples
+    --------
+    >>> from semmap import SemanticMapper
+    >>> sm = SemanticMapper("A")
+    >>> view_of(sm).environment is None, view_of(sm).nodes
+    (True, ())
     """
     snap = mapper.snapshot(environment)
     ids = [c.id for c in snap.categories]

@@ -27,5 +27,5 @@ from .evaluation import LABELS, PUBLISHED, TUNED, evaluate, evaluate_job, run_se
 from .methods import BASELINES, METHODS, build, sample_params
 from .tuning import BUDGET, QUICK_BUDGET, TUNED_PATH, load_tuned, tune, tuning_sample
 
-__all__ = ["BASELINES", "METHODS", "build", "sample_params", "LABELS", "PUBLISHED", "TUNED", "run_seed", "runs",
-           "evaluate_job", "evaluate", "TUNED_PATH", "BUDGET", "QUICK_BUDGET", "tuning_sample", "tune", "load_tuned"]
+__all__ = ["BASELINES", "METHODS", "build", "sample_params", "LABELS", "PUBLISHED", "TUNED", "evaluate",
+           "TUNED_PATH", "BUDGET", "QUICK_BUDGET", "tuning_sample", "tune", "load_tuned"]

@@ -14,7 +14,7 @@ from ..protocol import ALL_DATA_CONDITIONS, public, score, train_condition
 from ..statistics import stat_tests, summarize
 from .methods import BASELINES, build
 
-__all__ = ["PUBLISHED", "TUNED", "LABELS", "run_seed", "runs", "evaluate_job", "evaluate"]
+__all__ = ["PUBLISHED", "TUNED", "LABELS", "evaluate"]
 
 PUBLISHED = "OLARFDSSOM (A)"
 TUNED = "OLARFDSSOM (tuned)"

@@ -31,7 +31,7 @@ those tested on Saarbrucken on Freiburg/Freiburg
 (every idea at fixed parameters), then :func:`tune` (the grid the screening left).
 
 The modules, in the order they build on each other: :mod:`.candidates` (what is
-studied), :mod:`.naming_rules`, :mod:`.runs` (one repetition), :mod:`.screening`,
+studied), :mod:`.naming_rules`, :mod:`.repetitions` (one repetition), :mod:`.screening`,
 :mod:`.tuning` and :mod:`.experiment` (the whole comparison).
 """
 from __future__ import annotations
@@ -41,12 +41,10 @@ from .candidates import (CLUSTER_NAMING, DEFAULT_NAMING, Candidate, NamingRule, 
                          train_candidate, winning_activation)
 from .experiment import ACCURACY_MARGIN, baseline_runs, best_baseline, categorizer_experiment, targets
 from .naming_rules import NamingContext, name_places, nearest_label
-from .runs import NAMING_K, draw_labels, run_condition, runs
+from .repetitions import NAMING_K, draw_labels, run_condition, runs
 from .screening import SCREEN_ADDED, SCREEN_ALONE, SCREEN_NAMING, geometry_check, roc_auc, screen, screen_steps
 from .tuning import GRID, tune
 
-__all__ = ["TUNING_CONDITIONS", "GRID", "NAMING_K", "Candidate", "NamingRule", "NamingContext", "DEFAULT_NAMING",
-           "CLUSTER_NAMING", "SCREEN_ALONE", "SCREEN_ADDED", "SCREEN_NAMING", "training_order", "draw_labels",
-           "run_condition", "runs", "name_places", "elongation", "roc_auc", "screen", "screen_steps",
-           "geometry_check", "tune", "best_baseline", "categorizer_experiment", "targets", "ACCURACY_MARGIN",
-           "nearest_label", "as_candidate", "categorize", "train_candidate", "winning_activation", "baseline_runs"]
+__all__ = ["TUNING_CONDITIONS", "GRID", "NAMING_K", "Candidate", "NamingRule", "training_order", "draw_labels",
+           "run_condition", "name_places", "elongation", "roc_auc", "screen", "screen_steps", "geometry_check",
+           "tune", "categorizer_experiment", "nearest_label"]

@@ -12,7 +12,7 @@ from ...io.cold import sequence_names
 from ..protocol import ALL_DATA_CONDITIONS, TUNING_CONDITIONS, MapCache, train_categories
 from ..statistics import stat_tests, summarize
 from .candidates import Candidate, NamingRule
-from .runs import NAMING_K, draw_labels, runs
+from .repetitions import NAMING_K, draw_labels, runs
 from .screening import screen
 from .tuning import tune
 

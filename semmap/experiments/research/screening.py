@@ -11,7 +11,7 @@ from ...io.cold import sequence_names
 from ..protocol import ALL_DATA_CONDITIONS, TUNING_CONDITIONS, MapCache, condition_key, train_categories
 from ..statistics import summarize
 from .candidates import CLUSTER_NAMING, DEFAULT_NAMING, Candidate, NamingRule, elongation
-from .runs import runs
+from .repetitions import runs
 
 
 def _vote(w, h=1, d=1.0, **kw) -> MapContext:

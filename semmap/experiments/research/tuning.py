@@ -10,7 +10,7 @@ from ...core.categorizers import MapContext
 from ...core.config import Config
 from ..protocol import TUNING_CONDITIONS, MapCache, condition_key, train_categories
 from ..statistics import summarize
-from .runs import runs
+from .repetitions import runs
 
 #: a fixed tuning grid of the ``mapcontext`` categorizer, used by :func:`tune` when no
 #: screening gives the grids: path context ``alpha`` x map vote (``self_weight``,

@@ -43,7 +43,7 @@ from .vectors import ObjectVectorSource, VectorWriter
 __all__ = [
     "DEFAULT_MAX_GAP", "IMAGE_EXTENSIONS", "IMAGE_MESSAGE_TYPES", "POSE_MESSAGE_TYPES", "Frame", "SourceStats",
     "PoseTrack", "PoseLookupError", "Source", "ImageFolderSource", "RosbagSource", "ObjectVectorSource",
-    "open_source", "read_pose_table", "PoseTable", "subsample", "VectorWriter", "timestamp_from_name",
+    "open_source", "read_pose_table", "subsample", "VectorWriter", "timestamp_from_name",
     "SKIP_UNREADABLE_IMAGE", "SKIP_CORRUPT_MESSAGE", "SKIP_CORRUPT_IMAGE", "SKIP_OUTSIDE_POSES", "SKIP_POSE_GAP",
     "SKIP_DUPLICATE_POSE",
 ]
