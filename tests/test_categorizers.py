@@ -496,7 +496,7 @@ def test_place_queries_and_names_follow_the_categorizer(cold_sequences):
 
 
 def test_place_names_of_the_mapper_follow_the_research_loops_rule(cache, cold_sequences):
-    from semmap.core.categorizers import PLACE_NAMING
+    from semmap.core.naming import PLACE_NAMING
 
     names = rs.training_order(1, 0, 0)[:3]  # Freiburg sequences
     sm = _stream(SemanticMapper("A", categorizer="mapcontext"), cold_sequences, names)

@@ -43,7 +43,7 @@ import numpy as np
 from ..exceptions import InputError
 
 __all__ = ["CATEGORIZERS", "DEFAULT_CATEGORIZER", "MapContext", "get_categorizer", "smooth_path",
-           "neighbour_vote", "map_vote", "zero_vectors", "blend_neighbours", "nearest_named_place", "PLACE_NAMING",
+           "neighbour_vote", "map_vote", "zero_vectors", "blend_neighbours",
            "categorizer_to_json", "categorizer_from_json"]
 
 DEFAULT_CATEGORIZER = "olarfdssom"
@@ -258,16 +258,6 @@ def map_vote(pred: np.ndarray, objects: np.ndarray, edges: np.ndarray, context: 
     return neighbour_vote(pred, edges, context.self_weight, context.hops, context.decay, own=own)
 
 
-#: the naming rule of :meth:`semmap.SemanticMapper.place_names`, one the research
-#: loop screened (docs/categorizer.md): the nearest labelled place, a label of
-#: another category counting ``penalty`` farther, between vectors blended with
-#: their map neighbours' (``context``). Its mean share named right over both
-#: tuning conditions (k = 1) is 0.002 below the best rule's, which also votes
-#: the names over the map; without that vote a labelled place keeps its label
-#: (with it, the one neighbour of a place at the end of a chain outvotes it).
-PLACE_NAMING = {"penalty": 0.5, "context": 2.0}
-
-
 def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndarray:
     """Each node's vector blended with the mean of its map neighbours',
     ``(x_i + weight mean_j x_j) / (1 + weight)`` (a node without neighbours keeps its own).
@@ -287,23 +277,3 @@ def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndar
     degree = A.sum(axis=1)
     mean = np.divide(A @ X, degree[:, None], out=X.copy(), where=degree[:, None] > 0)
     return (X + weight * mean) / (1.0 + weight)
-
-
-def nearest_named_place(D: np.ndarray, categories: np.ndarray, label_categories: np.ndarray,
-                        penalty: float) -> np.ndarray:
-    """For every place (row of the distances ``D`` to the labelled places), the
-    labelled place nearest to it, one whose category differs from the place's
-    counting ``penalty`` farther; ties go to the latest label, as in the names'
-    majority rule.
-
-    Examples
-    --------
-    Place 0 (category 7) is nearer to label 1 (category 8), but label 0 shares its category:
-
-    >>> D = np.array([[0.5, 0.2], [0.0, 0.0]])
-    >>> nearest_named_place(D, np.array([7, 8]), np.array([7, 8]), penalty=0.5).tolist()
-    [0, 1]
-    """
-    D = np.asarray(D, dtype=np.float64) + penalty * (np.asarray(label_categories)[None, :]
-                                                     != np.asarray(categories)[:, None])
-    return D.shape[1] - 1 - np.argmin(D[:, ::-1], axis=1)

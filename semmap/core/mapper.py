@@ -18,18 +18,12 @@ import numpy as np
 
 from ..exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
 from ..kernels.jit import njit
-from .categorizers import (
-    PLACE_NAMING,
-    blend_neighbours,
-    categorizer_from_json,
-    categorizer_to_json,
-    get_categorizer,
-    map_vote,
-    nearest_named_place,
-)
+from .categorizers import blend_neighbours, categorizer_from_json, categorizer_to_json, get_categorizer, map_vote
 from .config import CONFIGS, Config, get_config
 from .locking import Lockable
-from .naming import LabelBook, characteristic_objects, shortest_to, weighted_graph
+from .naming import (PLACE_NAMING, LabelBook, characteristic_objects, name_places, room_of, shortest_to,
+                     weighted_graph)
+from .questions import choose_places, question_reason
 from .persistence import holds_lock, model_lock, read_archive, saved_checksum, write_archive
 from .place_clustering import I_NODES, OLARFDSSOM, Q_NMAX, som_learn_step
 from .snapshot import CategorySummary, MapSnapshot, Place
@@ -434,6 +428,22 @@ class SemanticMapper(Lockable):
                                        environment=environment, node=node)
             return self._record(lab.index)
 
+    def label_room(self, environment: str, node: int, text: str) -> dict:
+        """"This room is the kitchen": a label given to ``node`` of ``environment`` that
+        names the room around it, the places connected to it through places of its
+        category (:func:`semmap.core.naming.room_of`, as the map is categorized at each
+        moment). A place label on one of those places still names that place. Returns
+        the label as :meth:`labels` lists it."""
+        with self.lock():
+            m = self._map(environment)
+            node = self._node(environment, m, node)
+            if self.model_.n_clusters_ == 0:
+                raise NotFittedError("no place categories learned yet: name a room once the robot has left it")
+            anchor = m.object_vector(node)
+            lab = self.label_book_.add(text, anchor, "room", self.model_.predict_one(anchor),
+                                       environment=environment, node=node)
+            return self._record(lab.index)
+
     def unlabel(self, index: int) -> dict:
         """Remove the label number ``index`` (see :meth:`labels`); returns it as it was listed."""
         with self.lock():
@@ -445,11 +455,12 @@ class SemanticMapper(Lockable):
 
     def labels(self) -> list[dict]:
         """Every label, oldest first: ``index`` (its number, never reused), ``text``,
-        ``kind`` (``"cluster"`` or ``"place"``), ``environment`` and ``node`` (of a
-        place label), ``time`` (unix s), ``cluster`` (the cluster it names now),
-        ``status`` (``"names"``: its text is that cluster's name; ``"outvoted"``: the
-        cluster carries another name), and ``given_to`` (the cluster it named when
-        given; a cluster id not in ``clusters()`` any more means that cluster is gone).
+        ``kind`` (``"cluster"``, ``"place"`` or ``"room"``), ``environment`` and ``node``
+        (of a place or room label), ``time`` (unix s), ``cluster`` (the category its
+        anchor falls in now), ``status`` (``"names"``: its text is that category's own
+        name; ``"outvoted"``: the category carries another name; a place or room label
+        names its place or room either way), and ``given_to`` (the cluster it fell in
+        when given; a cluster id not in ``clusters()`` any more means that cluster is gone).
         A label read from an old file whose cluster was already gone there has
         ``cluster`` None and status ``"unanchored"``."""
         with self.lock():
@@ -474,58 +485,111 @@ class SemanticMapper(Lockable):
         return self.names().get(int(cluster_id))
 
     def name_at(self, environment: str, node: int) -> str | None:
-        """The name of the category of ``node`` of ``environment`` now, or None."""
+        """What ``node`` of ``environment`` is called now (:meth:`place_names`), or None."""
         with self.lock():
-            return self.names().get(self.category_of(environment, node))
+            m = self._map(environment)
+            return self._place_names(environment)[self._node(environment, m, node)]
 
     def place_names(self, environment: str | None = None) -> list[str | None]:
-        """The name of every node of ``environment`` (default: the current one)
-        from the labels by the naming rule of the research loop
-        (:data:`~semmap.core.categorizers.PLACE_NAMING`, docs/categorizer.md), which
-        makes a few place labels go further than the clusters' names: the text
-        of the nearest labelled place, a label of another category counting
-        farther, every object vector blended with its map neighbours' (so that
-        places that saw no object are told apart by what was seen around
-        them). A place label counts with its place as it is now; a cluster
-        label with its anchor. None for every node while there is no label."""
+        """What every node of ``environment`` (default: the current one) is called now:
+        the one naming model behind every answer of semmap (``name_at``, ``semmap show``,
+        ``semmap query --to``, the web page, the viewers).
+
+        * A place a person named is called that, until the person renames it (a newer
+          label there) or removes the label; a named room names every place of it
+          (:meth:`label_room`), a place's own label winning over its room's.
+        * Every other place takes the name of the nearest named place by
+          :func:`semmap.core.naming.name_places` (:data:`~semmap.core.naming.PLACE_NAMING`):
+          object vectors blended with their map neighbours', a named place of another
+          category counting farther. A place or room label counts with its place as it
+          is now, a category's label with the category's center when it was given.
+
+        None for every node while no label is given. The categories keep their own
+        names (the majority of their labels, :meth:`names`), a property of the categories.
+
+        Examples
+        --------
+        >>> sm = SemanticMapper("A")
+        >>> sm.new_environment("lab")
+        'lab'
+        >>> sm.observe_many([[2.0 * x, 0.0] for x in range(6)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 3)
+        5
+        >>> _ = sm.label_place("lab", 4, "kitchen")
+        >>> _ = sm.label_place("lab", 1, "office")
+        >>> sm.place_names("lab")
+        ['office', 'office', 'office', 'kitchen', 'kitchen', 'kitchen']
+        """
         with self.lock():
             m = self._map(environment)
-            n = m.n_nodes
-            labels = [lab for lab in self.label_book_.labels if lab.anchor is not None]
-            if n == 0 or not labels or self.model_.n_clusters_ == 0:
-                return [None] * n
-            rule = PLACE_NAMING
-            blended, categories = {}, {}
-
-            def view(env):  # an environment's blended vectors and categories, once
-                if env not in blended:
-                    mm = self.maps_[env]
-                    blended[env] = blend_neighbours(mm.objects_, mm.edges_, rule["context"])
-                    categories[env] = self._categorize(mm) if mm.n_nodes else np.zeros(0, dtype=np.int64)
-                return blended[env], categories[env]
-
-            env = environment if environment is not None else self.environment_
-            X, found = view(env)
-            anchors, label_categories = [], []
-            for lab in labels:
-                if (lab.kind == "place" and lab.environment in self.maps_
-                        and lab.node is not None and lab.node < self.maps_[lab.environment].n_nodes):
-                    Xl, cl = view(lab.environment)
-                    anchors.append(Xl[lab.node])
-                    label_categories.append(int(cl[lab.node]))
-                else:
-                    anchors.append(lab.anchor)
-                    label_categories.append(int(self.model_.predict_one(lab.anchor)))
-            A = np.stack(anchors)
-            D = ((X[:, None, :] - A[None, :, :]) ** 2).sum(axis=-1)
-            chosen = nearest_named_place(D, found, np.array(label_categories), rule["penalty"])
-            return [labels[k].text for k in chosen]
+            return self._place_names(environment if environment is not None else self.environment_)
 
     def place_name(self, environment: str, node: int) -> str | None:
-        """The name of one place by :meth:`place_names`."""
-        with self.lock():
-            m = self._map(environment)
-            return self.place_names(environment)[self._node(environment, m, node)]
+        """The name of one place: the same as :meth:`name_at`."""
+        return self.name_at(environment, node)
+
+    def _place_names(self, env: str, categorized: dict | None = None) -> list[str | None]:
+        """:meth:`place_names` of ``env`` (the caller holds the lock; ``categorized``:
+        environment -> categories of its nodes, where the caller has them already)."""
+        m = self.maps_[env]
+        n = m.n_nodes
+        # names change only with the place model (at transitions), the labels and the map's
+        # nodes and edges: asked after every sample, they are computed once for each state
+        key = (self.n_transitions_, self.label_book_.next_index, len(self.label_book_.labels), n, m.n_edges)
+        cached = self.__dict__.setdefault("_names_cache", {}).get(env)
+        if cached is not None and cached[0] == key:
+            return list(cached[1])
+        names = self._name_places(env, m, categorized)
+        self._names_cache[env] = (key, tuple(names))
+        return names
+
+    def _name_places(self, env: str, m: TopologicalMap, categorized: dict | None) -> list[str | None]:
+        n = m.n_nodes
+        ordered = [self.label_book_.labels[k] for k in self.label_book_.ordered()]
+        labels = [lab for lab in ordered if lab.anchor is not None]
+        if n == 0 or not labels:
+            return [None] * n
+        fitted = self.model_.n_clusters_ > 0
+        categorized = dict(categorized or {})
+        blended: dict[str, np.ndarray] = {}
+
+        def categories(name):
+            if name not in categorized:
+                mm = self.maps_[name]
+                categorized[name] = (self._categorize(mm) if fitted and mm.n_nodes
+                                     else np.zeros(mm.n_nodes, dtype=np.int64))
+            return categorized[name]
+
+        def vectors(name):
+            if name not in blended:
+                mm = self.maps_[name]
+                blended[name] = blend_neighbours(mm.objects_, mm.edges_, PLACE_NAMING["context"])
+            return blended[name]
+
+        def located(lab) -> bool:  # a place or room label whose place is still in its map
+            return (lab.kind != "cluster" and lab.environment in self.maps_ and lab.node is not None
+                    and lab.node < self.maps_[lab.environment].n_nodes)
+
+        anchors, texts, label_categories = [], [], []
+        for lab in labels:
+            if located(lab):
+                anchors.append(vectors(lab.environment)[lab.node])
+                label_categories.append(int(categories(lab.environment)[lab.node]))
+            else:
+                anchors.append(lab.anchor)
+                label_categories.append(int(self.model_.predict_one(lab.anchor)) if fitted else 0)
+            texts.append(lab.text)
+        names = name_places(vectors(env), np.stack(anchors), texts, categories=categories(env),
+                            label_categories=np.array(label_categories), penalty=PLACE_NAMING["penalty"],
+                            reach=PLACE_NAMING["reach"])
+        # the places people named keep their names: rooms first (a later room over an
+        # earlier one), then each place's own label (a later one over an earlier one)
+        for kind in ("room", "place"):
+            for lab in labels:
+                if lab.kind == kind and lab.environment == env and located(lab):
+                    members = room_of(lab.node, categories(env), m.edges_) if kind == "room" else [lab.node]
+                    for j in members:
+                        names[j] = lab.text
+        return names
 
     # -- questions a map can answer -------------------------------------------------------
     def _node(self, env, m: TopologicalMap, node) -> int:
@@ -555,31 +619,35 @@ class SemanticMapper(Lockable):
                      "objects": characteristic_objects(center, object_names)}
                     for cid, center in zip(self.model_.cluster_ids_.tolist(), self.model_.centers_)]
 
-    def _targets(self, target) -> tuple[set[int], str]:
-        """The cluster ids a query target (a name or a cluster id) stands for, and words for errors."""
-        if isinstance(target, str):
-            text = target.strip()
-            named = {c for c, n in self.names().items() if n == text}
-            if not named:
-                known = sorted(set(self.names().values()))
-                raise InputError(f"no category is named {target!r} ("
-                                 + (f"names: {', '.join(map(repr, known))}" if known else "no category has a name yet")
-                                 + ")")
-            return named, f"named {text!r}"
-        self._cluster_index(target)
-        return {int(target)}, f"of category {int(target)}"
-
     def places(self, target, environment: str | None = None) -> list[int]:
-        """The nodes of ``environment`` (default: the current one) whose category is
-        ``target``: a name or a cluster id."""
+        """The nodes of ``environment`` (default: the current one) that ``target`` stands
+        for: a name (the places called so now, :meth:`place_names`; where no place is,
+        the places of the categories named so) or a cluster id (the places of that category)."""
         with self.lock():
             m = self._map(environment)
-            if self.model_.n_clusters_ == 0:
-                raise NotFittedError("no place categories learned yet (no transition so far)")
-            clusters, _ = self._targets(target)
-            if not m.n_nodes:
-                return []
-            return [j for j, c in enumerate(self._categorize(m).tolist()) if c in clusters]
+            return self._places(environment if environment is not None else self.environment_, m, target)[0]
+
+    def _places(self, env: str, m: TopologicalMap, target) -> tuple[list[int], str]:
+        """The nodes ``target`` stands for in ``env``, and words for errors (the caller holds the lock)."""
+        if isinstance(target, str):
+            text = target.strip()
+            called = [j for j, name in enumerate(self._place_names(env)) if name == text]
+            if called:
+                return called, f"called {text!r}"
+            named = {c for c, name in self.names().items() if name == text}
+            if named and m.n_nodes:
+                return [j for j, c in enumerate(self._categorize(m).tolist()) if c in named], f"named {text!r}"
+            known = sorted({name for e in self.maps_ for name in self._place_names(e) if name is not None}
+                           | set(self.names().values()))
+            raise InputError(f"no place is called {target!r} ("
+                             + (f"names: {', '.join(map(repr, known))}" if known else "no place has a name yet")
+                             + ")")
+        self._cluster_index(target)
+        if self.model_.n_clusters_ == 0:
+            raise NotFittedError("no place categories learned yet (no transition so far)")
+        if not m.n_nodes:
+            return [], f"of category {int(target)}"
+        return [j for j, c in enumerate(self._categorize(m).tolist()) if c == int(target)], f"of category {int(target)}"
 
     def path(self, environment: str, start_node: int, target) -> tuple[list[int], float]:
         """The shortest path over the map's edges from ``start_node`` to the nearest
@@ -594,8 +662,7 @@ class SemanticMapper(Lockable):
             return self._path(environment, m, start, target)
 
     def _path(self, environment, m: TopologicalMap, start: int, target) -> tuple[list[int], float]:
-        targets = self.places(target, environment)
-        _, words = self._targets(target)
+        targets, words = self._places(environment, m, target)
         return shortest_to(weighted_graph(m.centers_, m.edges_), start, targets,
                            f"{words} in environment {environment!r}")
 
@@ -664,8 +731,7 @@ class SemanticMapper(Lockable):
                 objects = objects if objects.shape[1] == n else np.zeros((0, n))
                 node_categories = per_map[env] if fitted else None
                 current = m.current_node_ if 0 <= m.current_node_ < m.n_nodes else None
-            node_names = (tuple(names.get(int(c)) for c in node_categories) if node_categories is not None
-                          else (None,) * centers.shape[0])
+            node_names = (tuple(self._place_names(env, per_map)) if env is not None else ())
             return MapSnapshot(
                 environments={name: (m.n_nodes, m.n_edges) for name, m in self.maps_.items()},
                 current_environment=self.environment_, n_transitions=int(self.n_transitions_),
@@ -673,6 +739,67 @@ class SemanticMapper(Lockable):
                 labels=tuple(self.labels()), environment=env, centers=centers, edges=edges, objects=objects,
                 node_categories=node_categories, node_names=node_names,
                 current_node=None if current is None else int(current))
+
+    def suggest(self, environment: str | None = None, n: int = 5) -> list[dict]:
+        """The places whose names would help most, best first: the robot's questions
+        (:func:`semmap.core.questions.choose_places`, from the maps and the object vectors
+        alone). Each is ``{"environment", "node", "x", "y", "category", "objects",
+        "reason"}``: ``objects`` the most certain objects seen there (``[[name,
+        certainty], ...]``), ``reason`` why it is asked, in words. Over every map, or
+        ``environment``'s alone; never a place named already (itself or its room).
+
+        Examples
+        --------
+        >>> sm = SemanticMapper("A", object_names=["desk", "monitor", "stove"])
+        >>> sm.new_environment("lab")
+        'lab'
+        >>> sm.observe_many([[2.0 * x, 0.0] for x in range(6)], [[0.9, 0.8, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 3)
+        5
+        >>> [(q["node"], q["reason"]) for q in sm.suggest(n=2)]  # doctest: +NORMALIZE_WHITESPACE
+        [(3, 'no place is named yet; stove was seen here'),
+         (0, 'no place is named yet; desk and monitor were seen here')]
+        >>> _ = sm.label_place("lab", 3, "kitchen")
+        >>> [(q["node"], q["reason"]) for q in sm.suggest(n=1)]
+        [(0, 'no named place has seen desk and monitor')]
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise InputError(f"n: expected a number of places >= 0, got {n!r}")
+        with self.lock():
+            self._ensure_state()
+            envs = [environment] if environment is not None else list(self.maps_)
+            for env in envs:
+                self._map(env)
+            envs = [e for e in envs if self.maps_[e].n_nodes]
+            if not envs or n == 0:
+                return []
+            object_names = (list(self.object_names) if self.object_names is not None
+                            else [f"object {i}" for i in range(self.n_objects or 0)])
+            maps = [self.maps_[e] for e in envs]
+            fitted = self.model_.n_clusters_ > 0
+            categories = {e: self._categorize(m) if fitted else None for e, m in zip(envs, maps)}
+            named = set()
+            for lab in self.label_book_.labels:
+                if lab.kind != "cluster" and lab.environment in envs and lab.node is not None \
+                        and lab.node < self.maps_[lab.environment].n_nodes:
+                    i = envs.index(lab.environment)
+                    members = ([lab.node] if lab.kind == "place" or categories[lab.environment] is None
+                               else room_of(lab.node, categories[lab.environment], maps[i].edges_))
+                    named.update((i, j) for j in members)
+            objects = [m.objects_ for m in maps]
+            picks = choose_places(objects, [m.edges_ for m in maps], sorted(named), int(n))
+            labelled = [lab for lab in self.label_book_.labels if lab.anchor is not None]
+            named_objects = np.array([lab.anchor for lab in labelled]).reshape(-1, len(object_names))
+            out = []
+            for i, j in picks:
+                env, m = envs[i], maps[i]
+                here = objects[i][j]
+                top = [[object_names[k], float(here[k])] for k in np.argsort(-here, kind="stable")[:3] if here[k] > 0]
+                nearest = self._place_names(env)[j] if labelled else None
+                out.append({"environment": env, "node": int(j), "x": float(m.centers_[j, 0]),
+                            "y": float(m.centers_[j, 1]),
+                            "category": None if categories[env] is None else int(categories[env][j]),
+                            "objects": top, "reason": question_reason(here, named_objects, object_names, nearest)})
+            return out
 
     def current_place(self, environment: str | None = None) -> Place:
         """Where the robot is in ``environment`` (default: the current one): its node,
@@ -697,7 +824,7 @@ class SemanticMapper(Lockable):
             if not 0 <= node < m.n_nodes:
                 return Place(env, None, None, None)
             category = int(self.category_of(env, node)) if self.model_.n_clusters_ else None
-            name = self.names().get(category) if category is not None else None
+            name = self._place_names(env)[node] if self.label_book_.labels else None
             return Place(env, int(node), category, name)
 
     # -- persistence -------------------------------------------------------------------

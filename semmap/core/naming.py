@@ -36,7 +36,23 @@ import numpy as np
 
 from ..exceptions import InputError, ModelFileError
 
-__all__ = ["Label", "LabelBook", "vote", "characteristic_objects", "weighted_graph", "shortest_to"]
+__all__ = ["Label", "LabelBook", "vote", "characteristic_objects", "weighted_graph", "shortest_to", "PLACE_NAMING",
+           "LABEL_KINDS", "nearest_named_place", "name_places", "room_of"]
+
+#: What a label is given to: a category (its anchor is the cluster's center), a place
+#: (one node of a map) or the room around a place (the connected places of its
+#: category next to it, as the map is categorized at each moment).
+LABEL_KINDS = ("cluster", "place", "room")
+
+#: How a place no person named gets its name (:func:`name_places`): the text of the
+#: nearest named place, between object vectors blended with their map neighbours'
+#: (``context``, :func:`semmap.core.categorizers.blend_neighbours`), so that places
+#: that saw no object are told apart by what was seen around them; a named place of
+#: another category counts ``penalty`` farther, and names only places within ``reach``
+#: of it (squared distance), so that one name does not spread over every category.
+#: The values are those the naming experiment picked on its training conditions
+#: (docs/naming.md).
+PLACE_NAMING = {"penalty": 0.5, "context": 2.0, "reach": 0.1}
 
 #: Characteristic objects of a cluster: at most this many, each with a center value (the
 #: typical certainty of the object in places of that category) of at least MIN_VALUE.
@@ -61,7 +77,7 @@ class Label:
     text: str
     anchor: np.ndarray | None  # object vector (float64)
     time: float                # unix seconds when it was given
-    kind: str                  # "cluster" or "place"
+    kind: str                  # one of LABEL_KINDS: "cluster", "place" or "room"
     environment: str | None = None
     node: int | None = None
     given_to: int | None = None  # the cluster id it named when it was given
@@ -142,14 +158,24 @@ class LabelBook:
                 out[k] = int(c)
         return out
 
-    def _ordered(self) -> list[int]:
-        """Positions of the labels, oldest first (time, then number)."""
+    def ordered(self) -> list[int]:
+        """Positions of the labels in :attr:`labels`, oldest first (time, then number).
+
+        Examples
+        --------
+        >>> book = LabelBook()
+        >>> _ = book.add("office", [0.1], kind="cluster", given_to=0)
+        >>> _ = book.add("kitchen", [0.9], kind="cluster", given_to=1)
+        >>> book.labels[0].time = book.labels[1].time + 1.0  # given later (a clock set back)
+        >>> book.ordered()
+        [1, 0]
+        """
         return sorted(range(len(self.labels)), key=lambda k: (self.labels[k].time, self.labels[k].index))
 
     def names(self, som) -> dict[int, str]:
         """Current cluster id -> name."""
         named = self._named_clusters(som)
-        order = [k for k in self._ordered() if named[k] is not None]
+        order = [k for k in self.ordered() if named[k] is not None]
         return vote([named[k] for k in order], [self.labels[k].text for k in order])
 
     def records(self, som) -> list[dict]:
@@ -157,7 +183,7 @@ class LabelBook:
         ``"names"`` (its text is that cluster's name), ``"outvoted"``, or
         ``"unanchored"`` (read from an old file whose cluster was gone; names nothing)."""
         named = self._named_clusters(som)
-        order = [k for k in self._ordered() if named[k] is not None]
+        order = [k for k in self.ordered() if named[k] is not None]
         names = vote([named[k] for k in order], [self.labels[k].text for k in order])
         out = []
         for lab, cluster in zip(self.labels, named):
@@ -208,8 +234,8 @@ class LabelBook:
                 raise bad(f"record {k} is malformed") from None
             if (isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < next_index
                     or index in seen or not isinstance(text, str) or not text.strip()
-                    or kind not in ("cluster", "place") or not math.isfinite(when)
-                    or (kind == "place") != isinstance(env, str) or (node is not None and not isinstance(node, int))
+                    or kind not in LABEL_KINDS or not math.isfinite(when)
+                    or (kind != "cluster") != isinstance(env, str) or (node is not None and not isinstance(node, int))
                     or (given_to is not None and not isinstance(given_to, int)) or not isinstance(anchored, bool)):
                 raise bad(f"record {k} is malformed")
             row = anchors[k]
@@ -234,6 +260,89 @@ class LabelBook:
             book.labels.append(Label(book.next_index, text.strip() or text, anchor, when, "cluster", None, None, cid))
             book.next_index += 1
         return book
+
+
+# -------------------------------------------------------------------------- places
+def nearest_named_place(D: np.ndarray, categories: np.ndarray, label_categories: np.ndarray,
+                        penalty: float) -> np.ndarray:
+    """For every place (row of the distances ``D`` to the labelled places), the
+    labelled place nearest to it, one whose category differs from the place's
+    counting ``penalty`` farther; ties go to the latest label, as in the names'
+    majority rule.
+
+    Examples
+    --------
+    Place 0 (category 7) is nearer to label 1 (category 8), but label 0 shares its category:
+
+    >>> D = np.array([[0.5, 0.2], [0.0, 0.0]])
+    >>> nearest_named_place(D, np.array([7, 8]), np.array([7, 8]), penalty=0.5).tolist()
+    [0, 1]
+    """
+    D = np.asarray(D, dtype=np.float64) + penalty * (np.asarray(label_categories)[None, :]
+                                                     != np.asarray(categories)[:, None])
+    return D.shape[1] - 1 - np.argmin(D[:, ::-1], axis=1)
+
+
+def name_places(vectors: np.ndarray, label_vectors: np.ndarray, label_texts: Sequence[str], *,
+                categories=None, label_categories=None, penalty: float = 0.0,
+                reach: float = math.inf) -> list[str | None]:
+    """The name of every place (row of ``vectors``) by :data:`PLACE_NAMING`'s rule: the
+    text of the nearest named place (rows of ``label_vectors``, oldest first; squared
+    Euclidean distance); ties go to the latest label. Where the categories are given, a
+    named place of another category counts ``penalty`` farther and names only places
+    within ``reach`` of it; a place left without a named place is None. The one rule of
+    semmap's place names, used by :meth:`semmap.SemanticMapper.place_names` and measured
+    by the naming experiment.
+
+    Examples
+    --------
+    >>> X = np.array([[0.9, 0.0], [0.1, 0.8], [0.0, 0.0]])
+    >>> name_places(X, np.array([[1.0, 0.0], [0.0, 1.0]]), ["kitchen", "office"])
+    ['kitchen', 'office', 'office']
+    >>> name_places(X, np.array([[1.0, 0.0]]), ["kitchen"], categories=np.array([0, 1, 1]),
+    ...             label_categories=np.array([0]), reach=0.5)  # one name does not spread everywhere
+    ['kitchen', None, None]
+    """
+    X = np.asarray(vectors, dtype=np.float64)
+    A = np.asarray(label_vectors, dtype=np.float64).reshape(-1, X.shape[1] if X.ndim == 2 else 0)
+    if X.shape[0] == 0 or A.shape[0] == 0:
+        return [None] * X.shape[0]
+    D = ((X[:, None, :] - A[None, :, :]) ** 2).sum(axis=-1)
+    if categories is None or label_categories is None:
+        chosen = D.shape[1] - 1 - np.argmin(D[:, ::-1], axis=1)
+        return [label_texts[k] for k in chosen.tolist()]
+    other = np.asarray(label_categories)[None, :] != np.asarray(categories)[:, None]
+    D = np.where(other & (D > reach), np.inf, D + penalty * other)
+    chosen = D.shape[1] - 1 - np.argmin(D[:, ::-1], axis=1)
+    reached = np.isfinite(D[np.arange(D.shape[0]), chosen])
+    return [label_texts[k] if ok else None for k, ok in zip(chosen.tolist(), reached.tolist())]
+
+
+def room_of(node: int, categories: np.ndarray, edges: np.ndarray) -> list[int]:
+    """The room around ``node``: the places connected to it over the map's edges
+    through places of its own category (it included), in node order.
+
+    Examples
+    --------
+    Nodes 0-1-2-3-4 in a row, categories 5 5 6 5 5: the room of node 0 stops at node 2:
+
+    >>> room_of(0, np.array([5, 5, 6, 5, 5]), np.array([[0, 1], [1, 2], [2, 3], [3, 4]]))
+    [0, 1]
+    """
+    categories = np.asarray(categories)
+    own = categories[node]
+    neighbours: dict[int, list[int]] = {}
+    for a, b in np.asarray(edges, dtype=np.int64).reshape(-1, 2).tolist():
+        if categories[a] == own and categories[b] == own:
+            neighbours.setdefault(a, []).append(b)
+            neighbours.setdefault(b, []).append(a)
+    seen, todo = {int(node)}, [int(node)]
+    while todo:
+        for other in neighbours.get(todo.pop(), ()):
+            if other not in seen:
+                seen.add(other)
+                todo.append(other)
+    return sorted(seen)
 
 
 # ------------------------------------------------------------------------ clusters

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...core.categorizers import blend_neighbours, nearest_named_place, neighbour_vote, zero_vectors
+from ...core.categorizers import blend_neighbours, neighbour_vote, zero_vectors
+from ...core.naming import nearest_named_place
 from ...core.naming import vote
 from ...exceptions import InputError
 from .candidates import NamingRule

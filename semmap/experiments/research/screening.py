@@ -254,7 +254,7 @@ def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
             row["sites"][site] = {k: v for k, v in r.items() if k.endswith(("_mean", "_std")) or k == "verdict"}
             if r["stage"] == "B":
                 row["sites"][site]["on"] = best_vote["idea"]
-    # the rule shipped as categorizers.PLACE_NAMING, for environments of neither
+    # the rule shipped as naming.PLACE_NAMING, for environments of neither
     # site: the best mean share over both tuning conditions
     named = [(r, np.mean([r["sites"][site]["naming_k1_mean"] for site in TUNING_CONDITIONS]))
              for r in rows if r["stage"] == "C" and r["family"] == "picked"]
