@@ -21,6 +21,7 @@ from ..kernels.jit import njit
 from .categorizers import blend_neighbours, categorizer_from_json, categorizer_to_json, get_categorizer, map_vote
 from .config import CONFIGS, Config, get_config
 from .locking import Lockable
+from .palette import assign_colors
 from .naming import (PLACE_NAMING, LabelBook, characteristic_objects, name_places, room_of, shortest_to,
                      weighted_graph)
 from .questions import choose_places, question_reason
@@ -188,6 +189,7 @@ class SemanticMapper(Lockable):
             self.maps_: dict[str, TopologicalMap] = {}
             self.environment_: str | None = None
             self.label_book_ = LabelBook()
+            self.category_colors_: dict[int, str] = {}  # chosen once per category (semmap.core.palette)
             self._bases: dict[str, str] = {}  # model file -> checksum of the save this mapper last read or wrote
             self.n_transitions_ = 0
             self.autosave_error_: Exception | None = None
@@ -467,6 +469,29 @@ class SemanticMapper(Lockable):
             self._ensure_state()
             return self.label_book_.records(self.model_)
 
+    def category_colors(self) -> dict[int, str]:
+        """The colour of every current place category (``#rrggbb``), chosen once per
+        category and saved with the model (:func:`semmap.core.palette.assign_colors`):
+        the same on the page, in the figures and in the viewers, whatever is named.
+
+        Examples
+        --------
+        >>> sm = SemanticMapper("A")
+        >>> sm.new_environment("lab")
+        'lab'
+        >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 2)
+        4
+        >>> colors = sm.category_colors()
+        >>> _ = sm.label(1, "kitchen")
+        >>> sm.category_colors() == colors
+        True
+        """
+        with self.lock():
+            self._ensure_state()
+            ids = self.model_.cluster_ids_.tolist() if self.model_.n_clusters_ else []
+            self.category_colors_ = assign_colors(self.category_colors_, ids)
+            return dict(self.category_colors_)
+
     def names(self) -> dict[int, str]:
         """Current cluster id -> name: the text of most of the labels naming it (ties:
         the most recent)."""
@@ -736,6 +761,7 @@ class SemanticMapper(Lockable):
                 environments={name: (m.n_nodes, m.n_edges) for name, m in self.maps_.items()},
                 current_environment=self.environment_, n_transitions=int(self.n_transitions_),
                 object_names=object_names, named_objects=self.object_names is not None, categories=categories,
+                colors=self.category_colors(),
                 labels=tuple(self.labels()), environment=env, centers=centers, edges=edges, objects=objects,
                 node_categories=node_categories, node_names=node_names,
                 current_node=None if current is None else int(current))
@@ -857,6 +883,7 @@ class SemanticMapper(Lockable):
                 "next_label_index": self.label_book_.next_index,
                 "n_transitions": self.n_transitions_,
                 "categorizer": categorizer_to_json(self.categorizer),
+                "category_colors": {str(k): v for k, v in self.category_colors().items()},
             }
             if holds_lock(path):
                 out = self._write(path, meta, arrays)
@@ -934,6 +961,11 @@ class SemanticMapper(Lockable):
                                   f"({', '.join(lost)}); these labels are kept, marked \"unanchored\", and name "
                                   "nothing: give them again with label_place() or remove them with unlabel()",
                                   RuntimeWarning, stacklevel=2)
+            colors = meta.get("category_colors", {})  # files from before colours were kept have none
+            if not isinstance(colors, dict) or not all(
+                    isinstance(c, str) and len(c) == 7 and c.startswith("#") for c in colors.values()):
+                raise ModelFileError(f"model file {path}: inconsistent content (category_colors)")
+            sm.category_colors_ = {int(k): v for k, v in colors.items()}
             sm.n_transitions_ = int(meta["n_transitions"])
             sm._last_autosave = (sm.n_transitions_, time.monotonic())
             sm._bases[os.path.realpath(path)] = meta["checksum"]

@@ -23,7 +23,7 @@ from __future__ import annotations
 from typing import Iterable, Mapping
 
 __all__ = ["PALETTE", "CATEGORY_COLORS", "EXTRA_COLORS", "category_color", "category_colors",
-           "cluster_colors", "hex_to_rgb"]
+           "cluster_colors", "assign_colors", "hex_to_rgb"]
 
 #: Every colour, in the order unnamed clusters and unknown names take them.
 PALETTE: tuple[str, ...] = (
@@ -121,6 +121,36 @@ def cluster_colors(cluster_ids: Iterable[int], names: Mapping[int, str] | None =
         else:
             out[cid] = free[k % len(free)]
             k += 1
+    return dict(sorted(out.items()))
+
+
+def assign_colors(assigned: Mapping[int, str], cluster_ids: Iterable[int]) -> dict[int, str]:
+    """The colours of a model's place categories: each category keeps the colour it
+    was given the first time (naming it, or a restart, never changes it); a new one
+    takes the first colour of :data:`PALETTE` that no current category has, so that
+    categories shown together never share a colour while the palette has unused ones.
+    Categories that are gone give their colours back.
+
+    Examples
+    --------
+    >>> first = assign_colors({}, [0, 1])
+    >>> first
+    {0: '#E69F00', 1: '#56B4E9'}
+    >>> assign_colors(first, [1, 2, 3])  # 0 is gone: 1 keeps its colour, 2 takes the free one
+    {1: '#56B4E9', 2: '#E69F00', 3: '#009E73'}
+    """
+    ids = sorted(set(int(c) for c in cluster_ids))
+    out = {c: assigned[c] for c in ids if c in assigned}
+    used = set(out.values())
+    spare = [c for c in PALETTE if c not in used]
+    k = 0
+    for cid in ids:
+        if cid not in out:
+            if spare:
+                out[cid] = spare.pop(0)
+            else:  # every colour is taken: they repeat, in palette order
+                out[cid] = PALETTE[k % len(PALETTE)]
+                k += 1
     return dict(sorted(out.items()))
 
 

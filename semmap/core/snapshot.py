@@ -67,7 +67,9 @@ class MapSnapshot:
     ``current_environment``, ``n_transitions``, ``object_names`` (the
     recognizer's, or ``"object i"`` where none were given; ``named_objects``
     says which), ``categories`` (:class:`CategorySummary`, in the place model's
-    order) and ``labels`` (as :meth:`~semmap.SemanticMapper.labels` lists them).
+    order), ``colors`` (category id -> its colour, chosen once,
+    :meth:`~semmap.SemanticMapper.category_colors`) and ``labels`` (as
+    :meth:`~semmap.SemanticMapper.labels` lists them).
 
     The map of ``environment`` (None: the model has none yet, and the arrays are
     empty): node ``centers`` (K, 2), ``edges`` (E, 2), node ``objects`` (K, n),
@@ -93,6 +95,7 @@ class MapSnapshot:
     object_names: tuple
     named_objects: bool
     categories: tuple
+    colors: dict
     labels: tuple
     environment: str | None
     centers: np.ndarray = field(repr=False)

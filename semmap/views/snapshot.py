@@ -25,7 +25,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.palette import cluster_colors
 
 __all__ = ["NODE_OBJECTS", "UNCATEGORIZED_COLOR", "MapView", "view_of"]
 
@@ -65,8 +64,9 @@ class ShownNode:
 
 @dataclass(frozen=True)
 class NameTag:
-    """Where a name is written: over ``node``, the member of its category nearest
-    the category's mean position in the map, in the category's colour."""
+    """Where a name is written: once over each stretch of the map it names (a
+    connected group of places called so), over ``node``, the place of the stretch
+    nearest its mean position, in the colour of that place's category."""
 
     text: str
     category: int
@@ -118,6 +118,27 @@ def _top_objects(objects: np.ndarray, object_names) -> list[list]:
     return [[[object_names[i], float(row[i])] for i in order if row[i] > 0] for row, order in zip(objects, top)]
 
 
+def _named_stretches(names, edges) -> list[np.ndarray]:
+    """The stretches of the map that one name covers: the connected groups of places
+    with the same name, in order of their first node (one tag is written over each)."""
+    group = list(range(len(names)))
+
+    def root(j):
+        while group[j] != j:
+            group[j] = group[group[j]]
+            j = group[j]
+        return j
+
+    for a, b in np.asarray(edges, dtype=np.int64).reshape(-1, 2).tolist():
+        if names[a] is not None and names[a] == names[b]:
+            group[root(a)] = root(b)
+    stretches: dict[int, list[int]] = {}
+    for j, name in enumerate(names):
+        if name is not None:
+            stretches.setdefault(root(j), []).append(j)
+    return sorted((np.array(m) for m in stretches.values()), key=lambda m: m[0])
+
+
 def view_of(mapper, environment: str | None = None) -> MapView:
     """The view of ``mapper`` and of the map of ``environment`` (default: the current one).
 
@@ -134,8 +155,7 @@ def view_of(mapper, environment: str | None = None) -> MapView:
     (True, ())
     """
     snap = mapper.snapshot(environment)
-    ids = [c.id for c in snap.categories]
-    colors = cluster_colors(ids, snap.names)
+    colors = snap.colors
     categories = tuple(ShownCategory(c.id, c.name, c.nodes, c.nodes_here, colors[c.id],
                                      [[str(o), float(v)] for o, v in c.objects]) for c in snap.categories)
     cats = ([None] * snap.n_nodes if snap.node_categories is None
@@ -146,13 +166,12 @@ def view_of(mapper, environment: str | None = None) -> MapView:
                             colors[c] if c is not None else UNCATEGORIZED_COLOR, top[j] if top else [])
                   for j, c in enumerate(cats))
     tags = []
-    names = snap.names
-    for cid in sorted(set(c for c in cats if c is not None and c in names)):
-        members = np.flatnonzero(np.array([c == cid for c in cats]))
+    for members in _named_stretches(snap.node_names, snap.edges):
         pts = centers[members]
         nearest = int(members[np.argmin(((pts - pts.mean(axis=0)) ** 2).sum(axis=1))])
-        tags.append(NameTag(names[cid], cid, nearest, float(centers[nearest, 0]), float(centers[nearest, 1]),
-                            colors[cid]))
+        cid = cats[nearest]
+        tags.append(NameTag(snap.node_names[nearest], cid, nearest, float(centers[nearest, 0]),
+                            float(centers[nearest, 1]), colors[cid] if cid is not None else UNCATEGORIZED_COLOR))
     return MapView(environments=dict(snap.environments), current_environment=snap.current_environment,
                    n_transitions=snap.n_transitions, object_names=snap.object_names,
                    named_objects=snap.named_objects, categories=categories, labels=snap.labels,
