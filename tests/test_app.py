@@ -105,8 +105,8 @@ def test_labels_are_in_the_file_when_the_201_is_sent(cold_model):
 
         state = client.get("/api/state").json()
         assert [l["text"] for l in state["labels"]] == ["corridor", "kitchen"]
-        map_names = {n["cluster"]: n["name"] for n in client.get(f"/api/map/{env}").json()["nodes"]}
-        assert map_names[cluster] == saved.names().get(cluster)
+        map_names = [n["name"] for n in client.get(f"/api/map/{env}").json()["nodes"]]
+        assert map_names == saved.place_names(env) and map_names[5] == "kitchen"  # one name per place
 
         response = client.delete(f"/api/labels/{place['index']}")
         assert response.status_code == 200 and response.json()["text"] == "kitchen"

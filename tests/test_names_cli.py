@@ -126,7 +126,7 @@ def test_label_remove_show_and_query_agree_with_the_python_api(model):
     (("label", "{model}", "--place", "f1:1", "  "), "non-empty"),
     (("label", "{model}", "--place", "f1:1", "x", "--remove"), "no label 'x' on place f1:1"),
     (("label", "{missing}", "--cluster", "0", "kitchen"), "not found"),
-    (("query", "{model}", "--environment", "f1", "--node", "0", "--to", "garage"), "no category is named 'garage'"),
+    (("query", "{model}", "--environment", "f1", "--node", "0", "--to", "garage"), "no place is called 'garage'"),
     (("query", "{model}", "--environment", "f1", "--from", "1,x", "--to", "garage"), "--from '1,x': expected X,Y"),
     (("query", "{model}", "--environment", "f1", "--node", "-1", "--to", "0"), "node -1"),
     (("query", "{model}", "--environment", "mars", "--node", "0", "--to", "0"), "unknown environment 'mars'"),

@@ -258,8 +258,11 @@ def test_path_and_nearest_equal_networkx_shortest_paths(built, room):
     g.add_nodes_from(range(len(centers)))
     g.add_weighted_edges_from((a, b, math.hypot(*(centers[a] - centers[b]))) for a, b in edges)
     cats = sm.categories("hand")
-    kitchens = [j for j in range(len(centers)) if sm.name_of(int(cats[j])) == "kitchen"]
-    assert sm.places("kitchen", "hand") == kitchens == sm.places(target, "hand")
+    # the places called kitchen (the one naming model), and the category's own places
+    kitchens = [j for j, name in enumerate(sm.place_names("hand")) if name == "kitchen"]
+    assert sm.places("kitchen", "hand") == kitchens
+    assert sm.places(target, "hand") == [j for j in range(len(centers)) if cats[j] == target]
+    assert all(sm.name_at("hand", j) == "kitchen" for j in kitchens)
     reachable = {t: nx.shortest_path_length(g, start, t, weight="weight") for t in kitchens
                  if nx.has_path(g, start, t)}
     if not reachable:
@@ -289,8 +292,8 @@ def test_query_errors_are_clear_and_change_nothing():
     sm.label(cid, "bedroom")
     before = (sm.labels(), sm.model_.get_state()["centers"].tobytes())
     cases = [
-        (lambda: sm.path("hand", 0, "garage"), "no category is named 'garage'"),
-        (lambda: sm.places("garage", "hand"), "no category is named 'garage'"),
+        (lambda: sm.path("hand", 0, "garage"), "no place is called 'garage'"),
+        (lambda: sm.places("garage", "hand"), "no place is called 'garage'"),
         (lambda: sm.path("hand", 0, 10 ** 6), "not a current cluster"),
         (lambda: sm.path("hand", 0, "bedroom"), "no place named 'bedroom' in environment 'hand' is reachable from node 0: node 3 is"),
         (lambda: sm.path("hand", 9, "bedroom"), "node 9"),

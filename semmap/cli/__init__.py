@@ -7,7 +7,8 @@
     semmap recognize INPUT --out F   the recognized objects of a recording, to map many times
     semmap serve MODEL               the semantic map in a web page, where a person names places
     semmap export MODEL              a saved map for Foxglove (MCAP) or RViz (ROS 2 bag)
-    semmap show | label | query      what a saved model holds, name its categories, ask it the way
+    semmap show | label | query      what a saved model holds, name its places, ask it the way
+    semmap ask MODEL                 the places whose names would help most
     semmap data download cold        fetch the COLD-semCTG files into the user cache
     semmap compile                   the kernels compiled ahead of time
 

@@ -81,7 +81,8 @@ class _CtrlC:
 # Commands whose arrays are small: OpenBLAS's thread pool (started when numpy loads)
 # costs them more than it gives; `map` and `recognize` run a network, whose library
 # may use OpenBLAS's threads too.
-_SMALL_ARRAYS = {"demo", "reproduce", "serve", "export", "show", "label", "query", "search", "data", "compile"}
+_SMALL_ARRAYS = {"demo", "reproduce", "serve", "export", "show", "label", "query", "ask", "search", "data",
+                 "compile"}
 
 
 def _one_blas_thread(command: str) -> None:

@@ -29,11 +29,21 @@ def cmd_show(args) -> int:
     return 0
 
 
-def _place(text: str) -> tuple[str, int]:
+def _place(text: str, option: str = "--place") -> tuple[str, int]:
     env, sep, node = text.rpartition(":")
     if not sep or not env or not node.strip().lstrip("-").isdigit():
-        raise InputError(f"--place {text!r}: expected ENVIRONMENT:NODE, e.g. lab:12")
+        raise InputError(f"{option} {text!r}: expected ENVIRONMENT:NODE, e.g. lab:12")
     return env, int(node)
+
+
+def _not_served(model) -> None:
+    """Refuse at once when ``semmap serve`` holds the model: its page is the writer."""
+    from ..core.persistence import lock_note
+
+    note = lock_note(model)
+    if note and note.get("url"):
+        raise InputError(f"{model} is open in `semmap serve` (pid {note.get('pid', '?')}), the only writer of it "
+                         f"while it runs: name places on its page, {note['url']}, or stop it first")
 
 
 def cmd_label(args) -> int:
@@ -42,13 +52,17 @@ def cmd_label(args) -> int:
     from ..views.summary import format_label
 
     place = _place(args.place) if args.place is not None else None
+    room = _place(args.room, "--room") if args.room is not None else None
+    _not_served(args.model)
     with model_lock(args.model, owner="semmap label", timeout=args.wait):
         mapper = SemanticMapper.load(args.model)
         if args.remove:
-            done = _remove_labels(mapper, args.cluster, place, args.text)
+            done = _remove_labels(mapper, args.cluster, place or room, args.text, kind="room" if room else "place")
         else:
             if args.cluster is not None:
                 record = mapper.label(args.cluster, args.text)
+            elif room is not None:
+                record = mapper.label_room(*room, args.text)
             else:
                 record = mapper.label_place(*place, args.text)
             record = next(r for r in mapper.labels() if r["index"] == record["index"])
@@ -58,13 +72,13 @@ def cmd_label(args) -> int:
     return 0
 
 
-def _remove_labels(mapper, cluster, place, text: str) -> str:
-    """Remove the labels with ``text`` given to that place, or naming (or given to) that cluster."""
+def _remove_labels(mapper, cluster, place, text: str, kind: str = "place") -> str:
+    """Remove the labels with ``text`` given to that place (or room), or naming (or given to) that cluster."""
     text = text.strip()
     if place is not None:
-        chosen = [r for r in mapper.labels() if r["kind"] == "place" and (r["environment"], r["node"]) == place
+        chosen = [r for r in mapper.labels() if r["kind"] == kind and (r["environment"], r["node"]) == place
                   and r["text"] == text]
-        where = f"place {place[0]}:{place[1]}"
+        where = f"{kind} {place[0]}:{place[1]}"
     else:
         chosen = [r for r in mapper.labels() if r["text"] == text and cluster in (r["cluster"], r["given_to"])]
         where = f"cluster {cluster}"
@@ -118,8 +132,28 @@ def cmd_query(args) -> int:
     if args.json:
         echo(json.dumps(answer, indent=1))
         return 0
-    what = f"{answer['name']!r}" if isinstance(target, str) else f"category {target}"
+    what = f"{args.to.strip()!r}" if isinstance(target, str) else f"category {target}"
     start_text = f"node {start}" if args.node is not None else f"({args.from_}), {leg:.2f} m from node {start},"
     echo(f"{env}: from {start_text} to {what} at node {nodes[-1]}: {' -> '.join(map(str, nodes))}, "
            f"{leg + length:.2f} m")
+    return 0
+
+
+def cmd_ask(args) -> int:
+    """The places whose names would help most (``SemanticMapper.suggest``)."""
+    from ..core.mapper import SemanticMapper
+
+    mapper = SemanticMapper.load(args.model)
+    questions = mapper.suggest(args.environment, n=args.n)
+    if args.json:
+        echo(json.dumps({"questions": questions}, indent=1))
+        return 0
+    if not questions:
+        echo(f"{args.model}: no place to ask about" + ("" if mapper.maps_ else " (the model has no map yet)"))
+        return 0
+    for k, q in enumerate(questions, 1):
+        seen = ", ".join(f"{o} {v:.2f}" for o, v in q["objects"]) or "nothing"
+        echo(f"{k}. {q['environment']}:{q['node']} at ({q['x']:.2f}, {q['y']:.2f}), seen: {seen}; {q['reason']}")
+    first = questions[0]
+    echo(f"name one with: semmap label {args.model} --place {first['environment']}:{first['node']} NAME")
     return 0

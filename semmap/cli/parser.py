@@ -10,7 +10,7 @@ from .compile import cmd_compile
 from .data import cmd_data
 from .demo import DEMO_LIVE_RATE, cmd_demo
 from .mapping import cmd_export, cmd_map, cmd_recognize
-from .names import cmd_label, cmd_query, cmd_show
+from .names import cmd_ask, cmd_label, cmd_query, cmd_show
 from .reproduce import EXPERIMENTS, RESEARCH, cmd_reproduce
 from .search import cmd_search
 from .serve import cmd_serve
@@ -32,6 +32,16 @@ def at_least_one(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _ask_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 1 <= value <= 1000:
+        raise argparse.ArgumentTypeError(f"must be between 1 and 1000, got {value}")
     return value
 
 
@@ -227,12 +237,24 @@ def build_parser() -> argparse.ArgumentParser:
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--cluster", type=int, metavar="ID", help="name this category (its id in semmap show)")
     which.add_argument("--place", metavar="ENV:NODE", help="say what this place is (a node of an environment)")
+    which.add_argument("--room", metavar="ENV:NODE", help="name the room around this place: the places "
+                       "connected to it through places of its category")
     p.add_argument("text", metavar="TEXT", help="the name, e.g. kitchen")
-    p.add_argument("--remove", action="store_true", help="remove the label(s) TEXT of that cluster or place instead")
+    p.add_argument("--remove", action="store_true",
+                   help="remove the label(s) TEXT of that cluster, place or room instead")
     add_wait(p)
-    p.epilog = ("A category is named by most of the labels that fall in it (ties: the most recent), "
-                "so names survive further learning. The file is changed under its lock, atomically.")
+    p.epilog = ("A place you name is called so until you rename it or remove the label; the other places "
+                "take the name of the nearest named place (docs/naming.md). A category's own name is the one "
+                "most of the labels falling in it give (ties: the most recent). The file is changed under its "
+                "lock, atomically.")
     p.set_defaults(func=cmd_label)
+
+    p = sub.add_parser("ask", help="the places whose names would help most: what to name next")
+    p.add_argument("model", metavar="MODEL", help="model file (saved by semmap map or the demo)")
+    p.add_argument("--environment", metavar="E", help="ask about this environment only (default: every map)")
+    p.add_argument("-n", type=_ask_count, default=5, metavar="N", help="how many places (default 5)")
+    p.add_argument("--json", action="store_true", help="print JSON for programs")
+    p.set_defaults(func=cmd_ask)
 
     p = sub.add_parser("query", help="the shortest way through a saved map to a named place")
     p.add_argument("model", metavar="MODEL", help="model file (saved by semmap map or the demo)")
@@ -240,7 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
     start = p.add_mutually_exclusive_group(required=True)
     start.add_argument("--from", dest="from_", metavar="X,Y", help="start at this position")
     start.add_argument("--node", type=int, metavar="N", help="start at this node")
-    p.add_argument("--to", required=True, metavar="TEXT", help="a category name (or a category id)")
+    p.add_argument("--to", required=True, metavar="TEXT",
+                   help="a place's name: the way to the nearest place called so (or a category id)")
     p.add_argument("--json", action="store_true", help="print JSON for programs")
     p.set_defaults(func=cmd_query)
 

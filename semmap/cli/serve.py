@@ -7,7 +7,7 @@ from .common import echo
 def cmd_serve(args) -> int:
     """Serve a saved model's page; the only writer of the file while it runs."""
     from ..core.mapper import SemanticMapper
-    from ..core.persistence import model_lock
+    from ..core.persistence import model_lock, note_on_lock
     from ..core.validation import existing_file
     from ..views.app import parse_address, require_app, start_page, wait_for_interrupt
 
@@ -17,6 +17,8 @@ def cmd_serve(args) -> int:
     with model_lock(model_path, owner="semmap serve"):
         mapper = SemanticMapper.load(model_path)
         server = start_page(mapper, model_path, host, port, args.token, echo)
+        # where another command that finds the file locked sends the person (never the token)
+        note_on_lock(model_path, url=server.url.split("?", 1)[0])
         try:
             echo(f"serving {model_path}: {len(mapper.maps_)} environments, "
                    f"{mapper.model_.n_clusters_} place categories; every label is saved to it")

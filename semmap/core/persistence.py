@@ -42,7 +42,7 @@ from .. import __version__
 from ..exceptions import ModelFileError, ModelLockedError
 from .validation import existing_file
 
-__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "write_archive", "read_archive", "checksum", "model_lock",
+__all__ = ["note_on_lock", "lock_note", "FORMAT_NAME", "FORMAT_VERSION", "write_archive", "read_archive", "checksum", "model_lock",
            "holds_lock", "lock_path", "saved_checksum"]
 
 FORMAT_NAME = "semmap-model"
@@ -335,6 +335,63 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
                     pass
     finally:
         lock.release()
+
+
+def note_on_lock(path, **fields) -> None:
+    """Add ``fields`` (plain JSON values) to the note of the lock this process holds
+    on ``path``: what another process that finds the file locked reads (``semmap
+    serve`` adds the page's address, so that ``semmap label`` can point there).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "m.semmap")
+    >>> with model_lock(path, owner="semmap serve"):
+    ...     note_on_lock(path, url="http://127.0.0.1:8765/")
+    ...     lock_note(path)["url"]
+    'http://127.0.0.1:8765/'
+    """
+    key = _key(path)
+    with _HELD_GUARD:
+        holder = _HELD.get(key)
+        if holder is None:
+            raise ModelLockedError(f"model file {path}: this process does not hold its lock")
+        holder.update(fields)
+        note = dict(holder)
+    try:
+        lock_path(key).write_text(json.dumps(note))
+    except OSError:
+        pass  # the lock holds without the note
+
+
+def lock_note(path) -> dict | None:
+    """The note of whoever holds the lock on ``path`` now (None when nobody does):
+    ``owner``, ``pid``, ``since`` and what the holder added (:func:`note_on_lock`).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> lock_note(os.path.join(tempfile.mkdtemp(), "m.semmap")) is None
+    True
+    """
+    key = _key(path)
+    with _HELD_GUARD:
+        if key in _HELD:
+            return dict(_HELD[key])
+    from filelock import FileLock, Timeout
+
+    lock_file = lock_path(key)
+    if not lock_file.exists():
+        return None
+    probe = FileLock(str(lock_file))
+    try:
+        probe.acquire(timeout=0)
+    except Timeout:  # held by another process: its note says who
+        return _read_holder(lock_file) or {}
+    except OSError:
+        return None
+    probe.release()
+    return None
 
 
 def _still_the_lock_file(lock, lock_file: Path) -> bool:

@@ -101,5 +101,5 @@ def question_reason(objects: np.ndarray, named_objects: np.ndarray, object_names
     if unseen:
         return f"no named place has seen {' and '.join(object_names[i] for i in unseen)}{near}"
     if not here:
-        return f"nothing was seen here, and the places like it have no name{near}"
+        return f"little was seen here, as in many places, and none of them is named{near}"
     return f"it stands for many places unlike the named ones{near}"

@@ -56,6 +56,12 @@ def label_note(record: dict, names: dict[int, str]) -> str:
     if record["status"] == "unanchored":
         return (f"names nothing: cluster {record['given_to']} was already gone in an older file; "
                 "give it again to a place, or remove it")
+    if record["kind"] in ("place", "room"):  # a place or a room is called so, whatever its category is named
+        where = f"{record['environment']}:{record['node']}"
+        note = f"names place {where}" if record["kind"] == "place" else f"names the room around {where}"
+        category = names.get(record["cluster"])
+        note += f"; in category {record['cluster']}" + (f", which is named {category!r}" if category else "")
+        return note
     note = f"names cluster {record['cluster']}"
     if record["status"] == "outvoted":
         note += f" (outvoted: that cluster is named {names.get(record['cluster'])!r})"
@@ -111,7 +117,7 @@ def format_label(record: dict, names: dict[int, str]) -> str:
     >>> format_label(sm.label(1, "kitchen"), sm.names())
     "label 0: 'kitchen' on cluster 1 -- names cluster 1"
     """
-    where = (f"place {record['environment']}:{record['node']}" if record["kind"] == "place"
+    where = (f"{record['kind']} {record['environment']}:{record['node']}" if record["kind"] in ("place", "room")
              else f"cluster {record['given_to']}")
     return f"label {record['index']}: {record['text']!r} on {where} -- {label_note(record, names)}"
 

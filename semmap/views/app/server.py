@@ -355,13 +355,16 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         if keys == {"cluster", "text"}:
             args = (_integer(body["cluster"], "cluster"), _label_text(body["text"]))
             method = "label"
-        elif keys == {"environment", "node", "text"}:
+        elif keys in ({"environment", "node", "text"}, {"environment", "node", "text", "kind"}):
+            kind = body.get("kind", "place")
+            if kind not in ("place", "room"):
+                raise ApiError(400, f'kind: expected "place" or "room", got {json.dumps(kind)[:40]}')
             args = (environment_of(body["environment"]), _integer(body["node"], "node"),
                     _label_text(body["text"]))
-            method = "label_place"
+            method = "label_place" if kind == "place" else "label_room"
         else:
-            raise ApiError(400, 'request body: expected {"cluster", "text"} or {"environment", "node", "text"}, '
-                                f"got keys {sorted(keys)}")
+            raise ApiError(400, 'request body: expected {"cluster", "text"} or {"environment", "node", "text"} '
+                                f'(and "kind": "room" to name the room around the place), got keys {sorted(keys)}')
 
         def apply():
             with write_lock:
@@ -388,6 +391,8 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
             def undo():
                 if removed["kind"] == "place":
                     m.label_place(removed["environment"], removed["node"], removed["text"])
+                elif removed["kind"] == "room":
+                    m.label_room(removed["environment"], removed["node"], removed["text"])
                 else:
                     m.label(removed["cluster"], removed["text"])
 
@@ -404,10 +409,18 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
             raise ApiError(400, f"from: expected a node number, got {start[:20]!r}")
         target = target.strip()
         m = current()
-        if target not in m.names().values() and target.isdigit():
+        if target.isdigit() and target not in m.place_names(env) and target not in m.names().values():
             target = int(target)  # a cluster id
         nodes, length = m.path(env, int(start), target)
         return JSONResponse({"nodes": [int(n) for n in nodes], "length": float(length)})
+
+    def get_suggestions(request: Request):
+        env = request.query_params.get("environment")
+        count = request.query_params.get("n", "5")
+        if not (count.isascii() and count.isdigit()) or not 1 <= int(count) <= 50:
+            raise ApiError(400, f"n: expected a number of places from 1 to 50, got {count[:20]!r}")
+        m = current()
+        return JSONResponse({"questions": m.suggest(None if env is None else environment_of(env), int(count))})
 
     async def events(request: Request):
         return StreamingResponse(hub.events(), media_type="text/event-stream",
@@ -446,6 +459,7 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         Route("/api/labels", post_label, methods=["POST"]),
         Route("/api/labels/{index}", delete_label, methods=["DELETE"]),
         Route("/api/path/{environment:path}", get_path),
+        Route("/api/suggestions", get_suggestions),
         Route("/api/events", events),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
     ]

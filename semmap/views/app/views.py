@@ -28,7 +28,8 @@ def _map(view: MapView) -> dict:
     return {"environment": view.environment,
             "nodes": [{"id": n.index, "x": n.x, "y": n.y, "cluster": n.category, "name": n.name,
                        "objects": n.objects} for n in view.nodes],
-            "edges": [list(e) for e in view.edges], "current_node": view.current}
+            "edges": [list(e) for e in view.edges], "current_node": view.current,
+            "tags": [{"text": t.text, "node": t.node, "x": t.x, "y": t.y, "color": t.color} for t in view.tags]}
 
 
 def state_view(mapper) -> dict:

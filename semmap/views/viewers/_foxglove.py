@@ -101,8 +101,14 @@ class FoxgloveChannels:
             entities.append(SceneEntity(timestamp=t, frame_id=sc.FRAME, id="edges", lines=[LinePrimitive(
                 type=LinePrimitiveLineType.LineList, pose=pose(0.0, 0.0), thickness=sc.EDGE_WIDTH,
                 points=points, color=color(sc.EDGE_COLOR))]))
-        for text in scene.texts:
-            entities.append(SceneEntity(timestamp=t, frame_id=sc.FRAME, id=f"name/{text.category}", texts=[
+        if scene.questions:  # the places to name next
+            q = sc.QUESTION_DIAMETER
+            entities.append(SceneEntity(timestamp=t, frame_id=sc.FRAME, id="questions", spheres=[
+                SpherePrimitive(pose=pose(scene.nodes[j].x, scene.nodes[j].y), size=Vector3(x=q, y=q, z=q),
+                                color=Color(**dict(zip("rgb", hex_to_rgb(sc.QUESTION_COLOR))), a=0.45))
+                for j in scene.questions]))
+        for k, text in enumerate(scene.texts):  # one entity per stretch a name covers
+            entities.append(SceneEntity(timestamp=t, frame_id=sc.FRAME, id=f"name/{k}", texts=[
                 TextPrimitive(pose=pose(text.x, text.y, sc.TEXT_HEIGHT), billboard=True, font_size=sc.TEXT_SIZE,
                               color=color(text.color), text=text.text)]))
         return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=t, type=SceneEntityDeletionType.All)],

@@ -6,7 +6,7 @@ import math
 
 from ...exceptions import InputError
 from ._partial import PartialOutput
-from .scene import Scene, place_of, scene_of
+from .scene import QUESTIONS_SHOWN, Scene, place_of, scene_of
 
 __all__ = ["Recorder", "MOVES_EVERY"]
 
@@ -105,7 +105,8 @@ class Recorder:
             self._look(final=False)
 
     def _look(self, final: bool) -> None:
-        scene = scene_of(self._mapper, self.environment)
+        # the places to name next are marked in the final map (weighing them takes too long for every look)
+        scene = scene_of(self._mapper, self.environment, QUESTIONS_SHOWN if final else 0)
         last = self._written_scene
         if last is not None and scene.key() == last.key():
             return

@@ -112,8 +112,15 @@ def markers(scene: sc.Scene, stamp: float, store=None):
         points = [Point(x=scene.nodes[j].x, y=scene.nodes[j].y, z=0.0) for edge in scene.edges for j in edge]
         out.append(marker("edges", 0, Marker.LINE_LIST, make.pose(0.0, 0.0), vector(x=sc.EDGE_WIDTH, y=0.0, z=0.0),
                           make.color(sc.EDGE_COLOR), points=points))
-    for text in scene.texts:
-        out.append(marker("names", text.category, Marker.TEXT_VIEW_FACING,
+    if scene.questions:  # the places to name next: larger, see-through red spheres around them
+        q = sc.QUESTION_DIAMETER
+        ring = marker("questions", 0, Marker.SPHERE_LIST, make.pose(0.0, 0.0), vector(x=q, y=q, z=q),
+                      make.color(sc.QUESTION_COLOR), points=[Point(x=scene.nodes[j].x, y=scene.nodes[j].y, z=0.0)
+                                                             for j in scene.questions])
+        ring.color.a = 0.45
+        out.append(ring)
+    for k, text in enumerate(scene.texts):  # one marker per stretch a name covers
+        out.append(marker("names", k, Marker.TEXT_VIEW_FACING,
                           make.pose(text.x, text.y, sc.TEXT_HEIGHT), vector(x=0.0, y=0.0, z=sc.TEXT_SIZE),
                           make.color(text.color), text=text.text))
     return T[MARKER_ARRAY](markers=out)

@@ -42,6 +42,11 @@ FRAME = "map"
 NODE_DIAMETER = 0.3
 #: Height of a category's text above its node (m).
 TEXT_HEIGHT = 0.6
+#: Places the robot asks about are marked by a ring of this diameter (m) and colour.
+QUESTION_DIAMETER = 0.6
+QUESTION_COLOR = "#d62728"
+#: The questions marked in a recording's final map and in an export.
+QUESTIONS_SHOWN = 5
 #: Font size of the texts (m, as Foxglove and RViz take it).
 TEXT_SIZE = 0.4
 #: Width of the edge lines (m).
@@ -123,6 +128,8 @@ class Scene:
     edges: tuple[tuple[int, int], ...]
     texts: tuple[SceneText, ...]
     current: int | None
+    #: the places of this map the robot asks a person to name (:meth:`semmap.SemanticMapper.suggest`), best first
+    questions: tuple[int, ...] = ()
 
     def place(self) -> dict:
         """Where the robot is: the JSON of ``/semmap/place`` (as :func:`place_of`)."""
@@ -134,13 +141,13 @@ class Scene:
 
     def key(self) -> tuple:
         """Equal for scenes that look the same (to skip repeating an unchanged map)."""
-        return (self.environment, self.nodes, self.edges, self.texts)
+        return (self.environment, self.nodes, self.edges, self.texts, self.questions)
 
     def structure(self) -> tuple:
         """Equal for scenes that differ at most in where nodes are (which drift a
         little with every sample): the same nodes, edges, categories and names."""
         return (self.environment, tuple((n.category, n.name) for n in self.nodes), self.edges,
-                tuple((t.text, t.category, t.node) for t in self.texts))
+                tuple((t.text, t.category, t.node) for t in self.texts), self.questions)
 
 
 def stamp_ns(seconds: float) -> int:
@@ -177,8 +184,10 @@ def place_of(mapper, environment: str | None = None) -> dict:
     return mapper.current_place(environment).as_dict()
 
 
-def scene_of(mapper, environment: str | None = None) -> Scene:
-    """The scene of one environment of ``mapper`` (default: the one being observed).
+def scene_of(mapper, environment: str | None = None, questions: int = 0) -> Scene:
+    """The scene of one environment of ``mapper`` (default: the one being observed),
+    with the ``questions`` places of it the robot asks about most (none by default:
+    choosing them weighs the whole map, too much to do after every sample).
 
     Raises
     ------
@@ -199,4 +208,6 @@ def scene_of(mapper, environment: str | None = None) -> Scene:
     view = view_of(mapper, _environment(mapper, environment))
     nodes = tuple(SceneNode(n.index, n.x, n.y, n.category, n.name, n.color) for n in view.nodes)
     texts = tuple(SceneText(t.text, t.category, t.node, t.x, t.y, t.color) for t in view.tags)
-    return Scene(environment=view.environment, nodes=nodes, edges=view.edges, texts=texts, current=view.current)
+    asked = tuple(q["node"] for q in mapper.suggest(view.environment, questions)) if questions else ()
+    return Scene(environment=view.environment, nodes=nodes, edges=view.edges, texts=texts, current=view.current,
+                 questions=asked)

@@ -10,7 +10,10 @@ const view = {
   map: null,          // GET /api/map/{env} of the selected environment
   env: null,          // the selected environment
   follow: true,       // show the environment being mapped
-  node: null,         // the clicked node
+  node: null,         // the selected node: pinned (with view.pinEnv) while a person names it
+  pinEnv: null,       // the environment of the selected node; following waits while one is selected
+  questions: [],      // GET /api/suggestions: the places whose names would help most
+  asking: false,      // walking a person through the questions
   path: null,         // {nodes, length, to} of the last path query
   version: -1,        // version of the last event drawn
 };
@@ -108,6 +111,18 @@ function drawMap() {
     group.append(dot);
   }
   svg.append(group);
+  const tags = el("svg:g", {class: "tags", "font-size": px(13)});
+  for (const t of (map.tags || [])) {
+    const text = el("svg:text", {class: "tag", x: t.x, y: -t.y - px(9), "text-anchor": "middle",
+                                 "stroke-width": px(3)}, t.text);
+    tags.append(text);
+  }
+  svg.append(tags);
+  for (const q of view.questions) {
+    if (q.environment !== view.env || q.node >= nodes.length) continue;
+    svg.append(el("svg:circle", {class: "question", cx: nodes[q.node].x, cy: -nodes[q.node].y, r: px(radius + 5),
+                                 "stroke-width": px(1.5), "data-node": q.node}));
+  }
   if (view.path && view.path.env === view.env) {  // over the nodes, so that a short path shows on a phone too
     const points = view.path.nodes.filter((k) => k < nodes.length).map((k) => `${nodes[k].x},${-nodes[k].y}`);
     svg.append(el("svg:polyline", {class: "path", points: points.join(" "), "stroke-width": px(4)}));
@@ -138,7 +153,7 @@ function drawScale(metresPerPixel) {
 
 function nodeInfo(n) {
   const c = clusterById().get(n.cluster);
-  return {title: `node ${n.id} · ${clusterTitle(c)}`,
+  return {title: `node ${n.id} · ${n.name ? "called " + n.name : "no name yet"} · ${clusterTitle(c)}`,
           objects: n.objects.length ? objectsText(n.objects) : "no object seen"};
 }
 
@@ -157,29 +172,49 @@ $("map").addEventListener("mouseleave", () => { $("tooltip").hidden = true; });
 $("map").addEventListener("click", (event) => {
   const id = event.target.getAttribute && event.target.getAttribute("data-node");
   if (id === null) return;
-  view.node = Number(id);
-  drawMap();
-  drawNodePanel();
+  select(view.env, Number(id));
 });
+
+// Selecting a place pins it: the panel, and the name typed there, stay with that
+// place of that map while the map grows or the robot moves on (following waits).
+function select(env, node) {
+  view.pinEnv = env;
+  view.node = node;
+  view.path = null;
+  drawAll();
+}
+function unselect() {
+  view.node = null;
+  view.pinEnv = null;
+  view.asking = false;
+  drawAll();
+}
 
 // ---------------------------------------------------------------------- panels
 function drawNodePanel() {
   const panel = $("node-panel");
-  const n = view.map && view.node !== null ? view.map.nodes[view.node] : null;
+  const shown = view.map && view.pinEnv === view.env;
+  const n = shown && view.node !== null ? view.map.nodes[view.node] : null;
   panel.hidden = !n;
+  $("pinned-note").hidden = !n || !view.follow;
   if (!n) return;
   const c = clusterById().get(n.cluster);
-  $("node-title").textContent = `Node ${n.id} of ${view.env}`;
-  $("node-category").textContent = !c ? "no category yet" : c.name ? `${c.name} (category ${c.id})` : `category ${c.id}, not named yet`;
+  $("node-title").textContent = `Node ${n.id} of ${view.pinEnv}`;
+  $("node-name").textContent = n.name ? `called ${n.name}` : "no name yet";
+  $("node-category").textContent = !c ? "no category yet" : c.name ? `category ${c.id}, named ${c.name}` : `category ${c.id}, not named`;
+  const question = view.questions.find((q) => q.environment === view.pinEnv && q.node === n.id);
+  $("node-question").textContent = question ? "asked: " + question.reason : "";
   $("node-objects").replaceChildren(...(n.objects.length ? n.objects : [["no object seen", NaN]]).map(
     ([o, v]) => el("li", {}, Number.isNaN(v) ? o : `${o.replace(/_/g, " ")}: ${v.toFixed(2)}`)));
-  const select = $("path-to");
-  const targets = (view.state ? view.state.clusters : []).map((cl) => [cl.name || String(cl.id), clusterTitle(cl)]);
-  if (JSON.stringify(targets) !== select.dataset.shown) {  // rebuilt only when they change (an open menu stays open)
-    const keep = select.value;
-    select.replaceChildren(...targets.map(([value, text]) => el("option", {value}, text)));
-    select.dataset.shown = JSON.stringify(targets);
-    if (targets.some(([value]) => value === keep)) select.value = keep;
+  const menu = $("path-to");
+  const names = [...new Set(view.map.nodes.map((m) => m.name).filter((m) => m !== null))].sort();
+  const targets = names.map((name) => [name, name]).concat((view.state ? view.state.clusters : []).map(
+    (cl) => [String(cl.id), `category ${cl.id}` + (cl.name ? ` (${cl.name})` : "")]));
+  if (JSON.stringify(targets) !== menu.dataset.shown) {  // rebuilt only when they change (an open menu stays open)
+    const keep = menu.value;
+    menu.replaceChildren(...targets.map(([value, text]) => el("option", {value}, text)));
+    menu.dataset.shown = JSON.stringify(targets);
+    if (targets.some(([value]) => value === keep)) menu.value = keep;
   }
   const p = view.path;
   $("path-result").textContent = p && p.env === view.env && p.from === n.id
@@ -263,7 +298,8 @@ function drawLabels() {
   labelsShown = key;
   $("label-count").textContent = labels.length ? `(${labels.length})` : "";
   $("labels").replaceChildren(...labels.map((l) => {
-    const where = l.kind === "place" ? `place ${l.environment} #${l.node}` : "category";
+    const where = l.kind === "place" ? `place ${l.environment} #${l.node}`
+      : l.kind === "room" ? `room around ${l.environment} #${l.node}` : "category";
     const li = el("li", {class: l.status});
     const remove = el("button", {class: "link", type: "button", title: "remove this label"}, "remove");
     remove.addEventListener("click", safely(async () => {
@@ -290,12 +326,31 @@ function drawHeader() {
   $("status").textContent = `${nodes} nodes · ${edges} edges · ${s ? s.n_transitions : 0} transitions`;
 }
 
+function drawQuestions() {
+  const list = $("questions");
+  const key = JSON.stringify(view.questions.map((q) => [q.environment, q.node, q.reason]));
+  if (key !== list.dataset.shown) {
+    list.dataset.shown = key;
+    list.replaceChildren(...view.questions.map((q) => {
+      const li = el("li");
+      const go = el("button", {class: "link", type: "button"}, `${q.environment} #${q.node}`);
+      go.addEventListener("click", safely(async () => { view.asking = true; await pin(q); }));
+      const seen = q.objects.length ? objectsText(q.objects) : "no object seen";
+      li.append(go, el("span", {class: "meta"}, ` · ${seen} · ${q.reason}`));
+      return li;
+    }));
+  }
+  $("question-count").textContent = view.questions.length ? `(${view.questions.length})` : "";
+  $("ask-start").hidden = !view.questions.length;
+}
+
 function drawAll() {
   drawHeader();
   drawMap();
   drawLegend();
   drawNodePanel();
   drawLabels();
+  drawQuestions();
 }
 
 // ----------------------------------------------------------------------- data
@@ -304,8 +359,29 @@ async function loadMap(env) {
   if (env === view.env) view.map = map;
 }
 
+// The questions follow the map as it grows: asked again after each change of the
+// labels, and now and then while the robot maps.
+let asked = 0;
+async function loadQuestions() {
+  asked = Date.now();
+  view.questions = (await api("GET", "/api/suggestions?n=5")).questions;
+}
+
+// Show a question's place, pinned, with the name field ready.
+async function pin(q) {
+  if (view.env !== q.environment) {
+    view.env = q.environment;
+    view.follow = false;
+    $("follow").checked = false;
+    await loadMap(view.env);
+  }
+  select(q.environment, q.node);
+  $("place-text").focus();
+}
+
 async function refresh() {
   view.state = await api("GET", "/api/state");
+  await loadQuestions().catch(() => {});
   if (view.env === null || !view.state.environments.includes(view.env)) {
     view.env = view.state.current_environment || view.state.environments[0] || null;
   }
@@ -319,10 +395,12 @@ function onSnapshot(data) {
   view.version = data.version;
   const {map, ...state} = data;
   view.state = state;
-  if (view.follow && state.current_environment !== null) view.env = state.current_environment;
+  // a selected place holds the map it is in: following resumes when it is let go
+  if (view.follow && state.current_environment !== null && view.node === null) view.env = state.current_environment;
+  if (Date.now() - asked > 5000) loadQuestions().then(drawQuestions).catch(() => {});
   if (map && map.environment === view.env) {
     view.map = map;
-    if (view.node !== null && view.node >= map.nodes.length) view.node = null;
+    if (view.node !== null && view.pinEnv === view.env && view.node >= map.nodes.length) unselect();
     drawAll();
   } else if (view.env !== null && !fetching) {  // another map: its categories may have changed too
     fetching = true;
@@ -343,6 +421,7 @@ $("env").addEventListener("change", safely(async () => {
   view.follow = view.env === (view.state && view.state.current_environment) && view.follow;
   $("follow").checked = view.follow;
   view.node = null;
+  view.pinEnv = null;
   await loadMap(view.env);
   drawAll();
 }));
@@ -351,16 +430,30 @@ $("follow").addEventListener("change", safely(async () => {
   if (view.follow && view.state && view.state.current_environment) {
     view.env = view.state.current_environment;
     view.node = null;
+    view.pinEnv = null;
     await loadMap(view.env);
     drawAll();
   }
 }));
 $("place-form").addEventListener("submit", safely(async (event) => {
   event.preventDefault();
-  await api("POST", "/api/labels", {environment: view.env, node: view.node, text: $("place-text").value});
+  const env = view.pinEnv, node = view.node;  // the pinned place, whatever the map did meanwhile
+  const body = {environment: env, node, text: $("place-text").value};
+  if ($("place-room").checked) body.kind = "room";
+  await api("POST", "/api/labels", body);
   $("place-text").value = "";
+  $("place-room").checked = false;
   await refresh();
+  const next = view.asking ? view.questions.find((q) => !(q.environment === env && q.node === node)) : null;
+  if (next) await pin(next); else unselect();
 }));
+$("node-close").addEventListener("click", unselect);
+$("ask-start").addEventListener("click", safely(async () => {
+  if (!view.questions.length) return;
+  view.asking = true;
+  await pin(view.questions[0]);
+}));
+document.addEventListener("keydown", (event) => { if (event.key === "Escape" && view.node !== null) unselect(); });
 $("path-form").addEventListener("submit", safely(async (event) => {
   event.preventDefault();
   const to = $("path-to").value, from = view.node, env = view.env;
@@ -369,6 +462,7 @@ $("path-form").addEventListener("submit", safely(async (event) => {
   const result = await api("GET", url);
   const option = [...$("path-to").options].find((o) => o.value === to);
   view.path = {...result, env, from, to: option ? option.textContent : to};
+  view.pinEnv = env;
   drawMap();
   drawNodePanel();
 }));
