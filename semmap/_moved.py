@@ -8,9 +8,8 @@ on first import by a finder at the front of :data:`sys.meta_path`.
 from __future__ import annotations
 
 import importlib
-import importlib.abc
-import importlib.util
 import sys
+from importlib.machinery import ModuleSpec
 
 #: old module path -> new module path (a package maps its submodules too)
 MOVED = {
@@ -54,7 +53,9 @@ def new_path(name: str) -> str | None:
     return None
 
 
-class _Alias(importlib.abc.Loader):
+# plain classes, not importlib.abc's: that module imports importlib.resources, which
+# would be most of what `import semmap` costs
+class _Alias:
     def __init__(self, target: str):
         self.target = target
 
@@ -68,14 +69,14 @@ class _Alias(importlib.abc.Loader):
         module.__spec__ = self.own_spec
 
 
-class MovedFinder(importlib.abc.MetaPathFinder):
+class MovedFinder:
     """Finds each old module path as its new module."""
 
     def find_spec(self, fullname, path=None, target=None):
         target_name = new_path(fullname)
         if target_name is None:
             return None
-        return importlib.util.spec_from_loader(fullname, _Alias(target_name))
+        return ModuleSpec(fullname, _Alias(target_name))
 
 
 def install() -> None:
