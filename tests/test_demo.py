@@ -132,24 +132,36 @@ def test_rejects_a_bad_number_of_runs():
         run_demo(runs=0, out=None, echo=lambda line: None)
 
 
-def test_names_from_one_labelled_place_per_room_type_of_the_first_run(demo):
+def test_the_demo_names_its_buildings_by_answering_the_robots_questions(demo):
     result, lines, out = demo
     mapper, recordings = result["mapper"], result["recordings"]
-    first = recordings[0]
-    room_types = sorted({first.category_names[c]
-                         for c in sim.node_categories(mapper.maps_[first.name].centers_, first.building)})
-    labels = mapper.labels()
-    assert sorted(r["text"] for r in labels) == room_types
-    assert all(r["kind"] == "place" and r["environment"] == first.name for r in labels)
+    truth = {r.name: sim.node_categories(mapper.maps_[r.name].centers_, r.building) for r in recordings}
+    names = recordings[0].category_names
+    room_types = {names[c] for t in truth.values() for c in t.tolist()}
     naming = result["naming"]
-    assert naming["labels"] == len(room_types)
-    assert naming["nodes"] == sum(mapper.maps_[r.name].n_nodes for r in recordings[1:])
-    named = [(mapper.name_at(r.name, j), r.category_names[t]) for r in recordings[1:]
-             for j, t in enumerate(sim.node_categories(mapper.maps_[r.name].centers_, r.building))]
+    labels = mapper.labels()
+    # one question per room type of the buildings, each a place answered with its true room type
+    assert naming["questions"] == len(room_types) == len(labels)
+    assert all(r["kind"] == "place" and r["text"] == names[truth[r["environment"]][r["node"]]] for r in labels)
+    # the places it asked about are those semmap suggests, one after another
+    again = SemanticMapper.load(out / "model.semmap")
+    for label in reversed(labels):
+        again.unlabel(label["index"])
+    for label in labels:
+        question = again.suggest(n=1)[0]
+        assert (question["environment"], question["node"]) == (label["environment"], label["node"])
+        again.label_place(label["environment"], label["node"], label["text"])
+    named = [(mapper.name_at(env, j), names[c]) for env, t in truth.items() for j, c in enumerate(t.tolist())]
+    assert naming["nodes"] == len(named)
     assert naming["named_right"] == sum(a == b for a, b in named) / len(named)
     assert naming["unnamed"] == sum(a is None for a, _ in named)
-    assert [line for line in lines if line.startswith("names:")] == [(f"names: one labelled place per room type of {first.name} ({len(room_types)} labels) name "
-                        f"{naming['named_right']:.0%} of the {naming['nodes']} nodes of the other runs with their "
-                        f"true room type ({naming['unnamed']} without a name)")]
-    # the saved model keeps the labels
+    assert naming["named_right"] > naming["random_named_right"]
+    assert [line for line in lines if line.startswith("names:")] == [
+        f"names: the robot asked {naming['questions']} questions (semmap ask), answered from the simulator's "
+        f"truth: {naming['named_right']:.0%} of the {naming['nodes']} places are named right "
+        f"({naming['unnamed']} without a name); {naming['questions']} places chosen at random instead: "
+        f"{naming['random_named_right']:.0%}"]
+    # the saved model keeps the labels and answers in them
+    assert SemanticMapper.load(out / "model.semmap").place_names(recordings[0].name) == \
+        mapper.place_names(recordings[0].name)
     assert SemanticMapper.load(out / "model.semmap").labels() == labels

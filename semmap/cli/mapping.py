@@ -114,7 +114,8 @@ def _map(args, live: contextlib.ExitStack, figure: FigureProcess) -> int:
         from ..views.summary import label_notes
 
         figure.send({"semantic_map": ("plot_semantic_map", {
-            "centers": m.centers_, "edges": m.edges_, "found": mapper.categories(env), "labels": mapper.labels_,
+            "centers": m.centers_, "edges": m.edges_, "found": mapper.categories(env), "labels": mapper.names(),
+            "colors": mapper.category_colors(),
             "label_notes": label_notes(mapper), "trajectory": np.array(trajectory) if trajectory else None,
             "title": f"Semantic map of {env}"})})
     with following(viewers):

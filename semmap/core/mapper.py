@@ -134,7 +134,7 @@ class SemanticMapper(Lockable):
     model_ : OLARFDSSOM, the shared place model
     maps_ : dict of str -> TopologicalMap, one map per environment, in creation order
     environment_ : str, the environment being observed
-    labels_ : dict of int -> str, the name of each named cluster now (same as ``names()``)
+    category_colors_ : dict of int -> str, the colour chosen for each category (see :meth:`category_colors`)
     label_book_ : the labels people gave (see :meth:`labels`; :mod:`semmap.core.naming`)
     config_ : Config
     n_transitions_ : int, vectors handed to the place model so far
@@ -501,6 +501,9 @@ class SemanticMapper(Lockable):
 
     @property
     def labels_(self) -> dict[int, str]:
+        """The categories' names, as :meth:`names` gives them: kept for code written for
+        semmap 0.1 (new code: :meth:`names` for the categories, :meth:`place_names` for
+        the places; ``labels_`` elsewhere in the library means cluster ids, as in scikit-learn)."""
         return self.names()
 
     def name_of(self, cluster_id: int) -> str | None:

@@ -304,6 +304,7 @@ def plot_semantic_map(
     *,
     category_names: Sequence[str] | None = None,
     label_notes: Sequence[str] | None = None,
+    colors: Mapping[int, str] | None = None,
     title: str = "Semantic map",
     path=None,
 ) -> Figure:
@@ -332,6 +333,10 @@ def plot_semantic_map(
         Labels that are not shown as a name (outvoted, or given to a cluster
         that is gone), one phrase each (:func:`semmap.views.summary.label_notes`);
         listed at the end of the legend so that no name a person gave is hidden.
+    colors : mapping of int to str, optional
+        The colour of each cluster as the model keeps it
+        (:meth:`semmap.SemanticMapper.category_colors`): without ground truth the
+        clusters take these, so that the figure and the web page and viewers agree.
     title : str
     path : str or Path, optional
 
@@ -396,7 +401,9 @@ def plot_semantic_map(
     free = [c for c in _PALETTE if c not in name_color.values()] or list(_PALETTE)
     style, used_markers, unnamed = {}, Counter(), 0
     for k in clusters:
-        if k in stands_for:
+        if colors is not None and truth is None and k in colors:  # the model's own colours
+            color = colors[k]
+        elif k in stands_for:
             color = name_color[stands_for[k]]
         else:
             color = free[unnamed % len(free)]

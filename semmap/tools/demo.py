@@ -33,7 +33,7 @@ from ..core.metrics import SCORE_DEFINITION, SCORE_NAME, accuracy, clustering_er
 from ..exceptions import InputError
 from ..views.live import feed
 
-__all__ = ["BuildingResult", "run_demo", "name_from_first_run", "HEADERS", "LEGEND"]
+__all__ = ["BuildingResult", "run_demo", "ask_and_answer", "HEADERS", "LEGEND"]
 
 #: Columns of the printed table, in order.
 HEADERS = ["building", "runs", "samples", "nodes", "edges", "edge validity", SCORE_NAME, "accuracy",
@@ -107,43 +107,60 @@ def _score(mapper: SemanticMapper, building, recordings) -> tuple[BuildingResult
     return res, per_run
 
 
-def name_from_first_run(mapper: SemanticMapper, recordings) -> dict:
-    """Label one place per room type of the first run (its most typical node: the
-    nearest to the mean object vector of that type's nodes), then score the names of the nodes
-    of every other run: ``labels``, ``nodes``, ``named_right`` (the share of those
-    nodes named with their true room type; a node without a name counts as wrong)
-    and ``unnamed``.
+def ask_and_answer(mapper: SemanticMapper, recordings, questions: int | None = None, seed: int = 0) -> dict:
+    """Name the buildings as a person would: answer the robot's questions
+    (:meth:`SemanticMapper.suggest`, one at a time, each answer before the next
+    question) from the simulator's truth, then score every place's name against the
+    truth. Beside it, the same number of places chosen at random and named the same
+    way, on a copy of the model. ``questions``: how many (default: the number of room
+    types the buildings have). Returns ``questions``, ``nodes``, ``named_right``,
+    ``unnamed`` and ``random_named_right``.
 
     Examples
     --------
     The demo calls it after its tours (its result is ``run_demo(...)["naming"]``):
 
     >>> out = run_demo(seed=0, buildings=1, runs=2, out=None, echo=lambda line: None)
-    >>> sorted(out["naming"]), 0.0 <= out["naming"]["named_right"] <= 1.0
-    (['labels', 'named_right', 'nodes', 'unnamed'], True)
+    >>> sorted(out["naming"])
+    ['named_right', 'nodes', 'questions', 'random_named_right', 'unnamed']
+    >>> out["naming"]["named_right"] > out["naming"]["random_named_right"]
+    True
     """
+    import copy
+
     names = recordings[0].category_names
-    first = recordings[0]
-    true = sim.node_categories(mapper.maps_[first.name].centers_, first.building)
-    objects = mapper.maps_[first.name].objects_
-    labels = 0
-    for c in np.unique(true).tolist():
-        # the most typical place of the type: nearest (object space) to the mean of its nodes
-        members = np.flatnonzero(true == c)
-        typical = members[np.argmin(((objects[members] - objects[members].mean(axis=0)) ** 2).sum(axis=1))]
-        mapper.label_place(first.name, int(typical), names[c])
-        labels += 1
-    right = unnamed = nodes = 0
-    for rec in recordings[1:]:
-        m = mapper.maps_[rec.name]
-        truth = sim.node_categories(m.centers_, rec.building)
-        for j in range(m.n_nodes):
-            name = mapper.name_at(rec.name, j)
-            right += name == names[truth[j]]
-            unnamed += name is None
-        nodes += m.n_nodes
-    return {"labels": labels, "nodes": nodes, "named_right": right / nodes if nodes else float("nan"),
-            "unnamed": unnamed}
+    truth = {rec.name: sim.node_categories(mapper.maps_[rec.name].centers_, rec.building) for rec in recordings}
+    if questions is None:
+        questions = len(set(np.concatenate(list(truth.values())).tolist()))
+    unnamed_model = copy.deepcopy(mapper)
+    asked = 0
+    for _ in range(questions):
+        question = mapper.suggest(n=1)
+        if not question:
+            break
+        env, node = question[0]["environment"], question[0]["node"]
+        mapper.label_place(env, node, names[truth[env][node]])  # what a person standing there would say
+        asked += 1
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 24]))
+    places = [(env, j) for env, t in truth.items() for j in range(t.size)]
+    for k in rng.choice(len(places), size=min(asked, len(places)), replace=False).tolist():
+        env, node = places[k]
+        unnamed_model.label_place(env, node, names[truth[env][node]])
+
+    def score(model):
+        right = unnamed = 0
+        for env, t in truth.items():
+            called = model.place_names(env)
+            right += sum(name == names[c] for name, c in zip(called, t.tolist()))
+            unnamed += sum(name is None for name in called)
+        return right, unnamed
+
+    right, unnamed = score(mapper)
+    random_right, _ = score(unnamed_model)
+    nodes = len(places)
+    share = (lambda k: k / nodes if nodes else float("nan"))
+    return {"questions": asked, "nodes": nodes, "named_right": share(right), "unnamed": unnamed,
+            "random_named_right": share(random_right)}
 
 
 def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/demo", config="A",
@@ -179,7 +196,7 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
     dict
         ``results`` (one :class:`BuildingResult` per building), ``mapper``
         (the trained :class:`~semmap.SemanticMapper`), ``recordings``,
-        ``table`` (the printed table), ``naming`` (:func:`name_from_first_run`)
+        ``table`` (the printed table), ``naming`` (:func:`ask_and_answer`)
         and ``files`` (what was written).
 
     Examples
@@ -214,13 +231,11 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
     echo(LEGEND)
     echo(f"place model: {mapper.model_.n_clusters_} categories after {mapper.n_transitions_} transitions "
          f"in {len(results)} building{'s' if len(results) > 1 else ''}, {runs} run{'s' if runs > 1 else ''} each")
-    naming = name_from_first_run(mapper, recordings)
-    if naming["nodes"]:
-        echo(f"names: one labelled place per room type of {recordings[0].name} ({naming['labels']} labels) "
-             f"name {naming['named_right']:.0%} of the {naming['nodes']} nodes of the other runs with their "
-             f"true room type ({naming['unnamed']} without a name)")
-    else:
-        echo(f"names: {naming['labels']} labels, one per room type of {recordings[0].name} (no other run to name)")
+    naming = ask_and_answer(mapper, recordings, seed=seed)
+    echo(f"names: the robot asked {naming['questions']} questions (semmap ask), answered from the simulator's "
+         f"truth: {naming['named_right']:.0%} of the {naming['nodes']} places are named right "
+         f"({naming['unnamed']} without a name); {naming['questions']} places chosen at random instead: "
+         f"{naming['random_named_right']:.0%}")
     written = []
     if out is not None:
         out = Path(out)
@@ -243,7 +258,7 @@ def run_demo(seed: int = 0, buildings: int = 3, out: str | Path | None = "out/de
                         m.centers_, m.edges_, rec.positions, building=b,
                         title=f"Topological map of {b.name} ({run})"),
                     "semantic_map": plot.plot_semantic_map(
-                        m.centers_, m.edges_, found, true=true, labels=mapper.labels_, category_names=cat_names,
+                        m.centers_, m.edges_, found, true=true, labels=mapper.names(), category_names=cat_names,
                         label_notes=notes, trajectory=rec.positions, building=b, title=f"Semantic map of {b.name} ({run})"),
                 }
                 for kind, fig in figs.items():
