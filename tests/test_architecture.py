@@ -173,7 +173,10 @@ def test_models_saved_before_the_layout_load_and_answer_the_same(name, tmp_path)
     assert {e: sm.categories(e).tolist() for e in sm.maps_} == expected["categories"]
     assert {str(k): v for k, v in sm.names().items()} == expected["names"]
     assert sm.labels() == expected["labels"] and sm.n_transitions_ == expected["n_transitions"]
-    assert sm.place_names("west") == expected["place_names"]
+    # what places are called follows the naming model of this version (docs/naming.md); the
+    # place that version's label names is called so, as then
+    named = next(r for r in expected["labels"] if r["kind"] == "place")
+    assert sm.place_names("west")[named["node"]] == expected["place_names"][named["node"]] == named["text"]
     # and it learns on exactly as it would have: saved again, it loads to the same state
     sm.observe_many(np.column_stack([np.linspace(0, 5, 50), np.zeros(50)]), np.full((50, 4), 0.3))
     sm.save(path)

@@ -197,7 +197,7 @@ def test_tutorial_names(tmp_path):
     assert "name of node 5 of floor-2: office" in out
     assert "path from the bathroom to the kitchen: nodes [11, 10, 9, 8, 7, 6, 5, 4, 3], 8.0 m" in out
     assert "after loading: {0: 'kitchen', 3: 'office', 2: 'bathroom'}" in out
-    assert "error: no category is named 'garage'" in out
+    assert "error: no place is called 'garage'" in out
 
 
 def _public_callables():

@@ -58,10 +58,11 @@ def test_show_place_names(model):
     semmap("label", model, "--place", "f1:20", "corridor", check=0)
     sm = SemanticMapper.load(model)
     text = semmap("show", model, "--place-names", "--environment", "f1", check=0).stdout
-    assert text.splitlines() == [f"{j}\t{name}" for j, name in enumerate(sm.place_names("f1"))]
+    assert text.splitlines() == [f"{j}\t{'-' if name is None else name}" for j, name in enumerate(sm.place_names("f1"))]
     shown = json.loads(semmap("show", model, "--place-names", "--environment", "f1", "--json", check=0).stdout)
     assert shown == {"environment": "f1", "place_names": sm.place_names("f1")}
-    assert {"kitchen", "corridor"} == set(shown["place_names"])
+    assert {"kitchen", "corridor"} <= set(shown["place_names"]) <= {"kitchen", "corridor", None}
+    assert shown["place_names"][3] == "kitchen" and shown["place_names"][20] == "corridor"
     assert "--place-names needs --environment" in one_error_line(semmap("show", model, "--place-names"))
 
 
@@ -85,14 +86,17 @@ def test_label_remove_show_and_query_agree_with_the_python_api(model):
     sm = SemanticMapper.load(model)
     cid = sm.category_of("f1", 5)
     out = semmap("label", model, "--place", "f1:5", "kitchen", check=0).stdout
-    assert out.startswith(f"label 0: 'kitchen' on place f1:5 -- names cluster {cid}") and "saved" in out
+    assert out.startswith(f"label 0: 'kitchen' on place f1:5 -- names place f1:5; in category {cid}") \
+        and "saved" in out
     other = next(c for c in sm.model_.cluster_ids_.tolist() if c != cid)
     semmap("label", model, "--cluster", other, "corridor", check=0)
     semmap("label", model, "--cluster", cid, "pantry", check=0)   # a tie: the most recent names it
     sm = SemanticMapper.load(model)
     assert sm.names() == {cid: "pantry", other: "corridor"}
     text = semmap("show", model, check=0).stdout
-    assert "0: 'kitchen' on place f1:5 -- names cluster" in text and "outvoted: that cluster is named 'pantry'" in text
+    # the place keeps its name; its category is named otherwise, as a property of the category
+    assert f"0: 'kitchen' on place f1:5 -- names place f1:5; in category {cid}, which is named 'pantry'" in text
+    assert sm.name_at("f1", 5) == "kitchen"
     out = semmap("label", model, "--cluster", cid, "pantry", "--remove", check=0).stdout
     assert "removed 1 label 'pantry'" in out
     sm = SemanticMapper.load(model)

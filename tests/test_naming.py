@@ -295,7 +295,7 @@ def test_query_errors_are_clear_and_change_nothing():
         (lambda: sm.path("hand", 0, "garage"), "no place is called 'garage'"),
         (lambda: sm.places("garage", "hand"), "no place is called 'garage'"),
         (lambda: sm.path("hand", 0, 10 ** 6), "not a current cluster"),
-        (lambda: sm.path("hand", 0, "bedroom"), "no place named 'bedroom' in environment 'hand' is reachable from node 0: node 3 is"),
+        (lambda: sm.path("hand", 0, "bedroom"), "no place called 'bedroom' in environment 'hand' is reachable from node 0: node 3 is"),
         (lambda: sm.path("hand", 9, "bedroom"), "node 9"),
         (lambda: sm.path("nowhere", 0, "bedroom"), "unknown environment"),
         (lambda: sm.nearest("hand", [float("nan"), 0.0], "bedroom"), "position"),
@@ -377,7 +377,7 @@ def test_new_files_keep_the_names_for_older_readers(tmp_path):
 
 @pytest.mark.parametrize("change", [
     lambda m, a: m.update(label_records="x"),
-    lambda m, a: m["label_records"][0].update(kind="room"),
+    lambda m, a: m["label_records"][0].update(kind="garage"),
     lambda m, a: m["label_records"][0].update(index=99),
     lambda m, a: m["label_records"][0].update(text=""),
     lambda m, a: m.update(next_label_index=None),

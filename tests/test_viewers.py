@@ -3,7 +3,7 @@ readers the users' tools rely on: ``mcap``'s reader with the published Foxglove
 protobuf schemas (``foxglove-schemas-protobuf``), and ``rosbags``' reader.
 
 Every expectation is computed from the model's own public API (node centers,
-edges, ``categories``, ``name_of``, the palette's ``cluster_colors``), never
+edges, ``categories``, ``place_names``, ``category_colors``), never
 from the scene description the writers share, so that a writer and the scene
 cannot agree on a mistake.
 """
@@ -30,7 +30,7 @@ from rosbags.typesys import Stores, get_typestore  # noqa: E402
 from semmap import InputError, SemanticMapper  # noqa: E402
 from semmap.cli import main  # noqa: E402
 from semmap.views.live import feed  # noqa: E402
-from semmap.core.palette import cluster_colors, hex_to_rgb  # noqa: E402
+from semmap.core.palette import hex_to_rgb  # noqa: E402
 from semmap.io.sources import ObjectVectorSource  # noqa: E402
 from semmap.views.viewers import open_outputs  # noqa: E402
 from semmap.views.viewers.mcap import McapRecorder, export_mcap  # noqa: E402
@@ -86,16 +86,24 @@ def of_topic(messages, topic):
 
 def expected_map(sm: SemanticMapper, env: str) -> dict:
     """What a viewer must show of ``env``, from the model's public API."""
+    import networkx as nx
+
     m = sm.maps_[env]
     categories = sm.categories(env).tolist()
-    colors = cluster_colors(sm.model_.cluster_ids_.tolist(),
-                            {c: sm.name_of(c) for c in sm.model_.cluster_ids_.tolist() if sm.name_of(c)})
-    # a text per named cluster present (two clusters of one name get a text each)
-    names = sorted(sm.name_of(c) for c in set(categories) if sm.name_of(c))
+    colors = sm.category_colors()  # chosen once per category, as on the page and in the figures
+    called = sm.place_names(env)
+    # a text per stretch of the map a name covers (connected places called so)
+    g = nx.Graph()
+    g.add_nodes_from(j for j, name in enumerate(called) if name is not None)
+    g.add_edges_from((a, b) for a, b in m.edges_.tolist() if called[a] is not None and called[a] == called[b])
+    stretches = list(nx.connected_components(g))
+    names = sorted(called[min(c)] for c in stretches)
+    text_rgb = {}
+    for c in stretches:  # the text's colour: that of the category of one of its places
+        text_rgb.setdefault(called[min(c)], set()).update(hex_to_rgb(colors[categories[j]]) for j in c)
     return {"centers": m.centers_, "edges": [tuple(e) for e in m.edges_.tolist()],
             "rgb": [hex_to_rgb(colors[c]) for c in categories], "names": names,
-            "categories": categories, "text_rgb": {sm.name_of(c): hex_to_rgb(colors[c])
-                                                   for c in categories if sm.name_of(c)}}
+            "categories": categories, "text_rgb": text_rgb, "called": called}
 
 
 def check_scene_update(update: SceneUpdate, want: dict) -> None:
@@ -113,6 +121,7 @@ def check_scene_update(update: SceneUpdate, want: dict) -> None:
         assert (sphere.color.r, sphere.color.g, sphere.color.b, sphere.color.a) == (*want["rgb"][j], 1.0)
         meta = {kv.key: kv.value for kv in entity.metadata}
         assert meta["category"] == str(want["categories"][j])
+        assert meta["name"] == (want["called"][j] or "")  # what the place is called
     if want["edges"]:
         [line] = by_id["edges"].lines
         assert line.type == 2  # LINE_LIST
@@ -121,7 +130,7 @@ def check_scene_update(update: SceneUpdate, want: dict) -> None:
     texts = [e.texts[0] for k, e in by_id.items() if k.startswith("name/")]
     assert sorted(t.text for t in texts) == want["names"]
     for t in texts:
-        assert (t.color.r, t.color.g, t.color.b) == want["text_rgb"][t.text]
+        assert (t.color.r, t.color.g, t.color.b) in want["text_rgb"][t.text]
         assert t.pose.position.z > 0  # above the map's plane
 
 

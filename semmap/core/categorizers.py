@@ -258,6 +258,11 @@ def map_vote(pred: np.ndarray, objects: np.ndarray, edges: np.ndarray, context: 
     return neighbour_vote(pred, edges, context.self_weight, context.hops, context.decay, own=own)
 
 
+#: Maps up to this many nodes blend through a dense adjacency matrix (the arithmetic every
+#: published research figure was computed with); larger ones through a sparse one.
+_DENSE_BLEND_MAX = 4096
+
+
 def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndarray:
     """Each node's vector blended with the mean of its map neighbours',
     ``(x_i + weight mean_j x_j) / (1 + weight)`` (a node without neighbours keeps its own).
@@ -272,8 +277,16 @@ def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndar
     if weight == 0 or e.shape[0] == 0:
         return X.copy()
     n = X.shape[0]
-    A = np.zeros((n, n))
-    A[e[:, 0], e[:, 1]] = A[e[:, 1], e[:, 0]] = 1.0
-    degree = A.sum(axis=1)
+    if n <= _DENSE_BLEND_MAX:
+        A = np.zeros((n, n))
+        A[e[:, 0], e[:, 1]] = A[e[:, 1], e[:, 0]] = 1.0
+    else:  # a large map: its adjacency as a sparse matrix (a dense one would take n^2 memory)
+        from scipy.sparse import csr_matrix
+
+        A = csr_matrix((np.ones(2 * e.shape[0]), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))
+        A.data[:] = 1.0  # an edge listed twice counts once, as in the dense matrix
+        A.sum_duplicates()
+        A.data[:] = 1.0
+    degree = np.asarray(A.sum(axis=1)).ravel()
     mean = np.divide(A @ X, degree[:, None], out=X.copy(), where=degree[:, None] > 0)
     return (X + weight * mean) / (1.0 + weight)

@@ -419,6 +419,8 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         count = request.query_params.get("n", "5")
         if not (count.isascii() and count.isdigit()) or not 1 <= int(count) <= 50:
             raise ApiError(400, f"n: expected a number of places from 1 to 50, got {count[:20]!r}")
+        if hub.mapper is None:  # the mapping has not started: nothing to ask about yet
+            return JSONResponse({"questions": []})
         m = current()
         return JSONResponse({"questions": m.suggest(None if env is None else environment_of(env), int(count))})
 
