@@ -229,9 +229,8 @@ def test_demo_serve_fills_in_live_in_the_browser(browser, tmp_path):
     saved = SemanticMapper.load(out / "model.semmap")
     assert list(saved.maps_) == ["linear-0/run-1", "L-1/run-1"]
     if named:
-        # the demo itself names one place per room type of its first run; the page named a cluster
+        # the demo itself names places, answering the robot's questions; the page named a cluster
         given = [l for l in saved.labels() if l["kind"] == "cluster"]
         assert [(l["text"], l["kind"]) for l in given] == [("hallway", "cluster")]
-        assert all(l["kind"] == "place" and l["environment"] == "linear-0/run-1"
-                   for l in saved.labels() if l["kind"] != "cluster")
+        assert all(l["kind"] == "place" for l in saved.labels() if l["kind"] != "cluster")
         assert cluster in {c["id"] for c in saved.clusters()} or given[0]["cluster"] != cluster

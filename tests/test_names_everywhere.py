@@ -44,9 +44,10 @@ def test_a_named_place_is_called_so_everywhere(cold_model, tmp_path):
     env = COLD_NAMES[-1]
     node = _a_room_node(sm, env)
     cats = sm.categories(env)
-    # the category's own name is another one: the place keeps its own
-    sm.label(int(cats[node]), "corridor")
+    # the category's own name is another one (the most recent label of the category), the
+    # place keeps its own
     sm.label_place(env, node, NAME)
+    sm.label(int(cats[node]), "corridor")
     sm.save(cold_model)
 
     sm = SemanticMapper.load(cold_model)
@@ -252,10 +253,8 @@ def test_the_place_being_named_stays_pinned_while_the_map_grows(browser, tmp_pat
         browser.find_element(By.CSS_SELECTOR, "#place-form button").click()
         _wait(browser, lambda d: any(l["text"] == "reading room" for l in mapper.labels()))
         screenshot(browser, tmp_path, "pinned")
-        # let go (the walk-through is over, so the panel may have closed itself): following
-        # resumes, and the page shows the map the robot is in
-        if browser.find_element(By.ID, "node-close").is_displayed():
-            browser.find_element(By.ID, "node-close").click()
+        # named, the place is let go: following resumes, and the page shows the map the robot is in
+        _wait(browser, lambda d: not d.find_element(By.ID, "node-panel").is_displayed())
         _wait(browser, lambda d: d.find_element(By.ID, "env").get_attribute("value") == "second")
         assert console_errors(browser) == []
     finally:

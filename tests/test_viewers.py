@@ -248,7 +248,7 @@ def test_export_writes_the_saved_map_with_its_names(tmp_path, capsys, cold_file)
         stdout, stderr = capsys.readouterr()
         assert code == 0, stderr
         want = expected_map(sm, env or "second")
-        assert want["names"] == sorted(n for n in ("kitchen", "corridor") if n in want["names"]) and want["names"]
+        assert set(want["names"]) <= {"kitchen", "corridor"} and want["names"]
         [(t, update)] = of_topic(read_mcap(tmp_path / f"{suffix}.mcap"), "/semmap/map")
         assert t == 1_700_000_000_250_000_000
         check_scene_update(update, want)

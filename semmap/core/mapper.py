@@ -667,6 +667,8 @@ class SemanticMapper(Lockable):
                 return [j for j, c in enumerate(self._categorize(m).tolist()) if c in named], f"named {text!r}"
             known = sorted({name for e in self.maps_ for name in self._place_names(e) if name is not None}
                            | set(self.names().values()))
+            if text in known:  # a name of places elsewhere: none of them in this map
+                return [], f"called {text!r}"
             raise InputError(f"no place is called {target!r} ("
                              + (f"names: {', '.join(map(repr, known))}" if known else "no place has a name yet")
                              + ")")

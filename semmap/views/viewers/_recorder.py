@@ -104,6 +104,20 @@ class Recorder:
             self._looked = self._stamp
             self._look(final=False)
 
+    def record_final(self, mapper, stamp: float | None) -> None:
+        """Record the map of ``mapper`` as it is now, once, as the final map (with the
+        places to name next): what an export writes."""
+        if stamp is not None:
+            self._stamp = self._check_stamp(stamp)
+        elif self._stamp is None:
+            self._stamp = 0.0
+        self._mapper = mapper
+        place = place_of(mapper, self.environment)
+        self._place(place, self._stamp)
+        self.counts["place"] += 1
+        self._last_place = place
+        self._look(final=True)
+
     def _look(self, final: bool) -> None:
         # the places to name next are marked in the final map (weighing them takes too long for every look)
         scene = scene_of(self._mapper, self.environment, QUESTIONS_SHOWN if final else 0)

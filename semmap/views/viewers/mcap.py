@@ -118,7 +118,7 @@ def export_mcap(mapper, path, environment: str | None = None, stamp: float = 0.0
     scene_of(mapper, environment)  # an unknown environment fails before the file is made
     recorder = McapRecorder(path, environment=environment)
     try:
-        recorder.update(mapper, stamp)
+        recorder.record_final(mapper, stamp)
     except BaseException:
         recorder.abort()
         raise

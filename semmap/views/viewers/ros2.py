@@ -205,7 +205,7 @@ def export_ros2_bag(mapper, path, environment: str | None = None, stamp: float =
     sc.scene_of(mapper, environment)  # an unknown environment fails before the bag is made
     recorder = Ros2BagRecorder(path, environment=environment)
     try:
-        recorder.update(mapper, stamp)
+        recorder.record_final(mapper, stamp)
     except BaseException:
         recorder.abort()
         raise
