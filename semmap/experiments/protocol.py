@@ -29,7 +29,7 @@ from ..io.cold import Sequence, sequence_names
 __all__ = [
     "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE", "TUNING_CONDITIONS",
     "condition_key", "condition_order", "repetition_rng", "training_order", "BuiltMap", "MapCache",
-    "train_condition", "score",
+    "train_condition", "score", "draw_labels",
 ]
 
 #: (train sub-datasets, test sub-dataset) of the all-data experiment, in report order.
@@ -232,6 +232,41 @@ def train_condition(cache: MapCache, cfg: Config, condition: int, repetition: in
     True
     """
     return train(cache, cfg, training_order(condition, repetition, seed), model)
+
+
+#: a spawn key of the label draws, apart from the training orders' streams
+_LABEL_STREAM = 1218
+
+
+def draw_labels(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int, k: int):
+    """``k`` places per true category of the training environments (all of a
+    category's places when it has fewer), in a random naming order, as
+    (sequence, node) pairs and their categories.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce categorizer`` and ``semmap reproduce naming`` run these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> places, categories = draw_labels(cache, get_config("A"), 0, 0, seed=0, k=1)  # doctest: +SKIP
+    >>> len(places) == len(set(categories.tolist()))  # doctest: +SKIP
+    True
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), condition, repetition, _LABEL_STREAM, k]))
+    places, cats = [], []
+    for name in sequence_names(ALL_DATA_CONDITIONS[condition][0]):
+        truth = cache.sequences[name].node_categories
+        places += [(name, j) for j in range(truth.shape[0])]
+        cats.append(truth)
+    cats = np.concatenate(cats)
+    chosen = []
+    for c in np.unique(cats):
+        members = np.flatnonzero(cats == c)
+        chosen += sorted(rng.choice(members, size=min(k, members.size), replace=False).tolist())
+    chosen = [chosen[i] for i in rng.permutation(len(chosen))]  # the order a person names them in (ties: the latest)
+    return [places[i] for i in chosen], cats[np.array(chosen)]
 
 
 def node_vectors(cache: MapCache, cfg: Config, names: Seq[str]) -> tuple[np.ndarray, np.ndarray]:

@@ -7,47 +7,12 @@ from ...core.categorizers import MapContext
 from ...core.config import Config
 from ...core.metrics import accuracy, clustering_error, clustering_error_all_dims, n_clusters
 from ...io.cold import sequence_names
-from ..protocol import ALL_DATA_CONDITIONS, MapCache, training_order
+from ..protocol import ALL_DATA_CONDITIONS, MapCache, draw_labels, training_order
 from .candidates import CLUSTER_NAMING, DEFAULT_NAMING, NamingRule, as_candidate, categorize, train_candidate
 from .naming_rules import NamingContext, name_places
 
 #: named places per true category in the naming experiment
 NAMING_K = (1, 2, 5)
-
-
-#: a spawn key of the label draws, apart from the training orders' streams
-_LABEL_STREAM = 1218
-
-
-def draw_labels(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int, k: int):
-    """``k`` places per true category of the training environments (all of a
-    category's places when it has fewer), in a random naming order, as
-    (sequence, node) pairs and their categories.
-
-    Examples
-    --------
-    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
-
-    >>> from semmap import get_config
-    >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> places, categories = draw_labels(cache, get_config("A"), 0, 0, seed=0, k=1)  # doctest: +SKIP
-    >>> len(places) == len(set(categories.tolist()))  # doctest: +SKIP
-    True
-    """
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), condition, repetition, _LABEL_STREAM, k]))
-    places, cats = [], []
-    for name in sequence_names(ALL_DATA_CONDITIONS[condition][0]):
-        truth = cache.sequences[name].node_categories
-        places += [(name, j) for j in range(truth.shape[0])]
-        cats.append(truth)
-    cats = np.concatenate(cats)
-    chosen = []
-    for c in np.unique(cats):
-        members = np.flatnonzero(cats == c)
-        chosen += sorted(rng.choice(members, size=min(k, members.size), replace=False).tolist())
-    chosen = [chosen[i] for i in rng.permutation(len(chosen))]  # the order a person names them in (ties: the latest)
-    return [places[i] for i in chosen], cats[np.array(chosen)]
 
 
 def run_condition(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int,

@@ -1,0 +1,549 @@
+"""``semmap reproduce naming``: which places to ask a person to name, and how the rest get names.
+
+After training as in the all-data protocol (configuration A, the six train/test
+conditions, R repetitions each with its own training order), a person names
+``B`` places of the training environments, and every test place gets a name
+(or none). ``B`` is half, once and twice the number of true categories of the
+training environments (:func:`budgets`). The places are chosen three ways
+(:data:`CHOOSERS`):
+
+* ``random``: ``B`` places drawn at random from the training environments;
+* ``per_category``: one random place per true category
+  (:func:`semmap.experiments.protocol.draw_labels` with ``k = 1``; it uses the
+  truth, so only at ``B`` = the number of categories);
+* ``semmap``: the product's own questions, :func:`semmap.core.questions.choose_places`
+  over the training environments' maps (what :meth:`semmap.SemanticMapper.suggest`
+  asks of a mapper holding these maps, in the data's order: the maps do not depend
+  on the training order, and the questions depend on the order of the maps only
+  through exact ties); it sees no truth, and asks the same in every repetition.
+
+A named place's answer is its true category. The names are given three ways
+(:data:`RULES`):
+
+* ``paper``: a cluster named by the majority of the labels whose place falls in
+  it (:func:`semmap.core.naming.vote`), a test place by its cluster;
+* ``nearest_named``: no clustering, the text of the nearest named place in object
+  space (:func:`semmap.core.naming.name_places` without categories);
+* ``semmap``: the product's rule, exactly as :meth:`semmap.SemanticMapper.place_names`
+  applies it (:func:`product_names`).
+
+Reported: the share of test places named right (no name counts as wrong) and the
+share named wrong. The parameters of semmap's chooser and rule are chosen on the
+training conditions only (:func:`tune`): those used for the conditions tested on
+one site come from the other site's training condition
+(:data:`~semmap.experiments.protocol.TUNING_CONDITIONS`). Every repetition is a
+pure function of its arguments (its streams spawned from the seed by
+:func:`~semmap.experiments.protocol.repetition_rng`), so the results do not
+depend on the number of workers.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence as Seq
+
+import numpy as np
+
+from ..core.categorizers import blend_neighbours
+from ..core.config import Config
+from ..core.metrics import accuracy
+from ..core.naming import PLACE_NAMING, name_places, vote
+from ..core.questions import SUGGESTING, choose_places
+from ..io.cold import sequence_names
+from .protocol import (
+    ALL_DATA_CONDITIONS,
+    TUNING_CONDITIONS,
+    MapCache,
+    condition_key,
+    draw_labels,
+    repetition_rng,
+    train_categories,
+    train_condition,
+)
+from .statistics import stat_tests, summarize
+
+__all__ = ["CHOOSERS", "RULES", "BUDGETS", "PREVIOUS_NAMING", "TARGET_MARGIN", "NAMING_GRID", "SUGGESTING_CANDIDATES",
+           "budgets", "NamingData", "choose", "product_names", "name_with", "naming_run", "tune", "naming", "targets"]
+
+#: How the ``B`` places to name are chosen (module docstring).
+CHOOSERS = ("random", "per_category", "semmap")
+#: How the other places get names (module docstring).
+RULES = ("paper", "nearest_named", "semmap")
+#: The budgets, as multiples of the number of true categories of the training environments.
+BUDGETS = ("half", "once", "twice")
+#: The rule semmap shipped before this experiment tuned it (no reach): the "today's k = 1"
+#: share of the targets is ``per_category`` with this rule.
+PREVIOUS_NAMING = {"penalty": 0.5, "context": 2.0, "reach": math.inf}
+#: semmap's suggestions at B = the number of categories should name this much more right than
+#: one random place per category (:func:`targets`).
+TARGET_MARGIN = 0.15
+#: The grid of :data:`semmap.core.naming.PLACE_NAMING` that :func:`tune` searches.
+NAMING_GRID = {"penalty": (0.0, 0.25, 0.5, 1.0), "context": (1.0, 2.0, 4.0), "reach": (0.1, 0.2, 0.4, math.inf)}
+#: The settings of :data:`semmap.core.questions.SUGGESTING` that :func:`tune` compares
+#: (the first is the chooser shipped before, so that a change must do better).
+SUGGESTING_CANDIDATES = (
+    {"method": "kmedian", "context": 1.0},
+    {"method": "kmedian", "context": 2.0},
+    {"method": "kmedoids", "context": 1.0},
+    {"method": "kmedoids", "context": 2.0},
+    {"method": "typical", "context": 1.0, "neighbours": 10},
+    {"method": "typical", "context": 2.0, "neighbours": 10},
+    {"method": "typical", "context": 1.0, "neighbours": 20},
+    {"method": "densest", "context": 1.0, "neighbours": 10},
+)
+
+#: spawn keys of the random choices, apart from the training orders' and draw_labels' streams
+_RANDOM_STREAM = 2418
+
+
+def budgets(categories: int) -> dict[str, int]:
+    """The budgets ``B`` for ``categories`` true categories: half (rounded up), once, twice.
+
+    Examples
+    --------
+    >>> budgets(9)
+    {'half': 5, 'once': 9, 'twice': 18}
+    """
+    return {"half": (int(categories) + 1) // 2, "once": int(categories), "twice": 2 * int(categories)}
+
+
+class NamingData:
+    """What the naming experiment reads of the COLD maps, computed once per process:
+    node vectors blended with their map neighbours per (sequence, weight), the
+    training places of each condition, the test places' truth.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
+    >>> data.blended("freiburg_1_cloudy_1", 2.0).shape  # doctest: +SKIP
+    (33, 18)
+    """
+
+    def __init__(self, cache: MapCache, cfg: Config):
+        self.cache, self.cfg = cache, cfg
+        self._blended: dict = {}
+        self._suggestions: dict = {}
+
+    def built(self, name: str):
+        return self.cache.get(name, self.cfg.semmap)
+
+    def truth(self, name: str) -> np.ndarray:
+        return self.cache.sequences[name].node_categories
+
+    def blended(self, name: str, weight: float) -> np.ndarray:
+        """The node vectors of ``name`` blended with their map neighbours' (as the mapper does)."""
+        key = (name, float(weight))
+        if key not in self._blended:
+            b = self.built(name)
+            self._blended[key] = blend_neighbours(b.node_objects, b.edges, float(weight))
+        return self._blended[key]
+
+    def suggestions(self, condition: int, n: int, suggesting: dict | None = None) -> list[tuple[str, int]]:
+        """:func:`~semmap.core.questions.choose_places` over the maps of the training
+        environments of ``condition`` (in the data's order; nothing named yet), as
+        (sequence, node); the same for every repetition, so computed once."""
+        names = tuple(sequence_names(ALL_DATA_CONDITIONS[condition][0]))
+        key = (names, int(n), tuple(sorted((suggesting or {}).items())))
+        if key not in self._suggestions:
+            picks = choose_places([self.built(s).node_objects for s in names], [self.built(s).edges for s in names],
+                                  [], int(n), **(suggesting or {}))
+            self._suggestions[key] = [(names[i], j) for i, j in picks]
+        return list(self._suggestions[key])
+
+    def places(self, condition: int) -> list[tuple[str, int]]:
+        """Every training place of ``condition``, sequence by sequence."""
+        return [(n, j) for n in sequence_names(ALL_DATA_CONDITIONS[condition][0]) for j in range(self.truth(n).size)]
+
+
+# ------------------------------------------------------------------------ choosers
+def choose(data: NamingData, chooser: str, condition: int, repetition: int, seed: int, n: int,
+           suggesting: dict | None = None) -> list[tuple[str, int]]:
+    """The ``n`` places of the training environments that ``chooser`` has a person name, in
+    the order they are named, as (sequence, node). ``suggesting``: the keywords of
+    :func:`~semmap.core.questions.choose_places` (default: :data:`~semmap.core.questions.SUGGESTING`).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
+    >>> len(choose(data, "semmap", 1, 0, 0, 8))  # doctest: +SKIP
+    8
+    """
+    if chooser == "random":
+        pool = data.places(condition)
+        rng = repetition_rng(seed, _RANDOM_STREAM, condition, repetition, n)
+        return [pool[i] for i in rng.choice(len(pool), size=min(n, len(pool)), replace=False).tolist()]
+    if chooser == "per_category":
+        return draw_labels(data.cache, data.cfg, condition, repetition, seed, k=1)[0]
+    if chooser == "semmap":
+        return data.suggestions(condition, n, suggesting)
+    raise ValueError(f"chooser {chooser!r}: expected one of {', '.join(CHOOSERS)}")
+
+
+# ---------------------------------------------------------------------------- rules
+def product_names(data: NamingData, categories: dict, test: Seq[str], places: Seq[tuple[str, int]],
+                  texts: Seq[str], params: dict | None = None) -> list[str | None]:
+    """The name of every node of the sequences ``test`` (concatenated) from the named
+    ``places`` (oldest first, with their ``texts``), exactly as
+    :meth:`semmap.SemanticMapper.place_names` gives it to a mapper whose maps are
+    these sequences, whose place model gives ``categories`` (sequence -> category of
+    each node) and whose place labels are these: every vector blended with its own
+    map's neighbours, a named place's as it is in its map, by
+    :func:`semmap.core.naming.name_places` with ``params`` (default
+    :data:`~semmap.core.naming.PLACE_NAMING`); a named place itself is called its text.
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls;
+    tests/test_naming_experiment.py checks them against ``SemanticMapper.place_names``):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
+    >>> som = train_condition(data.cache, data.cfg, 1, 0, 0)  # doctest: +SKIP
+    >>> test = list(sequence_names("Freiburg"))
+    >>> categories = {n: som.predict(data.built(n).node_objects) for n in test}  # doctest: +SKIP
+    >>> names = product_names(data, categories, test, [(test[0], 0)], ["corridor"])  # doctest: +SKIP
+    >>> names[0]  # doctest: +SKIP
+    'corridor'
+    """
+    p = dict(PLACE_NAMING if params is None else params)
+    context = float(p["context"])
+    anchors = np.stack([data.blended(n, context)[j] for n, j in places])
+    label_categories = np.array([int(categories[n][j]) for n, j in places])
+    X = np.concatenate([data.blended(n, context) for n in test])
+    found = np.concatenate([categories[n] for n in test])
+    names = name_places(X, anchors, list(texts), categories=found, label_categories=label_categories,
+                        penalty=float(p["penalty"]), reach=float(p["reach"]))
+    offsets = dict(zip(test, np.cumsum([0] + [categories[n].shape[0] for n in test]).tolist()))
+    for (n, j), text in zip(places, texts):  # the places people named keep their names (the latest label)
+        if n in offsets:
+            names[offsets[n] + j] = text
+    return names
+
+
+def name_with(rule: str, data: NamingData, categories: dict, test: Seq[str], places: Seq[tuple[str, int]],
+              texts: Seq[str], params: dict | None = None) -> list[str | None]:
+    """The names of the test places under ``rule`` (one of :data:`RULES`); ``params``: the
+    parameters of semmap's rule (default :data:`~semmap.core.naming.PLACE_NAMING`).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
+    >>> som = train_condition(data.cache, data.cfg, 1, 0, 0)  # doctest: +SKIP
+    >>> test = list(sequence_names("Freiburg"))
+    >>> categories = {n: som.predict(data.built(n).node_objects) for n in test}  # doctest: +SKIP
+    >>> len(name_with("paper", data, categories, test, [(test[0], 0)], ["corridor"]))  # doctest: +SKIP
+    231
+    """
+    if rule == "semmap":
+        return product_names(data, categories, test, places, texts, params)
+    if rule == "paper":
+        names = vote([int(categories[n][j]) for n, j in places], list(texts))
+        return [names.get(int(c)) for c in np.concatenate([categories[n] for n in test]).tolist()]
+    if rule == "nearest_named":
+        X = np.concatenate([data.built(n).node_objects for n in test])
+        return name_places(X, np.stack([data.built(n).node_objects[j] for n, j in places]), list(texts))
+    raise ValueError(f"rule {rule!r}: expected one of {', '.join(RULES)}")
+
+
+def _shares(names: list, truth: np.ndarray) -> tuple[float, float]:
+    """(share named right, share named wrong) of the test places; no name is neither."""
+    named = np.array([n is not None for n in names])
+    right = np.array([n == t for n, t in zip(names, truth.tolist())])
+    return float(right.mean()), float((named & ~right).mean())
+
+
+class _Repetition:
+    """One repetition of one condition: its place model's categories and the test truth."""
+
+    def __init__(self, data: NamingData, condition: int, repetition: int, seed: int):
+        train, test = ALL_DATA_CONDITIONS[condition]
+        self.data, self.condition, self.repetition, self.seed = data, condition, repetition, seed
+        som = train_condition(data.cache, data.cfg, condition, repetition, seed)
+        self.test = list(sequence_names(test))
+        needed = dict.fromkeys(list(sequence_names(train)) + self.test)
+        self.categories = {n: som.predict(data.built(n).node_objects) for n in needed}
+        y = np.concatenate([data.truth(n) for n in self.test])
+        self.truth = np.array([str(c) for c in y.tolist()], dtype=object)
+        self.accuracy = float(accuracy(y, np.concatenate([self.categories[n] for n in self.test])))
+
+    def texts(self, places) -> list[str]:
+        return [str(int(self.data.truth(n)[j])) for n, j in places]
+
+    def shares(self, rule: str, places, params: dict | None = None) -> tuple[float, float]:
+        names = name_with(rule, self.data, self.categories, self.test, places, self.texts(places), params)
+        return _shares(names, self.truth)
+
+
+def _label_sets(rep: _Repetition, bs: dict, suggesting: dict | None) -> dict[tuple[str, str], list]:
+    """(chooser, budget) -> the places named, for every chooser and budget of one repetition."""
+    out = {}
+    for budget, n in bs.items():
+        for chooser in CHOOSERS:
+            if chooser == "per_category" and budget != "once":
+                continue
+            out[chooser, budget] = choose(rep.data, chooser, rep.condition, rep.repetition, rep.seed, n, suggesting)
+    return out
+
+
+# ---------------------------------------------------------------------- experiment
+def naming_run(data: NamingData, condition: int, repetition: int, seed: int, naming_params: dict | None = None,
+               suggesting: dict | None = None) -> dict:
+    """One repetition of one condition (a pure function of its arguments): the full-truth
+    accuracy of its place model, and for every rule, chooser and budget the share of test
+    places named right and named wrong (``shares[rule][chooser]["B=<n>"] = [right, wrong]``);
+    ``previous``: ``per_category``'s shares under :data:`PREVIOUS_NAMING`. ``naming_params``
+    and ``suggesting``: semmap's rule and chooser (default: the shipped constants).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
+    >>> run = naming_run(data, 1, 0, seed=0)  # doctest: +SKIP
+    >>> sorted(run["shares"]["semmap"]), sorted(run["shares"]["semmap"]["semmap"])  # doctest: +SKIP
+    (['per_category', 'random', 'semmap'], ['B=16', 'B=4', 'B=8'])
+    """
+    rep = _Repetition(data, condition, repetition, seed)
+    bs = budgets(train_categories(data.cache, condition))
+    shares: dict = {rule: {c: {} for c in CHOOSERS} for rule in RULES}
+    sets = _label_sets(rep, bs, suggesting)
+    for (chooser, budget), places in sets.items():
+        for rule in RULES:
+            shares[rule][chooser][f"B={bs[budget]}"] = list(rep.shares(rule, places, naming_params))
+    return {"accuracy": rep.accuracy, "test_places": int(rep.truth.size), "shares": shares,
+            "previous": list(rep.shares("semmap", sets["per_category", "once"], PREVIOUS_NAMING))}
+
+
+def _tuning_job(data: NamingData, condition: int, repetition: int, seed: int, grid: list[dict],
+                candidates: Seq[dict], rules: Seq[dict] | None) -> dict:
+    """Stage 1 (``rules`` None): every grid point of semmap's rule, and the paper's rule,
+    on the label sets of ``random``, ``per_category`` and today's ``semmap`` chooser.
+    Stage 2: every chooser candidate under each rule of ``rules``."""
+    rep = _Repetition(data, condition, repetition, seed)
+    bs = budgets(train_categories(data.cache, condition))
+    if rules is None:
+        sets = _label_sets(rep, bs, SUGGESTING_CANDIDATES[0])
+        return {"paper": {f"{c}/{b}": list(rep.shares("paper", p)) for (c, b), p in sets.items()},
+                "grid": [{f"{c}/{b}": list(rep.shares("semmap", p, g)) for (c, b), p in sets.items()} for g in grid]}
+    out = []
+    for cand in candidates:
+        sets = {b: choose(data, "semmap", condition, repetition, seed, n, cand) for b, n in bs.items()}
+        out.append([{b: list(rep.shares("semmap", p, r)) for b, p in sets.items()} for r in rules])
+    return {"candidates": out}
+
+
+def _grid() -> list[dict]:
+    return [{"penalty": p, "context": c, "reach": r} for p in NAMING_GRID["penalty"] for c in NAMING_GRID["context"]
+            for r in NAMING_GRID["reach"]]
+
+
+def _mean_cells(runs: list[dict], cells: Seq[str], k: int) -> float:
+    return float(np.mean([[run[cell][k] for cell in cells] for run in runs]))
+
+
+def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None) -> dict:
+    """semmap's naming rule and chooser, chosen on the training conditions only
+    (:data:`~semmap.experiments.protocol.TUNING_CONDITIONS`: what is used for tests on a
+    site comes from the other site's training sequences, trained on and scored).
+
+    1. The rule (:data:`~semmap.core.naming.PLACE_NAMING`): every point of :data:`NAMING_GRID`
+       on the places of ``random`` (every budget), ``per_category`` and the chooser shipped
+       before (``SUGGESTING_CANDIDATES[0]``, every budget): the mean share named right and
+       named wrong over the repetitions and these seven label sets. Criterion: the best
+       share named right among the points whose share named wrong is not above the paper's
+       cluster rule's on the same places (ties: grid order).
+    2. The chooser (:data:`~semmap.core.questions.SUGGESTING`): every candidate of
+       :data:`SUGGESTING_CANDIDATES` with the rule of step 1; criterion: the best mean
+       share named right over the repetitions and the three budgets (ties: the first).
+
+    What ships (for environments of neither site) is chosen the same way on the means
+    over both tuning conditions (the rule: among the points within the guard on both).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
+    >>> sorted(tune(data, repetitions=2)["chosen"])  # doctest: +SKIP
+    ['Freiburg', 'Saarbrucken']
+    """
+    grid = _grid()
+    sites = list(TUNING_CONDITIONS)
+    stage1 = {}
+    for site in sites:
+        c = TUNING_CONDITIONS[site]
+        stage1[site] = [_tuning_job(data, c, r, seed, grid, SUGGESTING_CANDIDATES, None) for r in range(repetitions)]
+        if progress is not None:
+            progress.update(repetitions)
+    cells = list(stage1[sites[0]][0]["paper"])
+    rule_rows = []
+    for g, point in enumerate(grid):
+        row = {**point, "sites": {}}
+        for site in sites:
+            runs = [run["grid"][g] for run in stage1[site]]
+            paper = [run["paper"] for run in stage1[site]]
+            right, wrong = _mean_cells(runs, cells, 0), _mean_cells(runs, cells, 1)
+            row["sites"][site] = {"right": right, "wrong": wrong, "paper_wrong": _mean_cells(paper, cells, 1),
+                                  "paper_right": _mean_cells(paper, cells, 0)}
+            row["sites"][site]["within_guard"] = wrong <= row["sites"][site]["paper_wrong"]
+        rule_rows.append(row)
+
+    def pick_rule(site_list):
+        ok = [i for i, row in enumerate(rule_rows) if all(row["sites"][s]["within_guard"] for s in site_list)]
+        ok = ok or list(range(len(rule_rows)))
+        best = max(ok, key=lambda i: (round(np.mean([rule_rows[i]["sites"][s]["right"] for s in site_list]), 12), -i))
+        return best
+
+    chosen_rule = {site: pick_rule([site]) for site in sites}
+    shipped_rule = pick_rule(sites)
+    rules = sorted({chosen_rule[s] for s in sites} | {shipped_rule})
+    stage2 = {}
+    for site in sites:
+        c = TUNING_CONDITIONS[site]
+        stage2[site] = [_tuning_job(data, c, r, seed, grid, SUGGESTING_CANDIDATES, [grid[i] for i in rules])
+                        for r in range(repetitions)]
+        if progress is not None:
+            progress.update(repetitions)
+    chooser_rows = []
+    for k, cand in enumerate(SUGGESTING_CANDIDATES):
+        row = {"suggesting": dict(cand), "sites": {}}
+        for site in sites:
+            row["sites"][site] = {}
+            for ri, i in enumerate(rules):
+                per_b = {b: [run["candidates"][k][ri][b] for run in stage2[site]] for b in BUDGETS}
+                row["sites"][site][f"rule {i}"] = {
+                    **{f"{b}_right": float(np.mean([x[0] for x in v])) for b, v in per_b.items()},
+                    **{f"{b}_wrong": float(np.mean([x[1] for x in v])) for b, v in per_b.items()},
+                    "right": float(np.mean([[x[0] for x in v] for v in per_b.values()]))}
+        chooser_rows.append(row)
+
+    def pick_chooser(site_list, rule_of):
+        score = [np.mean([row["sites"][s][f"rule {rule_of[s]}"]["right"] for s in site_list]) for row in chooser_rows]
+        return max(range(len(chooser_rows)), key=lambda k: (round(score[k], 12), -k))
+
+    chosen = {}
+    for site in sites:
+        k = pick_chooser([site], chosen_rule)
+        chosen[site] = {"naming": dict(grid[chosen_rule[site]]), "suggesting": dict(SUGGESTING_CANDIDATES[k]),
+                        "tuned_on": condition_key(TUNING_CONDITIONS[site])}
+    k = pick_chooser(sites, {s: shipped_rule for s in sites})
+    shipped = {"naming": dict(grid[shipped_rule]), "suggesting": dict(SUGGESTING_CANDIDATES[k])}
+    return {"repetitions": repetitions, "seed": seed,
+            "tuned_on": {site: condition_key(TUNING_CONDITIONS[site]) for site in sites},
+            "label_sets": cells, "rules": rule_rows, "rule_indices": rules, "choosers": chooser_rows,
+            "chosen": chosen, "shipped": shipped}
+
+
+def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None,
+           tuning: dict | None = None) -> dict:
+    """The naming experiment (module docstring): ``results.json["naming"]``.
+
+    ``active``: ``{condition: {chooser: {"B=<n>": {"share_mean", "share_std"}}}}`` for
+    semmap's rule (share named right); ``wrong``: the same for the share named wrong;
+    ``rules``: both shares for every rule; ``tests``: Mann-Whitney U of semmap's
+    suggestions against ``per_category`` and ``random`` at the same B (semmap's rule);
+    ``targets`` (:func:`targets`); ``tuning`` (:func:`tune`, run first unless given).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> res = naming(cache, get_config("A"), repetitions=2)  # doctest: +SKIP
+    >>> sorted(res["active"]["Both/Freiburg"]["semmap"])  # doctest: +SKIP
+    ['B=11', 'B=22', 'B=6']
+    """
+    data = NamingData(cache, cfg)
+    if tuning is None:
+        tuning = tune(data, repetitions, seed, progress)
+    out = {"repetitions": int(repetitions), "seed": int(seed), "active": {}, "wrong": {}, "rules": {}, "tests": {},
+           "conditions": {}, "tuning": tuning}
+    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
+        key = condition_key(ci)
+        settings = tuning["chosen"][test]
+        runs = [naming_run(data, ci, r, seed, settings["naming"], settings["suggesting"]) for r in range(repetitions)]
+        if progress is not None:
+            progress.update(repetitions)
+        cells = {rule: {c: list(runs[0]["shares"][rule][c]) for c in CHOOSERS} for rule in RULES}
+        rules = {}
+        for rule in RULES:
+            rules[rule] = {}
+            for c in CHOOSERS:
+                rules[rule][c] = {}
+                for b in cells[rule][c]:
+                    v = [{"share": x["shares"][rule][c][b][0], "wrong": x["shares"][rule][c][b][1]} for x in runs]
+                    rules[rule][c][b] = summarize(v, ("share", "wrong"))
+        out["rules"][key] = rules
+        out["active"][key] = {c: {b: {k: v[k] for k in ("share_mean", "share_std")} for b, v in rules["semmap"][c].items()}
+                              for c in CHOOSERS}
+        out["wrong"][key] = {c: {b: {k: v[k] for k in ("wrong_mean", "wrong_std")} for b, v in rules["semmap"][c].items()}
+                             for c in CHOOSERS}
+        arr = lambda c, b: np.array([x["shares"]["semmap"][c][b][0] for x in runs])
+        bs = budgets(train_categories(cache, ci))
+        tests = {}
+        for budget, n in bs.items():
+            b = f"B={n}"
+            tests[b] = {"semmap vs random": stat_tests(arr("semmap", b), arr("random", b)) if repetitions > 1 else None}
+            if budget == "once":
+                tests[b]["semmap vs per_category"] = (stat_tests(arr("semmap", b), arr("per_category", b))
+                                                      if repetitions > 1 else None)
+        out["tests"][key] = tests
+        train_cats = set(np.unique(np.concatenate([cache.sequences[n].node_categories
+                                                   for n in sequence_names(train)])).tolist())
+        y = np.concatenate([cache.sequences[n].node_categories for n in sequence_names(test)])
+        out["conditions"][key] = {
+            **summarize(runs, ("accuracy",)), "budgets": {k: f"B={n}" for k, n in bs.items()},
+            "categories": len(train_cats), "test_places": int(y.size),
+            "ceiling": float(np.isin(y, sorted(train_cats)).mean()),  # test places of a category the training has
+            "previous_per_category": summarize([{"share": x["previous"][0], "wrong": x["previous"][1]} for x in runs],
+                                               ("share", "wrong")),
+            "naming": settings["naming"], "suggesting": settings["suggesting"], "tuned_on": settings["tuned_on"]}
+    out["targets"] = targets(out)
+    return out
+
+
+def targets(res: dict) -> dict:
+    """Per condition, how far semmap's suggestions (semmap's rule) are from each target
+    (positive: met by that much): at B = the number of categories, the share named right
+    against the full-truth accuracy of the same place models and against ``per_category``
+    + :data:`TARGET_MARGIN`; at half that budget, against ``per_category`` under
+    :data:`PREVIOUS_NAMING` (the rule shipped before).
+
+    Examples
+    --------
+    >>> res = {"active": {"F/F": {"semmap": {"B=4": {"share_mean": 0.6}, "B=8": {"share_mean": 0.7}},
+    ...                           "per_category": {"B=8": {"share_mean": 0.5}}}},
+    ...        "conditions": {"F/F": {"accuracy_mean": 0.66, "budgets": {"half": "B=4", "once": "B=8"},
+    ...                               "previous_per_category": {"share_mean": 0.55}, "ceiling": 1.0}}}
+    >>> {k: round(v, 2) for k, v in targets(res)["F/F"].items()}
+    {'share': 0.7, 'over_accuracy': 0.04, 'over_per_category': 0.05, 'half_share': 0.6, 'half_over_previous': 0.05, 'ceiling': 1.0}
+    """
+    out = {}
+    for key, cond in res["conditions"].items():
+        active = res["active"][key]
+        once, half = cond["budgets"]["once"], cond["budgets"]["half"]
+        share = active["semmap"][once]["share_mean"]
+        out[key] = {"share": share, "over_accuracy": share - cond["accuracy_mean"],
+                    "over_per_category": share - active["per_category"][once]["share_mean"] - TARGET_MARGIN,
+                    "half_share": active["semmap"][half]["share_mean"],
+                    "half_over_previous": active["semmap"][half]["share_mean"] - cond["previous_per_category"]["share_mean"],
+                    "ceiling": cond["ceiling"]}
+    return out
