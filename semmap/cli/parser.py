@@ -146,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--tune-repetitions", type=at_least_one, default=5, metavar="R",
                    help="repetitions per sample when tuning (default 5)")
     b.add_argument("--workers", type=at_least_one, default=None, metavar="W",
-                   help="local worker processes (default: CPU count)")
+                   help="local worker processes (baselines and naming; default: CPU count)")
     b.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster at ADDRESS")
     p.set_defaults(func=cmd_reproduce)
 

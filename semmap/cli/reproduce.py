@@ -111,12 +111,17 @@ def _reproduce(args, wanted, cache, cfg, cmp_cfg, out: Path, results: dict, figu
     if "naming" in wanted:
         from tqdm import tqdm
 
-        with tqdm(total=args.repetitions * len(protocol.ALL_DATA_CONDITIONS), desc="naming", unit="run",
-                  disable=None, file=sys.stderr) as bar:
-            results["naming"] = ex.naming(cache, cfg, args.repetitions, args.seed, progress=bar)
-        echo(f"Naming (config {cfg.name}, {args.repetitions} repetitions): test nodes named with their "
-               "true category, k labelled places per category")
-        echo(tables.naming_table(results["naming"]))
+        from ..experiments import naming
+        from ..io.cold import cold_data_dir
+        from ..reporting.naming_tables import naming_tables
+
+        with tqdm(total=naming.naming_steps(args.repetitions), desc="naming", unit="job", disable=None,
+                  file=sys.stderr) as bar:
+            results["naming"] = naming.naming(cache, cfg, args.repetitions, args.seed, progress=bar,
+                                              workers=args.workers, data_dir=cold_data_dir(args.data))
+        echo(f"Naming (config {cfg.name}, {args.repetitions} repetitions): a person names B places, semmap names "
+             "the rest")
+        echo(naming_tables(results["naming"]))
         echo()
     if "baselines" in wanted:
         results["baselines"], baseline_figures = reproduce_baselines(args, out)

@@ -153,8 +153,8 @@ class SemanticMapper(Lockable):
     1
     >>> sm.name_of(sm.category_of("lab", 4)), sm.name_at("lab", 3)
     ('kitchen', 'kitchen')
-    >>> sm.path("lab", 0, "kitchen")
-    ([0, 1, 2, 3], 6.0)
+    >>> sm.path("lab", 0, "kitchen")  # node 2, beside the kitchen, is called so too (PLACE_NAMING)
+    ([0, 1, 2], 4.0)
     """
 
     def __init__(self, config="A", object_names=None, autosave=None, autosave_every=None,
@@ -756,8 +756,8 @@ class SemanticMapper(Lockable):
         >>> sm.observe_many([[2.0 * x, 0.0] for x in range(6)], [[0.9, 0.8, 0.0]] * 3 + [[0.0, 0.0, 0.8]] * 3)
         5
         >>> [(q["node"], q["reason"]) for q in sm.suggest(n=2)]  # doctest: +NORMALIZE_WHITESPACE
-        [(3, 'no place is named yet; stove was seen here'),
-         (0, 'no place is named yet; desk and monitor were seen here')]
+        [(0, 'no place is named yet; desk and monitor were seen here'),
+         (4, 'no place is named yet; stove was seen here')]
         >>> _ = sm.label_place("lab", 3, "kitchen")
         >>> [(q["node"], q["reason"]) for q in sm.suggest(n=1)]
         [(0, 'no named place has seen desk and monitor')]

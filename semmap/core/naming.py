@@ -50,9 +50,12 @@ LABEL_KINDS = ("cluster", "place", "room")
 #: that saw no object are told apart by what was seen around them; a named place of
 #: another category counts ``penalty`` farther, and names only places within ``reach``
 #: of it (squared distance), so that one name does not spread over every category.
-#: The values are those the naming experiment picked on its training conditions
-#: (docs/naming.md).
-PLACE_NAMING = {"penalty": 0.5, "context": 2.0, "reach": 0.1}
+#: The values are those the naming experiment's tuning picked on the means over both of
+#: its training conditions, Freiburg/Freiburg and Saarbrucken/Saarbrucken (``semmap
+#: reproduce naming``, ``results.json["naming"]["tuning"]["shipped"]``; docs/naming.md,
+#: "Which places to name"): the best share named right among the settings that name no
+#: more places wrong than the paper's cluster rule.
+PLACE_NAMING = {"penalty": 0.0, "context": 4.0, "reach": 0.1}
 
 #: Characteristic objects of a cluster: at most this many, each with a center value (the
 #: typical certainty of the object in places of that category) of at least MIN_VALUE.

@@ -6,11 +6,13 @@ with their map neighbours'. So the questions that help most are those whose answ
 name many places right: places that stand for many others, unlike the places named
 already. :func:`choose_places` picks them from the maps and the object vectors alone
 (no truth): greedily, the place that brings the most places closer to a named (or
-asked) one, in the same blended space the names are given in (the greedy algorithm of
-the k-median problem, which starts from the places named already).
+asked) one, between object vectors blended with their map neighbours' (the greedy
+algorithm of the k-median problem, which starts from the places named already); by
+default each question is then moved to the medoid of the places nearest to it
+(:data:`SUGGESTING`'s ``method``).
 :func:`question_reason` says in words why a place is asked about.
 
-The rule and its parameters (:data:`SUGGESTING`) are the ones the naming experiment
+The method and its parameters (:data:`SUGGESTING`) are the ones the naming experiment
 picked on its training conditions (``semmap reproduce naming``, docs/naming.md).
 """
 from __future__ import annotations
@@ -31,8 +33,11 @@ __all__ = ["SUGGESTING", "METHODS", "choose_places", "question_reason"]
 #: typical place of all, then the greedy k-median); ``context``: the weight of the map
 #: neighbours in the blended vectors the questions are chosen in; ``neighbours``: see
 #: ``method``; ``population``: at most this many places are weighed (evenly spaced over all
-#: of them; the cost grows as its square).
-SUGGESTING = {"method": "kmedian", "context": 1.0, "neighbours": 10, "population": 2000}
+#: of them; the cost grows as its square). The values are those the naming experiment's
+#: tuning picked on the means over both of its training conditions (``semmap reproduce
+#: naming``, ``results.json["naming"]["tuning"]["shipped"]``; docs/naming.md, "Which places
+#: to name"): the best mean share named right over three budgets.
+SUGGESTING = {"method": "kmedoids", "context": 2.0, "neighbours": 10, "population": 2000}
 
 #: The methods of :data:`SUGGESTING`.
 METHODS = ("kmedian", "kmedoids", "typical", "densest")

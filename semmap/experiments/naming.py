@@ -47,7 +47,7 @@ from ..core.categorizers import blend_neighbours
 from ..core.config import Config
 from ..core.metrics import accuracy
 from ..core.naming import PLACE_NAMING, name_places, vote
-from ..core.questions import SUGGESTING, choose_places
+from ..core.questions import choose_places
 from ..io.cold import sequence_names
 from .protocol import (
     ALL_DATA_CONDITIONS,
@@ -62,7 +62,8 @@ from .protocol import (
 from .statistics import stat_tests, summarize
 
 __all__ = ["CHOOSERS", "RULES", "BUDGETS", "PREVIOUS_NAMING", "TARGET_MARGIN", "NAMING_GRID", "SUGGESTING_CANDIDATES",
-           "budgets", "NamingData", "choose", "product_names", "name_with", "naming_run", "tune", "naming", "targets"]
+           "budgets", "NamingData", "choose", "product_names", "name_with", "naming_run", "naming_job", "tune",
+           "tune_steps", "naming", "naming_steps", "targets"]
 
 #: How the ``B`` places to name are chosen (module docstring).
 CHOOSERS = ("random", "per_category", "semmap")
@@ -80,16 +81,9 @@ TARGET_MARGIN = 0.15
 NAMING_GRID = {"penalty": (0.0, 0.25, 0.5, 1.0), "context": (1.0, 2.0, 4.0), "reach": (0.1, 0.2, 0.4, math.inf)}
 #: The settings of :data:`semmap.core.questions.SUGGESTING` that :func:`tune` compares
 #: (the first is the chooser shipped before, so that a change must do better).
-SUGGESTING_CANDIDATES = (
-    {"method": "kmedian", "context": 1.0},
-    {"method": "kmedian", "context": 2.0},
-    {"method": "kmedoids", "context": 1.0},
-    {"method": "kmedoids", "context": 2.0},
-    {"method": "typical", "context": 1.0, "neighbours": 10},
-    {"method": "typical", "context": 2.0, "neighbours": 10},
-    {"method": "typical", "context": 1.0, "neighbours": 20},
-    {"method": "densest", "context": 1.0, "neighbours": 10},
-)
+SUGGESTING_CANDIDATES = tuple({"method": m, "context": c, "neighbours": k, "population": 2000} for m, c, k in (
+    ("kmedian", 1.0, 10), ("kmedian", 2.0, 10), ("kmedoids", 1.0, 10), ("kmedoids", 2.0, 10),
+    ("typical", 1.0, 10), ("typical", 2.0, 10), ("typical", 1.0, 20), ("densest", 1.0, 10)))
 
 #: spawn keys of the random choices, apart from the training orders' and draw_labels' streams
 _RANDOM_STREAM = 2418
@@ -153,6 +147,18 @@ class NamingData:
             self._suggestions[key] = [(names[i], j) for i, j in picks]
         return list(self._suggestions[key])
 
+    def test_vectors(self, test: tuple, weight: float) -> np.ndarray:
+        """The blended vectors of the nodes of the sequences ``test``, concatenated."""
+        key = (tuple(test), float(weight))
+        if key not in self._blended:
+            self._blended[key] = np.concatenate([self.blended(n, weight) for n in test])
+        return self._blended[key]
+
+    def offsets(self, test: tuple) -> dict[str, int]:
+        """Where each sequence of ``test`` starts among their concatenated nodes."""
+        sizes = [self.truth(n).size for n in test]
+        return dict(zip(test, np.cumsum([0] + sizes[:-1]).tolist()))
+
     def places(self, condition: int) -> list[tuple[str, int]]:
         """Every training place of ``condition``, sequence by sequence."""
         return [(n, j) for n in sequence_names(ALL_DATA_CONDITIONS[condition][0]) for j in range(self.truth(n).size)]
@@ -215,17 +221,21 @@ def product_names(data: NamingData, categories: dict, test: Seq[str], places: Se
     """
     p = dict(PLACE_NAMING if params is None else params)
     context = float(p["context"])
+    test = tuple(test)
     anchors = np.stack([data.blended(n, context)[j] for n, j in places])
     label_categories = np.array([int(categories[n][j]) for n, j in places])
-    X = np.concatenate([data.blended(n, context) for n in test])
-    found = np.concatenate([categories[n] for n in test])
-    names = name_places(X, anchors, list(texts), categories=found, label_categories=label_categories,
-                        penalty=float(p["penalty"]), reach=float(p["reach"]))
-    offsets = dict(zip(test, np.cumsum([0] + [categories[n].shape[0] for n in test]).tolist()))
+    names = name_places(data.test_vectors(test, context), anchors, list(texts), categories=_concatenated(categories, test),
+                        penalty=float(p["penalty"]), reach=float(p["reach"]), label_categories=label_categories)
+    offsets = data.offsets(test)
     for (n, j), text in zip(places, texts):  # the places people named keep their names (the latest label)
         if n in offsets:
             names[offsets[n] + j] = text
     return names
+
+
+def _concatenated(categories: dict, test: tuple) -> np.ndarray:
+    """The categories of the test places, concatenated."""
+    return np.concatenate([categories[n] for n in test])
 
 
 def name_with(rule: str, data: NamingData, categories: dict, test: Seq[str], places: Seq[tuple[str, int]],
@@ -250,18 +260,18 @@ def name_with(rule: str, data: NamingData, categories: dict, test: Seq[str], pla
         return product_names(data, categories, test, places, texts, params)
     if rule == "paper":
         names = vote([int(categories[n][j]) for n, j in places], list(texts))
-        return [names.get(int(c)) for c in np.concatenate([categories[n] for n in test]).tolist()]
+        return [names.get(c) for c in _concatenated(categories, tuple(test)).tolist()]
     if rule == "nearest_named":
-        X = np.concatenate([data.built(n).node_objects for n in test])
+        X = data.test_vectors(tuple(test), 0.0)  # blended with weight 0: the node vectors themselves
         return name_places(X, np.stack([data.built(n).node_objects[j] for n, j in places]), list(texts))
     raise ValueError(f"rule {rule!r}: expected one of {', '.join(RULES)}")
 
 
 def _shares(names: list, truth: np.ndarray) -> tuple[float, float]:
     """(share named right, share named wrong) of the test places; no name is neither."""
-    named = np.array([n is not None for n in names])
-    right = np.array([n == t for n, t in zip(names, truth.tolist())])
-    return float(right.mean()), float((named & ~right).mean())
+    names = np.array(names, dtype=object)
+    right = names == truth
+    return float(right.mean()), float(((names != None) & ~right).mean())  # noqa: E711 (elementwise)
 
 
 class _Repetition:
@@ -303,7 +313,8 @@ def naming_run(data: NamingData, condition: int, repetition: int, seed: int, nam
     """One repetition of one condition (a pure function of its arguments): the full-truth
     accuracy of its place model, and for every rule, chooser and budget the share of test
     places named right and named wrong (``shares[rule][chooser]["B=<n>"] = [right, wrong]``);
-    ``previous``: ``per_category``'s shares under :data:`PREVIOUS_NAMING`. ``naming_params``
+    ``previous``: the shares of ``per_category`` and ``semmap`` under :data:`PREVIOUS_NAMING`
+    (``previous[chooser]["B=<n>"]``). ``naming_params``
     and ``suggesting``: semmap's rule and chooser (default: the shipped constants).
 
     Examples
@@ -324,26 +335,88 @@ def naming_run(data: NamingData, condition: int, repetition: int, seed: int, nam
     for (chooser, budget), places in sets.items():
         for rule in RULES:
             shares[rule][chooser][f"B={bs[budget]}"] = list(rep.shares(rule, places, naming_params))
-    return {"accuracy": rep.accuracy, "test_places": int(rep.truth.size), "shares": shares,
-            "previous": list(rep.shares("semmap", sets["per_category", "once"], PREVIOUS_NAMING))}
+    previous = {c: {f"B={bs[b]}": list(rep.shares("semmap", p, PREVIOUS_NAMING)) for (cc, b), p in sets.items()
+                    if cc == c} for c in ("per_category", "semmap")}
+    return {"accuracy": rep.accuracy, "test_places": int(rep.truth.size), "shares": shares, "previous": previous}
 
 
-def _tuning_job(data: NamingData, condition: int, repetition: int, seed: int, grid: list[dict],
-                candidates: Seq[dict], rules: Seq[dict] | None) -> dict:
-    """Stage 1 (``rules`` None): every grid point of semmap's rule, and the paper's rule,
-    on the label sets of ``random``, ``per_category`` and today's ``semmap`` chooser.
-    Stage 2: every chooser candidate under each rule of ``rules``."""
+def _rules_job(data: NamingData, condition: int, repetition: int, seed: int) -> dict:
+    """Stage 1 of :func:`tune` on one repetition: every point of :data:`NAMING_GRID` and the
+    paper's rule on the label sets of ``random``, ``per_category`` and the chooser shipped
+    before (``SUGGESTING_CANDIDATES[0]``)."""
+    rep = _Repetition(data, condition, repetition, seed)
+    sets = _label_sets(rep, budgets(train_categories(data.cache, condition)), SUGGESTING_CANDIDATES[0])
+    return {"paper": {f"{c}/{b}": list(rep.shares("paper", p)) for (c, b), p in sets.items()},
+            "grid": [{f"{c}/{b}": list(rep.shares("semmap", p, g)) for (c, b), p in sets.items()} for g in _grid()]}
+
+
+def _choosers_job(data: NamingData, condition: int, repetition: int, seed: int, rules: Seq[dict]) -> dict:
+    """Stage 2 of :func:`tune` on one repetition: every chooser candidate under each of ``rules``."""
     rep = _Repetition(data, condition, repetition, seed)
     bs = budgets(train_categories(data.cache, condition))
-    if rules is None:
-        sets = _label_sets(rep, bs, SUGGESTING_CANDIDATES[0])
-        return {"paper": {f"{c}/{b}": list(rep.shares("paper", p)) for (c, b), p in sets.items()},
-                "grid": [{f"{c}/{b}": list(rep.shares("semmap", p, g)) for (c, b), p in sets.items()} for g in grid]}
     out = []
-    for cand in candidates:
+    for cand in SUGGESTING_CANDIDATES:
         sets = {b: choose(data, "semmap", condition, repetition, seed, n, cand) for b, n in bs.items()}
         out.append([{b: list(rep.shares("semmap", p, r)) for b, p in sets.items()} for r in rules])
     return {"candidates": out}
+
+
+#: the NamingData of this process, by where its data is (worker processes build their own)
+_DATA: dict = {}
+
+
+def naming_job(index: int, source: str, cfg: Config, what: str, condition: int, repetition: int, seed: int,
+               args: tuple = ()) -> dict:
+    """One job of the naming experiment for :func:`semmap.experiments.jobs.execute`
+    (``what``: ``"run"``, :func:`naming_run` with ``args``; ``"rules"`` and ``"choosers"``:
+    the two stages of :func:`tune`), on the data of ``source`` (a COLD folder; in this
+    process, the data :func:`naming` registered under it).
+
+    Examples
+    --------
+    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+
+    >>> from semmap import get_config
+    >>> from semmap.io.cold import cold_data_dir
+    >>> rec = naming_job(0, str(cold_data_dir()), get_config("A"), "run", 1, 0, 0)  # doctest: +SKIP
+    >>> rec["index"], sorted(rec["shares"])  # doctest: +SKIP
+    (0, ['nearest_named', 'paper', 'semmap'])
+    """
+    data = _DATA.get(source)
+    if data is None:
+        from .jobs import cold_cache
+
+        data = _DATA[source] = NamingData(cold_cache(source), cfg)
+    if what == "run":
+        out = naming_run(data, condition, repetition, seed, *args)
+    elif what == "rules":
+        out = _rules_job(data, condition, repetition, seed)
+    elif what == "choosers":
+        out = _choosers_job(data, condition, repetition, seed, *args)
+    else:
+        raise ValueError(f"job {what!r}: expected run, rules or choosers")
+    return {"index": index, **out}
+
+
+def _run(data: NamingData, specs: list[tuple], workers: int | None, data_dir, progress) -> list[dict]:
+    """The jobs ``(what, condition, repetition, seed, args)``, in order: in this process, or
+    in ``workers`` processes (each reading the data of ``data_dir``)."""
+    from .jobs import execute
+
+    parallel = data_dir is not None and (workers or 1) > 1
+    source = str(data_dir) if parallel else f"this process: {id(data)}"
+    _DATA[source] = data  # this process's own, which forked workers share
+    if parallel:  # every map built and the kernels compiled once, here, rather than in each worker
+        for name in data.cache.sequences:
+            data.built(name)
+        train_condition(data.cache, data.cfg, 1, 0, 0).predict(data.built(next(iter(data.cache.sequences))).node_objects)
+    out: list = [None] * len(specs)
+    for rec in execute([(i, source, data.cfg, *spec) for i, spec in enumerate(specs)],
+                       workers if parallel else 1, None, naming_job):
+        out[rec.pop("index")] = rec
+        if progress is not None:
+            progress.update(1)
+    return out
 
 
 def _grid() -> list[dict]:
@@ -355,7 +428,19 @@ def _mean_cells(runs: list[dict], cells: Seq[str], k: int) -> float:
     return float(np.mean([[run[cell][k] for cell in cells] for run in runs]))
 
 
-def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None) -> dict:
+def tune_steps(repetitions: int) -> int:
+    """The progress steps of :func:`tune` (one per job).
+
+    Examples
+    --------
+    >>> tune_steps(30)
+    120
+    """
+    return 2 * len(TUNING_CONDITIONS) * int(repetitions)
+
+
+def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None, workers: int | None = 1,
+         data_dir=None) -> dict:
     """semmap's naming rule and chooser, chosen on the training conditions only
     (:data:`~semmap.experiments.protocol.TUNING_CONDITIONS`: what is used for tests on a
     site comes from the other site's training sequences, trained on and scored).
@@ -372,6 +457,7 @@ def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None) 
 
     What ships (for environments of neither site) is chosen the same way on the means
     over both tuning conditions (the rule: among the points within the guard on both).
+    ``workers`` processes run the repetitions when ``data_dir`` (the COLD folder) is given.
 
     Examples
     --------
@@ -385,12 +471,9 @@ def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None) 
     """
     grid = _grid()
     sites = list(TUNING_CONDITIONS)
-    stage1 = {}
-    for site in sites:
-        c = TUNING_CONDITIONS[site]
-        stage1[site] = [_tuning_job(data, c, r, seed, grid, SUGGESTING_CANDIDATES, None) for r in range(repetitions)]
-        if progress is not None:
-            progress.update(repetitions)
+    specs = [("rules", TUNING_CONDITIONS[site], r, seed, ()) for site in sites for r in range(repetitions)]
+    done = _run(data, specs, workers, data_dir, progress)
+    stage1 = {site: done[k * repetitions:(k + 1) * repetitions] for k, site in enumerate(sites)}
     cells = list(stage1[sites[0]][0]["paper"])
     rule_rows = []
     for g, point in enumerate(grid):
@@ -407,19 +490,15 @@ def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None) 
     def pick_rule(site_list):
         ok = [i for i, row in enumerate(rule_rows) if all(row["sites"][s]["within_guard"] for s in site_list)]
         ok = ok or list(range(len(rule_rows)))
-        best = max(ok, key=lambda i: (round(np.mean([rule_rows[i]["sites"][s]["right"] for s in site_list]), 12), -i))
-        return best
+        return max(ok, key=lambda i: (round(np.mean([rule_rows[i]["sites"][s]["right"] for s in site_list]), 12), -i))
 
     chosen_rule = {site: pick_rule([site]) for site in sites}
     shipped_rule = pick_rule(sites)
     rules = sorted({chosen_rule[s] for s in sites} | {shipped_rule})
-    stage2 = {}
-    for site in sites:
-        c = TUNING_CONDITIONS[site]
-        stage2[site] = [_tuning_job(data, c, r, seed, grid, SUGGESTING_CANDIDATES, [grid[i] for i in rules])
-                        for r in range(repetitions)]
-        if progress is not None:
-            progress.update(repetitions)
+    specs = [("choosers", TUNING_CONDITIONS[site], r, seed, ([grid[i] for i in rules],))
+             for site in sites for r in range(repetitions)]
+    done = _run(data, specs, workers, data_dir, progress)
+    stage2 = {site: done[k * repetitions:(k + 1) * repetitions] for k, site in enumerate(sites)}
     chooser_rows = []
     for k, cand in enumerate(SUGGESTING_CANDIDATES):
         row = {"suggesting": dict(cand), "sites": {}}
@@ -441,24 +520,41 @@ def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None) 
     for site in sites:
         k = pick_chooser([site], chosen_rule)
         chosen[site] = {"naming": dict(grid[chosen_rule[site]]), "suggesting": dict(SUGGESTING_CANDIDATES[k]),
-                        "tuned_on": condition_key(TUNING_CONDITIONS[site])}
+                        "tuned_on": condition_key(TUNING_CONDITIONS[site]), "rule_index": chosen_rule[site],
+                        "chooser_index": k}
     k = pick_chooser(sites, {s: shipped_rule for s in sites})
-    shipped = {"naming": dict(grid[shipped_rule]), "suggesting": dict(SUGGESTING_CANDIDATES[k])}
+    shipped = {"naming": dict(grid[shipped_rule]), "suggesting": dict(SUGGESTING_CANDIDATES[k]),
+               "rule_index": shipped_rule, "chooser_index": k}
     return {"repetitions": repetitions, "seed": seed,
             "tuned_on": {site: condition_key(TUNING_CONDITIONS[site]) for site in sites},
             "label_sets": cells, "rules": rule_rows, "rule_indices": rules, "choosers": chooser_rows,
             "chosen": chosen, "shipped": shipped}
 
 
+def naming_steps(repetitions: int) -> int:
+    """The progress steps of :func:`naming` with its tuning (one per job).
+
+    Examples
+    --------
+    >>> naming_steps(30)
+    300
+    """
+    return tune_steps(repetitions) + len(ALL_DATA_CONDITIONS) * int(repetitions)
+
+
 def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None,
-           tuning: dict | None = None) -> dict:
+           tuning: dict | None = None, workers: int | None = 1, data_dir=None) -> dict:
     """The naming experiment (module docstring): ``results.json["naming"]``.
 
     ``active``: ``{condition: {chooser: {"B=<n>": {"share_mean", "share_std"}}}}`` for
     semmap's rule (share named right); ``wrong``: the same for the share named wrong;
     ``rules``: both shares for every rule; ``tests``: Mann-Whitney U of semmap's
     suggestions against ``per_category`` and ``random`` at the same B (semmap's rule);
-    ``targets`` (:func:`targets`); ``tuning`` (:func:`tune`, run first unless given).
+    ``conditions``: per condition the full-truth accuracy of the same place models, the
+    budgets, the ceiling (the share of test places of a category the training
+    environments have) and the settings used; ``targets`` (:func:`targets`); ``tuning``
+    (:func:`tune`, run first unless given). ``workers`` processes run the repetitions
+    when ``data_dir`` (the COLD folder of ``cache``) is given; the results are the same.
 
     Examples
     --------
@@ -473,22 +569,24 @@ def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
     """
     data = NamingData(cache, cfg)
     if tuning is None:
-        tuning = tune(data, repetitions, seed, progress)
+        tuning = tune(data, repetitions, seed, progress, workers, data_dir)
     out = {"repetitions": int(repetitions), "seed": int(seed), "active": {}, "wrong": {}, "rules": {}, "tests": {},
            "conditions": {}, "tuning": tuning}
+    specs = []
+    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
+        settings = tuning["chosen"][test]
+        specs += [("run", ci, r, seed, (settings["naming"], settings["suggesting"])) for r in range(repetitions)]
+    done = _run(data, specs, workers, data_dir, progress)
     for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
         key = condition_key(ci)
         settings = tuning["chosen"][test]
-        runs = [naming_run(data, ci, r, seed, settings["naming"], settings["suggesting"]) for r in range(repetitions)]
-        if progress is not None:
-            progress.update(repetitions)
-        cells = {rule: {c: list(runs[0]["shares"][rule][c]) for c in CHOOSERS} for rule in RULES}
+        runs = done[ci * repetitions:(ci + 1) * repetitions]
         rules = {}
         for rule in RULES:
             rules[rule] = {}
             for c in CHOOSERS:
                 rules[rule][c] = {}
-                for b in cells[rule][c]:
+                for b in runs[0]["shares"][rule][c]:
                     v = [{"share": x["shares"][rule][c][b][0], "wrong": x["shares"][rule][c][b][1]} for x in runs]
                     rules[rule][c][b] = summarize(v, ("share", "wrong"))
         out["rules"][key] = rules
@@ -513,8 +611,9 @@ def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
             **summarize(runs, ("accuracy",)), "budgets": {k: f"B={n}" for k, n in bs.items()},
             "categories": len(train_cats), "test_places": int(y.size),
             "ceiling": float(np.isin(y, sorted(train_cats)).mean()),  # test places of a category the training has
-            "previous_per_category": summarize([{"share": x["previous"][0], "wrong": x["previous"][1]} for x in runs],
-                                               ("share", "wrong")),
+            "previous": {c: {b: summarize([{"share": x["previous"][c][b][0], "wrong": x["previous"][c][b][1]}
+                                           for x in runs], ("share", "wrong")) for b in runs[0]["previous"][c]}
+                         for c in runs[0]["previous"]},
             "naming": settings["naming"], "suggesting": settings["suggesting"], "tuned_on": settings["tuned_on"]}
     out["targets"] = targets(out)
     return out
@@ -532,7 +631,7 @@ def targets(res: dict) -> dict:
     >>> res = {"active": {"F/F": {"semmap": {"B=4": {"share_mean": 0.6}, "B=8": {"share_mean": 0.7}},
     ...                           "per_category": {"B=8": {"share_mean": 0.5}}}},
     ...        "conditions": {"F/F": {"accuracy_mean": 0.66, "budgets": {"half": "B=4", "once": "B=8"},
-    ...                               "previous_per_category": {"share_mean": 0.55}, "ceiling": 1.0}}}
+    ...                               "previous": {"per_category": {"B=8": {"share_mean": 0.55}}}, "ceiling": 1.0}}}
     >>> {k: round(v, 2) for k, v in targets(res)["F/F"].items()}
     {'share': 0.7, 'over_accuracy': 0.04, 'over_per_category': 0.05, 'half_share': 0.6, 'half_over_previous': 0.05, 'ceiling': 1.0}
     """
@@ -544,6 +643,7 @@ def targets(res: dict) -> dict:
         out[key] = {"share": share, "over_accuracy": share - cond["accuracy_mean"],
                     "over_per_category": share - active["per_category"][once]["share_mean"] - TARGET_MARGIN,
                     "half_share": active["semmap"][half]["share_mean"],
-                    "half_over_previous": active["semmap"][half]["share_mean"] - cond["previous_per_category"]["share_mean"],
+                    "half_over_previous": (active["semmap"][half]["share_mean"]
+                                           - cond["previous"]["per_category"][once]["share_mean"]),
                     "ceiling": cond["ceiling"]}
     return out

@@ -7,24 +7,21 @@
   repetition shuffling the training order; mean (std) of CE, accuracy and
   cluster count, and a test of Both/X against X/X;
 * :func:`over_time` -- one shuffled order of all 18 sequences; each sequence
-  scored right after its own training and again after all (no forgetting);
-* :func:`naming` -- after training as in the all-data protocol, a person names
-  ``k`` places per true category (k = 1, 2, 5) of the training environments; the
-  share of test nodes whose name (the vote of :mod:`semmap.core.naming`) is their true
-  category, beside the nearest-labelled-place baseline that uses the same labels
-  without any clustering.
+  scored right after its own training and again after all (no forgetting).
+
+The naming experiment (a person names a few places, semmap names the rest) is
+:mod:`semmap.experiments.naming`.
 
 What they share (conditions, orders, the node-stream cache, scoring) is
 :mod:`semmap.experiments.protocol`.
 """
 from __future__ import annotations
 
-from typing import Sequence as Seq
 
 import numpy as np
 
 from ..core.config import Config
-from ..core.metrics import accuracy, topology_stats
+from ..core.metrics import topology_stats
 from ..core.place_clustering import OLARFDSSOM
 from ..io.cold import sequence_names
 from .protocol import (
@@ -34,7 +31,6 @@ from .protocol import (
     SIMILAR_TOLERANCE,
     BuiltMap,
     MapCache,
-    node_vectors,
     public,
     repetition_rng,
     score,
@@ -46,12 +42,8 @@ from .statistics import stat_tests, summarize
 
 __all__ = [
     "BuiltMap", "MapCache", "score", "train_condition", "all_data_run", "topology", "comparison", "all_data", "over_time",
-    "naming_run", "naming", "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE",
-    "NAMING_K",
+    "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE",
 ]
-
-#: Labelled places per true category in the naming experiment.
-NAMING_K = (1, 2, 5)
 
 
 # ----------------------------------------------------------------------- topology
@@ -161,89 +153,6 @@ def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0,
             tests[f"Both/{site} vs {site}/{site}"] = {"ce": stat_tests(both[0], own[0]),
                                                        "accuracy": stat_tests(both[1], own[1])}
     out["tests"] = tests
-    return out
-
-
-# -------------------------------------------------------------------------- naming
-def naming_run(cache: MapCache, cfg: Config, condition: int, repetition: int, seed: int,
-               ks: Seq[int] = NAMING_K) -> dict:
-    """One repetition of one all-data condition, named by a person: for each k,
-    ``k`` places per true category drawn at random from the nodes of the training
-    environments are labelled with their category (as ``SemanticMapper.label_place``
-    would: anchored at the node's object vector, in the order drawn); each test node
-    takes the name of its cluster (the vote of :func:`semmap.core.naming.vote`; none if no
-    label falls in that cluster). Also the baseline without clustering: each test node
-    takes the text of the nearest labelled place in object space (Euclidean).
-
-    Examples
-    --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
-
-    >>> from semmap import get_config
-    >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> run = naming_run(cache, get_config("A"), 0, 0, seed=0, ks=(1,))  # doctest: +SKIP
-    >>> 0.0 <= run["k=1"]["rate"] <= 1.0  # doctest: +SKIP
-    True
-    """
-    from ..core.naming import vote
-
-    train, test = ALL_DATA_CONDITIONS[condition]
-    som = train_condition(cache, cfg, condition, repetition, seed)
-    X_train, y_train = node_vectors(cache, cfg, list(sequence_names(train)))
-    X_test, y_test = node_vectors(cache, cfg, list(sequence_names(test)))
-    found = som.predict(X_test)
-    truth = np.array([str(c) for c in y_test.tolist()], dtype=object)
-    rng = repetition_rng(seed, 1000 + condition, repetition)
-    out = {"accuracy": float(accuracy(y_test, found)), "test_nodes": int(y_test.size)}
-    for k in ks:
-        chosen = np.concatenate([rng.choice(np.flatnonzero(y_train == c), size=min(k, int(np.sum(y_train == c))),
-                                            replace=False) for c in np.unique(y_train)])
-        chosen = chosen[rng.permutation(chosen.size)]  # the order the person gives them in
-        texts = [str(c) for c in y_train[chosen].tolist()]
-        names = vote(som.predict(X_train[chosen]).tolist(), texts)
-        named = np.array([names.get(c) for c in found.tolist()], dtype=object)
-        d2 = ((X_test[:, None, :] - X_train[chosen][None, :, :]) ** 2).sum(axis=2)
-        nearest = np.array(texts, dtype=object)[np.argmin(d2, axis=1)]
-        out[f"k={k}"] = {"rate": float(np.mean(named == truth)), "unnamed": int(sum(n is None for n in named)),
-                         "baseline_rate": float(np.mean(nearest == truth)), "labels": int(chosen.size),
-                         "named_clusters": len(names)}
-    return out
-
-
-def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, ks: Seq[int] = NAMING_K,
-           progress=None) -> dict:
-    """The naming experiment over every all-data condition x ``repetitions``: mean
-    (std) of the naming rate, of the baseline's rate and of the unnamed test nodes
-    per k, next to the all-data accuracy of the same models.
-
-    Examples
-    --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
-
-    >>> from semmap import get_config
-    >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = naming(cache, get_config("A"), repetitions=2, ks=(1,))  # doctest: +SKIP
-    >>> sorted(res) == [f"{train}/{test}" for train, test in ALL_DATA_CONDITIONS]  # doctest: +SKIP
-    True
-    """
-    out = {}
-    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
-        runs = []
-        for r in range(repetitions):
-            runs.append(naming_run(cache, cfg, ci, r, seed, ks))
-            if progress is not None:
-                progress.update(1)
-        row = {**summarize(runs, ("accuracy",)), "test_nodes": runs[0]["test_nodes"],
-               "repetitions": int(repetitions)}
-        for k in ks:
-            per_k = [{"rate": x[f"k={k}"]["rate"], "baseline": x[f"k={k}"]["baseline_rate"],
-                      "unnamed": x[f"k={k}"]["unnamed"]} for x in runs]
-            row[f"k={k}"] = {**summarize(per_k, ("rate", "baseline", "unnamed")),
-                             "labels": runs[0][f"k={k}"]["labels"],
-                             "baseline_wins": int(sum(r["baseline"] > r["rate"] for r in per_k))}
-        out[f"{train}/{test}"] = row
     return out
 
 

@@ -4,13 +4,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..core.metrics import SCORE_DEFINITION, SCORE_NAME
+from ..experiments.naming import TARGET_MARGIN
+from .naming_tables import budget_table, rules_table, targets_table, tuning_tables
 from .research_tables import report_section, screening_tables
 from .tables import (
     all_data_table,
     baselines_table,
     categories_table,
     comparison_table,
-    naming_table,
     over_time_table,
     tests_table,
     topology_table,
@@ -76,14 +77,32 @@ def markdown(results: dict, figures: dict[str, str], sequences=None) -> str:
             out += [f"![Over time]({figures['over_time']})", "", f"*Figure 3. {SCORE_NAME} and accuracy of each sequence right "
                     "after its own training and after all sequences.*", ""]
     if "naming" in results:
+        n = results["naming"]
+        tuned = {site: n["tuning"]["tuned_on"][site] for site in n["tuning"]["tuned_on"]}
         out += ["## Naming", "",
-                "After training as in the all-data protocol, a person labels k places per true category, "
-                "drawn at random from the training environments; a cluster is named by most of the labels "
-                "falling in it. Named right: the share of test nodes whose name is their true category (a "
-                "node without a name counts as wrong). Baseline: the same labels without clustering, each "
-                "test node taking the text of the nearest labelled place in object space. The all-data "
-                "accuracy names every cluster with all the ground truth.", "",
-                naming_table(results["naming"]), ""]
+                f"After training as in the all-data protocol ({n['repetitions']} repetitions), a person names B places "
+                "of the training environments (B = half, once and twice the number of true categories there; a "
+                "named place's answer is its true category), and every test place gets a name or none. The places "
+                "are chosen at random (random), one at random per true category (per_category: it uses the truth), "
+                "or by semmap's questions (semmap: `choose_places`, which sees no truth). Right: the share of test "
+                "places named with their true category (no name counts as wrong); wrong: the share named with "
+                "another. semmap's rule is that of `SemanticMapper.place_names`; its chooser and rule were tuned on the "
+                f"training conditions only (the conditions tested on Freiburg use what was chosen on "
+                f"{tuned['Freiburg']}, those tested on Saarbrucken what was chosen on {tuned['Saarbrucken']}). "
+                "p: two-sided Mann-Whitney U over the repetitions.", "",
+                budget_table(n), "",
+                "Targets, with semmap's suggestions: at B = the number of categories, at least the full-truth "
+                f"accuracy of the same place models (every cluster named with all the truth) and per_category + "
+                f"{TARGET_MARGIN:g}; at half that budget, at least per_category under the rule shipped before "
+                "(penalty 0.5, context 2, no reach). The ceiling is the share of test places whose category the "
+                "training environments have at all.", "",
+                targets_table(n), "",
+                "Every rule on the same places (right / wrong): the paper's (a cluster named by the majority of "
+                "its labels), nearest named (no clustering, the nearest named place in object space) and "
+                "semmap's.", "",
+                rules_table(n), "",
+                "### The tuning", "",
+                tuning_tables(n["tuning"]), ""]
     if "baselines" in results:
         b = results["baselines"]
         t = b["tuning"]

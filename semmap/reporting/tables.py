@@ -123,22 +123,6 @@ def categories_table(sequences) -> str:
     return table(["id", "name", "nodes", "sites", "characteristic objects (mean certainty)", "why this name"], rows)
 
 
-def naming_table(res: dict) -> str:
-    """Naming rate (k labelled places per category) beside the nearest-labelled-place
-    baseline, the unnamed test nodes and the all-data accuracy of the same models."""
-    rows = []
-    for key, v in res.items():
-        ks = [k for k in v if k.startswith("k=")]
-        for k in ks:
-            r = v[k]
-            rows.append([key, k[2:], r["labels"], mean_std(r["rate_mean"], r["rate_std"]),
-                         mean_std(r["baseline_mean"], r["baseline_std"]), mean_std(r["unnamed_mean"], r["unnamed_std"], 1),
-                         f"{r['baseline_wins']}/{v['repetitions']}",
-                         mean_std(v["accuracy_mean"], v["accuracy_std"]) if k == ks[0] else "", v["test_nodes"]])
-    return table(["train/test", "k", "labels", "named right mean (std)", "nearest labelled place mean (std)",
-                  "unnamed nodes mean (std)", "baseline better", "all-data accuracy", "test nodes"], rows)
-
-
 def search_table(records: list[dict], repetitions: int, top: int = 10) -> str:
     """The best ``top`` samples of a parameter search (records of
     :func:`semmap.experiments.search.run_search`, best first), under a line saying the score."""
