@@ -117,42 +117,11 @@ def test_reproduce_command_writes_results_and_report(cold_dir, tmp_path, capsys)
         assert (out1 / figure).stat().st_size > 10_000
         assert figure in report
     assert "## All data" in report and "(0." in report
-    assert set(r1["naming"]) == {f"{a}/{b}" for a, b in ex.ALL_DATA_CONDITIONS}
-    for key, row in r1["naming"].items():
-        assert {"k=1", "k=2", "k=5"} <= set(row) and row["accuracy_mean"] == r1["all_data"][key]["accuracy_mean"]
-    assert "## Naming" in report
-
-
-def test_naming_names_with_the_vote_of_labelled_places(cache):
-    """One naming run equals labelling the same places through SemanticMapper: the
-    same names, the same share of test nodes named with their true category."""
-    from semmap.core.naming import vote
-
-    cfg = get_config("A")
-    run = ex.naming_run(cache, cfg, 1, 0, 5)   # Freiburg / Freiburg
-    assert run == ex.naming_run(cache, cfg, 1, 0, 5)  # same seed, same result
-    assert run["accuracy"] == ex.all_data_run(cache, cfg, 1, 0, 5)["accuracy"]
-    for k in ex.NAMING_K:
-        r = run[f"k={k}"]
-        assert 0.0 <= r["rate"] <= 1.0 and 0.0 <= r["baseline_rate"] <= 1.0
-        assert 0 <= r["unnamed"] <= run["test_nodes"] and r["named_clusters"] >= 1
-    # the labels of a person through the mapper: categories 0.. of freiburg_1_cloudy_1, one place each
-    som = ex.train_condition(cache, cfg, 1, 0, 5)
-    sm = SemanticMapper("A")
-    sm._ensure_state()
-    sm.model_ = som
-    seq = cache.sequences["freiburg_1_cloudy_1"]
-    built = cache.get(seq.name, cfg.semmap)
-    m = sm._new_map()
-    m.set_state({"centers": built.centers, "accumulators": np.zeros_like(built.node_objects),
-                 "objects": built.node_objects, "edges": built.edges, "current": np.array([0]),
-                 "n_objects": np.array([built.node_objects.shape[1]])})
-    sm.maps_[seq.name] = m
-    firsts = [int(np.flatnonzero(seq.node_categories == c)[0]) for c in np.unique(seq.node_categories)]
-    for j in firsts:
-        sm.label_place(seq.name, j, str(seq.node_categories[j]))
-    assert sm.names() == vote(som.predict(built.node_objects[firsts]).tolist(),
-                              [str(seq.node_categories[j]) for j in firsts])
+    assert set(r1["naming"]["active"]) == {f"{a}/{b}" for a, b in ex.ALL_DATA_CONDITIONS}
+    for key, row in r1["naming"]["conditions"].items():
+        assert row["accuracy_mean"] == pytest.approx(r1["all_data"][key]["accuracy_mean"], abs=1e-12)
+        assert set(r1["naming"]["active"][key]) == {"random", "per_category", "semmap"}
+    assert "## Naming" in report and "### The tuning" in report
 
 
 def test_reproduce_rejects_bad_arguments(cold_dir, tmp_path, capsys):
