@@ -13,15 +13,14 @@ from semmap import SemanticMapper, get_config
 from semmap.core.naming import PLACE_NAMING, name_places, vote
 from semmap.core.questions import METHODS, SUGGESTING, choose_places
 from semmap.experiments import naming as nx
-from semmap.experiments.protocol import (ALL_DATA_CONDITIONS, TUNING_CONDITIONS, MapCache, condition_key,
+from semmap.experiments.protocol import (ALL_DATA_CONDITIONS, MapCache, condition_key,
                                          draw_labels, train_categories, train_condition, training_order)
 from semmap.io.cold import sequence_names
 
 CFG = get_config("A")
 CONDITIONS = [condition_key(c) for c in range(len(ALL_DATA_CONDITIONS))]
 #: a fixed tuning (the shipped constants for both sites), so that tests of the experiment need not tune
-FIXED = {"repetitions": 0, "chosen": {site: {"naming": dict(PLACE_NAMING), "suggesting": dict(SUGGESTING),
-                                             "tuned_on": condition_key(c)} for site, c in TUNING_CONDITIONS.items()}}
+FIXED = nx.shipped_tuning()
 
 
 @pytest.fixture(scope="module")

@@ -63,7 +63,7 @@ from .statistics import stat_tests, summarize
 
 __all__ = ["CHOOSERS", "RULES", "BUDGETS", "PREVIOUS_NAMING", "TARGET_MARGIN", "NAMING_GRID", "SUGGESTING_CANDIDATES",
            "budgets", "NamingData", "choose", "product_names", "name_with", "naming_run", "naming_job", "tune",
-           "tune_steps", "naming", "naming_steps", "targets"]
+           "tune_steps", "naming", "naming_steps", "targets", "shipped_tuning"]
 
 #: How the ``B`` places to name are chosen (module docstring).
 CHOOSERS = ("random", "per_category", "semmap")
@@ -87,6 +87,24 @@ SUGGESTING_CANDIDATES = tuple({"method": m, "context": c, "neighbours": k, "popu
 
 #: spawn keys of the random choices, apart from the training orders' and draw_labels' streams
 _RANDOM_STREAM = 2418
+
+
+def shipped_tuning() -> dict:
+    """A stand-in for :func:`tune`'s result that uses the shipped constants
+    (:data:`~semmap.core.naming.PLACE_NAMING`, :data:`~semmap.core.questions.SUGGESTING`)
+    for both test sites: ``naming(cache, cfg, tuning=shipped_tuning())`` measures what
+    semmap ships on every condition (not a protocol result: those constants were chosen on
+    the means over both training conditions).
+
+    Examples
+    --------
+    >>> shipped_tuning()["chosen"]["Freiburg"]["naming"] == PLACE_NAMING
+    True
+    """
+    from ..core.questions import SUGGESTING
+
+    return {"repetitions": 0, "chosen": {site: {"naming": dict(PLACE_NAMING), "suggesting": dict(SUGGESTING),
+                                                "tuned_on": "the shipped constants"} for site in TUNING_CONDITIONS}}
 
 
 def budgets(categories: int) -> dict[str, int]:
