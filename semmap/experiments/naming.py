@@ -63,7 +63,7 @@ from .statistics import stat_tests, summarize
 
 __all__ = ["CHOOSERS", "RULES", "BUDGETS", "PREVIOUS_NAMING", "TARGET_MARGIN", "NAMING_GRID", "SUGGESTING_CANDIDATES",
            "budgets", "NamingData", "choose", "product_names", "name_with", "naming_run", "naming_job", "tune",
-           "tune_steps", "naming", "naming_steps", "targets", "shipped_tuning"]
+           "tune_steps", "naming", "naming_steps", "targets", "shipped_tuning", "as_stored"]
 
 #: How the ``B`` places to name are chosen (module docstring).
 CHOOSERS = ("random", "per_category", "semmap")
@@ -98,12 +98,12 @@ def shipped_tuning() -> dict:
 
     Examples
     --------
-    >>> shipped_tuning()["chosen"]["Freiburg"]["naming"] == PLACE_NAMING
+    >>> shipped_tuning()["chosen"]["Freiburg"]["naming"] == as_stored(PLACE_NAMING)
     True
     """
     from ..core.questions import SUGGESTING
 
-    return {"repetitions": 0, "chosen": {site: {"naming": dict(PLACE_NAMING), "suggesting": dict(SUGGESTING),
+    return {"repetitions": 0, "chosen": {site: {"naming": as_stored(PLACE_NAMING), "suggesting": dict(SUGGESTING),
                                                 "tuned_on": "the shipped constants"} for site in TUNING_CONDITIONS}}
 
 
@@ -220,7 +220,8 @@ def product_names(data: NamingData, categories: dict, test: Seq[str], places: Se
     each node) and whose place labels are these: every vector blended with its own
     map's neighbours, a named place's as it is in its map, by
     :func:`semmap.core.naming.name_places` with ``params`` (default
-    :data:`~semmap.core.naming.PLACE_NAMING`); a named place itself is called its text.
+    :data:`~semmap.core.naming.PLACE_NAMING`; a reach of None is none); a named place
+    itself is called its text.
 
     Examples
     --------
@@ -243,12 +244,29 @@ def product_names(data: NamingData, categories: dict, test: Seq[str], places: Se
     anchors = np.stack([data.blended(n, context)[j] for n, j in places])
     label_categories = np.array([int(categories[n][j]) for n, j in places])
     names = name_places(data.test_vectors(test, context), anchors, list(texts), categories=_concatenated(categories, test),
-                        penalty=float(p["penalty"]), reach=float(p["reach"]), label_categories=label_categories)
+                        penalty=float(p["penalty"]), reach=_reach(p["reach"]), label_categories=label_categories)
     offsets = data.offsets(test)
     for (n, j), text in zip(places, texts):  # the places people named keep their names (the latest label)
         if n in offsets:
             names[offsets[n] + j] = text
     return names
+
+
+def _reach(value) -> float:
+    """A rule's reach; None (as results.json keeps an infinite one) is no reach."""
+    return math.inf if value is None else float(value)
+
+
+def as_stored(params: dict) -> dict:
+    """A rule's parameters as results.json keeps them: no reach (infinite) as None, so that
+    the file is strict JSON.
+
+    Examples
+    --------
+    >>> as_stored({"penalty": 0.5, "context": 2.0, "reach": math.inf})
+    {'penalty': 0.5, 'context': 2.0, 'reach': None}
+    """
+    return {k: (None if k == "reach" and (v is None or math.isinf(v)) else v) for k, v in params.items()}
 
 
 def _concatenated(categories: dict, test: tuple) -> np.ndarray:
@@ -429,11 +447,14 @@ def _run(data: NamingData, specs: list[tuple], workers: int | None, data_dir, pr
             data.built(name)
         train_condition(data.cache, data.cfg, 1, 0, 0).predict(data.built(next(iter(data.cache.sequences))).node_objects)
     out: list = [None] * len(specs)
-    for rec in execute([(i, source, data.cfg, *spec) for i, spec in enumerate(specs)],
-                       workers if parallel else 1, None, naming_job):
-        out[rec.pop("index")] = rec
-        if progress is not None:
-            progress.update(1)
+    try:
+        for rec in execute([(i, source, data.cfg, *spec) for i, spec in enumerate(specs)],
+                           workers if parallel else 1, None, naming_job):
+            out[rec.pop("index")] = rec
+            if progress is not None:
+                progress.update(1)
+    finally:
+        _DATA.pop(source, None)
     return out
 
 
@@ -468,13 +489,14 @@ def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None, 
        before (``SUGGESTING_CANDIDATES[0]``, every budget): the mean share named right and
        named wrong over the repetitions and these seven label sets. Criterion: the best
        share named right among the points whose share named wrong is not above the paper's
-       cluster rule's on the same places (ties: grid order).
+       cluster rule's on the same places (ties: grid order; if no point is, among all).
     2. The chooser (:data:`~semmap.core.questions.SUGGESTING`): every candidate of
        :data:`SUGGESTING_CANDIDATES` with the rule of step 1; criterion: the best mean
        share named right over the repetitions and the three budgets (ties: the first).
 
     What ships (for environments of neither site) is chosen the same way on the means
     over both tuning conditions (the rule: among the points within the guard on both).
+    Rules are kept as results.json keeps them (:func:`as_stored`: no reach as None).
     ``workers`` processes run the repetitions when ``data_dir`` (the COLD folder) is given.
 
     Examples
@@ -495,7 +517,7 @@ def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None, 
     cells = list(stage1[sites[0]][0]["paper"])
     rule_rows = []
     for g, point in enumerate(grid):
-        row = {**point, "sites": {}}
+        row = {**as_stored(point), "sites": {}}
         for site in sites:
             runs = [run["grid"][g] for run in stage1[site]]
             paper = [run["paper"] for run in stage1[site]]
@@ -537,11 +559,11 @@ def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None, 
     chosen = {}
     for site in sites:
         k = pick_chooser([site], chosen_rule)
-        chosen[site] = {"naming": dict(grid[chosen_rule[site]]), "suggesting": dict(SUGGESTING_CANDIDATES[k]),
+        chosen[site] = {"naming": as_stored(grid[chosen_rule[site]]), "suggesting": dict(SUGGESTING_CANDIDATES[k]),
                         "tuned_on": condition_key(TUNING_CONDITIONS[site]), "rule_index": chosen_rule[site],
                         "chooser_index": k}
     k = pick_chooser(sites, {s: shipped_rule for s in sites})
-    shipped = {"naming": dict(grid[shipped_rule]), "suggesting": dict(SUGGESTING_CANDIDATES[k]),
+    shipped = {"naming": as_stored(grid[shipped_rule]), "suggesting": dict(SUGGESTING_CANDIDATES[k]),
                "rule_index": shipped_rule, "chooser_index": k}
     return {"repetitions": repetitions, "seed": seed,
             "tuned_on": {site: condition_key(TUNING_CONDITIONS[site]) for site in sites},
@@ -632,7 +654,8 @@ def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
             "previous": {c: {b: summarize([{"share": x["previous"][c][b][0], "wrong": x["previous"][c][b][1]}
                                            for x in runs], ("share", "wrong")) for b in runs[0]["previous"][c]}
                          for c in runs[0]["previous"]},
-            "naming": settings["naming"], "suggesting": settings["suggesting"], "tuned_on": settings["tuned_on"]}
+            "naming": as_stored(settings["naming"]), "suggesting": settings["suggesting"],
+            "tuned_on": settings["tuned_on"]}
     out["targets"] = targets(out)
     return out
 

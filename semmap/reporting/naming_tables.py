@@ -28,7 +28,8 @@ def _settings(s: dict) -> str:
     if "method" in s:
         extra = f", {s['neighbours']} neighbours" if s["method"] in ("typical", "densest") else ""
         return f"{s['method']}, context {s['context']:g}{extra}"
-    return f"penalty {s['penalty']:g}, context {s['context']:g}, reach {s['reach']:g}"
+    reach = "none" if s["reach"] is None or s["reach"] == float("inf") else f"{s['reach']:g}"
+    return f"penalty {s['penalty']:g}, context {s['context']:g}, reach {reach}"
 
 
 def budget_table(res: dict) -> str:
@@ -142,6 +143,9 @@ def tuning_tables(tuning: dict) -> str:
     >>> cells(tuning_tables(tuning).splitlines()[4])
     ['0.0', '2.0', '0.1', '0.500', '0.300', '0.400', 'yes, chosen']
     """
+    if "rules" not in tuning:  # settings given, not tuned (e.g. semmap.experiments.naming.shipped_tuning())
+        return table(["tests on", "rule (PLACE_NAMING)", "chooser (SUGGESTING)"],
+                     [[s, _settings(c["naming"]), _settings(c["suggesting"])] for s, c in tuning["chosen"].items()])
     sites = list(tuning["tuned_on"])
     rows = []
     for i, row in enumerate(tuning["rules"]):
@@ -150,7 +154,7 @@ def tuning_tables(tuning: dict) -> str:
             v = row["sites"][s]
             mark = ("yes" if v["within_guard"] else "no") + (", chosen" if tuning["chosen"][s]["rule_index"] == i else "")
             cells += [f"{v['right']:.3f}", f"{v['wrong']:.3f}", f"{v['paper_wrong']:.3f}", mark]
-        rows.append([row["penalty"], row["context"], row["reach"], *cells])
+        rows.append([row["penalty"], row["context"], "none" if row["reach"] is None else row["reach"], *cells])
     heads = []
     for s in sites:
         on = tuning["tuned_on"][s]
@@ -201,5 +205,6 @@ def naming_tables(res: dict) -> str:
         "semmap's rule: share of test places named right and named wrong, by chooser and budget B",
         budget_table(res), "Targets (semmap's suggestions)", targets_table(res),
         "Every rule: share named right / named wrong", rules_table(res),
-        f"Tuning (training conditions only, {res['tuning']['repetitions']} repetitions)",
+        f"Tuning (training conditions only, {res['tuning']['repetitions']} repetitions)" if "rules" in res["tuning"]
+        else "Settings (not tuned here)",
         tuning_tables(res["tuning"])])

@@ -78,7 +78,7 @@ def markdown(results: dict, figures: dict[str, str], sequences=None) -> str:
                     "after its own training and after all sequences.*", ""]
     if "naming" in results:
         n = results["naming"]
-        tuned = {site: n["tuning"]["tuned_on"][site] for site in n["tuning"]["tuned_on"]}
+        tuned = {site: chosen["tuned_on"] for site, chosen in n["tuning"]["chosen"].items()}
         out += ["## Naming", "",
                 f"After training as in the all-data protocol ({n['repetitions']} repetitions), a person names B places "
                 "of the training environments (B = half, once and twice the number of true categories there; a "
@@ -101,7 +101,7 @@ def markdown(results: dict, figures: dict[str, str], sequences=None) -> str:
                 "its labels), nearest named (no clustering, the nearest named place in object space) and "
                 "semmap's.", "",
                 rules_table(n), "",
-                "### The tuning", "",
+                "### The tuning" if "rules" in n["tuning"] else "### The settings (not tuned here)", "",
                 tuning_tables(n["tuning"]), ""]
     if "baselines" in results:
         b = results["baselines"]
