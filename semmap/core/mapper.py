@@ -515,7 +515,7 @@ class SemanticMapper(Lockable):
     def name_at(self, environment: str, node: int) -> str | None:
         """What ``node`` of ``environment`` is called now (:meth:`place_names`), or None."""
         with self.lock():
-            m = self._map(environment)
+            self._map(environment)  # validates the name: an unknown one is an error
             return self._place_names(environment)[self._node(environment, m, node)]
 
     def place_names(self, environment: str | None = None) -> list[str | None]:
