@@ -515,7 +515,7 @@ class SemanticMapper(Lockable):
     def name_at(self, environment: str, node: int) -> str | None:
         """What ``node`` of ``environment`` is called now (:meth:`place_names`), or None."""
         with self.lock():
-            self._map(environment)  # validates the name: an unknown one is an error
+            m = self._map(environment)
             return self._place_names(environment)[self._node(environment, m, node)]
 
     def place_names(self, environment: str | None = None) -> list[str | None]:
@@ -548,7 +548,7 @@ class SemanticMapper(Lockable):
         ['office', 'office', 'office', 'kitchen', 'kitchen', 'kitchen']
         """
         with self.lock():
-            m = self._map(environment)
+            self._map(environment)  # validates the name: an unknown one is an error
             return self._place_names(environment if environment is not None else self.environment_)
 
     def place_name(self, environment: str, node: int) -> str | None:
