@@ -258,8 +258,11 @@ def test_path_and_nearest_equal_networkx_shortest_paths(built, room):
     g.add_nodes_from(range(len(centers)))
     g.add_weighted_edges_from((a, b, math.hypot(*(centers[a] - centers[b]))) for a, b in edges)
     cats = sm.categories("hand")
-    kitchens = [j for j in range(len(centers)) if sm.name_of(int(cats[j])) == "kitchen"]
-    assert sm.places("kitchen", "hand") == kitchens == sm.places(target, "hand")
+    # the places called kitchen (the one naming model), and the category's own places
+    kitchens = [j for j, name in enumerate(sm.place_names("hand")) if name == "kitchen"]
+    assert sm.places("kitchen", "hand") == kitchens
+    assert sm.places(target, "hand") == [j for j in range(len(centers)) if cats[j] == target]
+    assert all(sm.name_at("hand", j) == "kitchen" for j in kitchens)
     reachable = {t: nx.shortest_path_length(g, start, t, weight="weight") for t in kitchens
                  if nx.has_path(g, start, t)}
     if not reachable:
@@ -289,10 +292,10 @@ def test_query_errors_are_clear_and_change_nothing():
     sm.label(cid, "bedroom")
     before = (sm.labels(), sm.model_.get_state()["centers"].tobytes())
     cases = [
-        (lambda: sm.path("hand", 0, "garage"), "no category is named 'garage'"),
-        (lambda: sm.places("garage", "hand"), "no category is named 'garage'"),
+        (lambda: sm.path("hand", 0, "garage"), "no place is called 'garage'"),
+        (lambda: sm.places("garage", "hand"), "no place is called 'garage'"),
         (lambda: sm.path("hand", 0, 10 ** 6), "not a current cluster"),
-        (lambda: sm.path("hand", 0, "bedroom"), "no place named 'bedroom' in environment 'hand' is reachable from node 0: node 3 is"),
+        (lambda: sm.path("hand", 0, "bedroom"), "no place called 'bedroom' in environment 'hand' is reachable from node 0: node 3 is"),
         (lambda: sm.path("hand", 9, "bedroom"), "node 9"),
         (lambda: sm.path("nowhere", 0, "bedroom"), "unknown environment"),
         (lambda: sm.nearest("hand", [float("nan"), 0.0], "bedroom"), "position"),
@@ -374,7 +377,7 @@ def test_new_files_keep_the_names_for_older_readers(tmp_path):
 
 @pytest.mark.parametrize("change", [
     lambda m, a: m.update(label_records="x"),
-    lambda m, a: m["label_records"][0].update(kind="room"),
+    lambda m, a: m["label_records"][0].update(kind="garage"),
     lambda m, a: m["label_records"][0].update(index=99),
     lambda m, a: m["label_records"][0].update(text=""),
     lambda m, a: m.update(next_label_index=None),

@@ -43,7 +43,7 @@ import numpy as np
 from ..exceptions import InputError
 
 __all__ = ["CATEGORIZERS", "DEFAULT_CATEGORIZER", "MapContext", "get_categorizer", "smooth_path",
-           "neighbour_vote", "map_vote", "zero_vectors", "blend_neighbours", "nearest_named_place", "PLACE_NAMING",
+           "neighbour_vote", "map_vote", "zero_vectors", "blend_neighbours",
            "categorizer_to_json", "categorizer_from_json"]
 
 DEFAULT_CATEGORIZER = "olarfdssom"
@@ -258,14 +258,9 @@ def map_vote(pred: np.ndarray, objects: np.ndarray, edges: np.ndarray, context: 
     return neighbour_vote(pred, edges, context.self_weight, context.hops, context.decay, own=own)
 
 
-#: the naming rule of :meth:`semmap.SemanticMapper.place_names`, one the research
-#: loop screened (docs/categorizer.md): the nearest labelled place, a label of
-#: another category counting ``penalty`` farther, between vectors blended with
-#: their map neighbours' (``context``). Its mean share named right over both
-#: tuning conditions (k = 1) is 0.002 below the best rule's, which also votes
-#: the names over the map; without that vote a labelled place keeps its label
-#: (with it, the one neighbour of a place at the end of a chain outvotes it).
-PLACE_NAMING = {"penalty": 0.5, "context": 2.0}
+#: Maps up to this many nodes blend through a dense adjacency matrix (the arithmetic every
+#: published research figure was computed with); larger ones through a sparse one.
+_DENSE_BLEND_MAX = 4096
 
 
 def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndarray:
@@ -282,28 +277,16 @@ def blend_neighbours(X: np.ndarray, edges: np.ndarray, weight: float) -> np.ndar
     if weight == 0 or e.shape[0] == 0:
         return X.copy()
     n = X.shape[0]
-    A = np.zeros((n, n))
-    A[e[:, 0], e[:, 1]] = A[e[:, 1], e[:, 0]] = 1.0
-    degree = A.sum(axis=1)
+    if n <= _DENSE_BLEND_MAX:
+        A = np.zeros((n, n))
+        A[e[:, 0], e[:, 1]] = A[e[:, 1], e[:, 0]] = 1.0
+    else:  # a large map: its adjacency as a sparse matrix (a dense one would take n^2 memory)
+        from scipy.sparse import csr_matrix
+
+        A = csr_matrix((np.ones(2 * e.shape[0]), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))
+        A.data[:] = 1.0  # an edge listed twice counts once, as in the dense matrix
+        A.sum_duplicates()
+        A.data[:] = 1.0
+    degree = np.asarray(A.sum(axis=1)).ravel()
     mean = np.divide(A @ X, degree[:, None], out=X.copy(), where=degree[:, None] > 0)
     return (X + weight * mean) / (1.0 + weight)
-
-
-def nearest_named_place(D: np.ndarray, categories: np.ndarray, label_categories: np.ndarray,
-                        penalty: float) -> np.ndarray:
-    """For every place (row of the distances ``D`` to the labelled places), the
-    labelled place nearest to it, one whose category differs from the place's
-    counting ``penalty`` farther; ties go to the latest label, as in the names'
-    majority rule.
-
-    Examples
-    --------
-    Place 0 (category 7) is nearer to label 1 (category 8), but label 0 shares its category:
-
-    >>> D = np.array([[0.5, 0.2], [0.0, 0.0]])
-    >>> nearest_named_place(D, np.array([7, 8]), np.array([7, 8]), penalty=0.5).tolist()
-    [0, 1]
-    """
-    D = np.asarray(D, dtype=np.float64) + penalty * (np.asarray(label_categories)[None, :]
-                                                     != np.asarray(categories)[:, None])
-    return D.shape[1] - 1 - np.argmin(D[:, ::-1], axis=1)
