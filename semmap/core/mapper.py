@@ -9,6 +9,8 @@ forgetting; the category of any node of any map can be asked for at any time.
 """
 from __future__ import annotations
 
+import contextlib
+import copy
 import os
 import time
 import warnings
@@ -16,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import InputError, ModelLockedError, NotFittedError, StaleModelError
+from ..exceptions import InputError, ModelFileError, ModelLockedError, NotFittedError, StaleModelError
 from ..kernels.jit import njit
 from .categorizers import (
     PLACE_NAMING,
@@ -108,6 +110,11 @@ _NO_FLAG = np.zeros(1, dtype=np.int64)
 _TIMED_CHUNK = 4096
 #: Seconds a save waits for another holder of the model file's lock (a short command) to finish.
 SAVE_WAIT = 1.0
+#: Largest object dimension a model file may give (a recognizer's classes: ImageNet has 1000).
+#: Loading allocates room for it before any array is read, so a file must not choose it freely.
+MAX_FILE_OBJECTS = 65536
+#: The keys of a saved configuration: parameters, never a name or a path to read.
+_SAVED_CONFIG_KEYS = {"name", "semmap", "olarfdssom"}
 
 
 class SemanticMapper(Lockable):
@@ -700,6 +707,40 @@ class SemanticMapper(Lockable):
             name = self.names().get(category) if category is not None else None
             return Place(env, int(node), category, name)
 
+    # -- changes taken back exactly ---------------------------------------------------
+    @contextlib.contextmanager
+    def keeping_labels(self):
+        """A block whose changes to the labels are all taken back, exactly, if it
+        raises: the labels as they were (numbers, times, anchors) and the next
+        label number. The web page labels and saves inside one, so that a label
+        whose save failed leaves no trace. Holds the mapper's lock throughout.
+
+        Examples
+        --------
+        >>> sm = SemanticMapper("A")
+        >>> sm.new_environment("lab")
+        'lab'
+        >>> sm.observe_many([[2.0 * x, 0.0] for x in range(5)], [[0.9, 0.0]] * 3 + [[0.0, 0.8]] * 2)
+        4
+        >>> _ = sm.label(1, "kitchen")
+        >>> try:
+        ...     with sm.keeping_labels():
+        ...         _ = sm.unlabel(0)
+        ...         raise OSError("the save failed")
+        ... except OSError:
+        ...     pass
+        >>> [(r["index"], r["text"]) for r in sm.labels()]
+        [(0, 'kitchen')]
+        """
+        with self.lock():
+            self._ensure_state()
+            kept = copy.deepcopy(self.label_book_)
+            try:
+                yield self
+            except BaseException:
+                self.label_book_ = kept
+                raise
+
     # -- persistence -------------------------------------------------------------------
     def save(self, path) -> Path:
         """Save everything to ``path`` atomically (a crash never loses the previous save).
@@ -757,8 +798,6 @@ class SemanticMapper(Lockable):
     def load(cls, path, **kwargs) -> "SemanticMapper":
         """Load a model saved by :meth:`save`; it continues exactly where it stopped.
         ``kwargs`` (e.g. ``autosave=``) override the constructor parameters."""
-        from ..exceptions import ModelFileError
-
         meta, arrays = read_archive(path)
         if meta.get("kind") != "SemanticMapper":
             raise ModelFileError(f"model file {path}: holds a {meta.get('kind')!r}, not a SemanticMapper")
@@ -770,13 +809,22 @@ class SemanticMapper(Lockable):
             categorizer = categorizer_from_json(meta.get("categorizer"))
         except (InputError, TypeError) as exc:
             raise ModelFileError(f"model file {path}: inconsistent content ({exc})") from None
-        # a published configuration is given by its name again, as it was to the constructor
-        config = next((name for name, c in CONFIGS.items() if c.to_dict() == meta["config"]), meta["config"])
-        params = {"config": config, "object_names": meta.get("object_names"), "categorizer": categorizer}
+        saved = meta["config"]  # data: a string here is never read as the name of a file
+        if (not isinstance(saved, dict) or not set(saved) <= _SAVED_CONFIG_KEYS
+                or not all(isinstance(saved.get(k), dict) for k in ("semmap", "olarfdssom"))):
+            raise ModelFileError(f"model file {path}: inconsistent content (config must be the saved parameters, "
+                                 f"a mapping of semmap and olarfdssom; got {type(saved).__name__})")
+        names = meta.get("object_names")
+        if names is not None and (not isinstance(names, list) or not all(isinstance(n, str) for n in names)):
+            raise ModelFileError(f"model file {path}: inconsistent content (object_names must be a list of strings)")
+        _check_dimensions(path, arrays)
+        params = {"config": saved, "object_names": names, "categorizer": categorizer}
         params.update(kwargs)  # keywords override what the file says
         sm = cls(**params)
         try:
             sm._ensure_state()
+            if "config" not in kwargs:  # a published configuration is shown by its name, as it was given
+                sm.config = next((name for name, c in CONFIGS.items() if c.to_dict() == saved), saved)
             sm.model_.set_state({k[len("model/"):]: v for k, v in arrays.items() if k.startswith("model/")})
             for i, name in enumerate(meta["environments"]):
                 prefix = f"env{i}/"
@@ -812,10 +860,24 @@ class SemanticMapper(Lockable):
             sm._bases[os.path.realpath(path)] = meta["checksum"]
         except ModelFileError:
             raise
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as exc:
             raise ModelFileError(f"model file {path}: inconsistent content ({exc!r})") from None
+        except MemoryError:  # the arrays fit the file; what they describe does not fit this machine
+            raise ModelFileError(f"model file {path}: describes a model larger than this machine's memory") from None
         return sm
 
     def __repr__(self) -> str:
         extra = "" if self.categorizer == "olarfdssom" else f", categorizer={self.categorizer!r}"
         return f"SemanticMapper(config={self.config!r}{extra})"
+
+
+def _check_dimensions(path, arrays: dict) -> None:
+    """Refuse object dimensions beyond :data:`MAX_FILE_OBJECTS`: the models allocate
+    room for them (several rows of that width) before the first array is copied,
+    and an empty array of a huge width costs the file nothing."""
+    for name, a in arrays.items():
+        if name in ("model/dim",) or name.endswith("/n_objects"):
+            values = np.asarray(a).ravel()
+            if values.dtype.kind not in "iu" or values.size != 1 or not -1 <= int(values[0]) <= MAX_FILE_OBJECTS:
+                raise ModelFileError(f"model file {path}: inconsistent content ({name} must be one object "
+                                     f"dimension of at most {MAX_FILE_OBJECTS})")

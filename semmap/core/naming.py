@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import math
 import time
+import unicodedata
+import warnings
 from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
@@ -36,7 +38,7 @@ import numpy as np
 
 from ..exceptions import InputError, ModelFileError
 
-__all__ = ["Label", "LabelBook", "vote", "characteristic_objects", "weighted_graph", "shortest_to"]
+__all__ = ["Label", "LabelBook", "label_text", "MAX_LABEL_LENGTH", "vote", "characteristic_objects", "weighted_graph", "shortest_to"]
 
 #: Characteristic objects of a cluster: at most this many, each with a center value (the
 #: typical certainty of the object in places of that category) of at least MIN_VALUE.
@@ -87,10 +89,77 @@ def vote(clusters: Sequence[int], texts: Sequence[str]) -> dict[int, str]:
     return {c: max(by_text, key=lambda t: tuple(by_text[t])) for c, by_text in counts.items()}
 
 
-def _check_text(text) -> str:
-    if not isinstance(text, str) or not text.strip():
-        raise InputError(f"label: expected a non-empty string, got {text!r}")
-    return text.strip()
+# -------------------------------------------------------------------- label text
+#: Longest label text, in characters (after the surrounding spaces are stripped).
+MAX_LABEL_LENGTH = 60
+
+#: Unicode categories no label text may hold: control and format characters (terminal
+#: escape sequences, NUL, bidirectional overrides), line and paragraph separators, and
+#: surrogates, which are not text at all (no UTF-8 for them: a JSON "\ud800" or invalid
+#: UTF-8 bytes on a command line arrive as such, and every page or file showing one fails).
+_NOT_IN_LABELS = {"Cc": "control", "Cf": "format", "Zl": "line separator", "Zp": "paragraph separator",
+                  "Cs": "lone surrogate"}
+
+
+def label_text(value) -> str:
+    """The text of a label by the one rule of every way a label enters (the page and its
+    API, ``semmap label``, :meth:`SemanticMapper.label <semmap.SemanticMapper.label>` and
+    ``label_place``, model files): a string, stripped of surrounding spaces, not empty,
+    at most :data:`MAX_LABEL_LENGTH` characters, valid Unicode text (no lone surrogate,
+    which is what invalid UTF-8 on a command line becomes) without control or format
+    characters. Returns the stripped text; raises :class:`~semmap.InputError`, one line
+    naming the problem, otherwise.
+
+    Examples
+    --------
+    >>> label_text("  kitchen ")
+    'kitchen'
+    >>> label_text("Küche"), label_text("厨房")
+    ('Küche', '厨房')
+    >>> label_text("\\x1b[31mred")
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: label text: control character U+001B at position 0 is not allowed
+    >>> label_text("x" * 500)
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: label text: at most 60 characters, got 500
+    """
+    if not isinstance(value, str):
+        raise InputError(f"label text: expected a string, got {type(value).__name__}")
+    text = value.strip()
+    if not text:
+        raise InputError("label text: empty; expected a non-empty name")
+    if len(text) > MAX_LABEL_LENGTH:
+        raise InputError(f"label text: at most {MAX_LABEL_LENGTH} characters, got {len(text)}")
+    for k, ch in enumerate(text):
+        kind = _NOT_IN_LABELS.get(unicodedata.category(ch))
+        if kind == "lone surrogate":
+            raise InputError(f"label text: not valid Unicode text (a lone surrogate U+{ord(ch):04X} at position "
+                             f"{k}; on a command line: bytes that are not UTF-8)")
+        if kind is not None:
+            raise InputError(f"label text: {kind} character U+{ord(ch):04X} at position {k} is not allowed")
+    return text
+
+
+def _repaired(text: str) -> str:
+    """A label text read from a file that an older semmap wrote without the rule, made to
+    follow it and to keep what can be kept: each refused character written out as its
+    escape (``\\ud800``, ``\\x1b``), a text too long cut with an ellipsis."""
+    out = "".join(ch.encode("unicode_escape").decode("ascii") if unicodedata.category(ch) in _NOT_IN_LABELS
+                  else ch for ch in text).strip()
+    if len(out) > MAX_LABEL_LENGTH:
+        out = out[:MAX_LABEL_LENGTH - 1].rstrip() + "\u2026"
+    return out or "(empty label)"
+
+
+def _warn_repaired(where: str, repaired: list[tuple[int, str, str]]) -> None:
+    if repaired:
+        shown = "; ".join(f"label {index}: {old[:40]!r}{'...' if len(old) > 40 else ''} is now {new!r}"
+                          for index, old, new in repaired)
+        warnings.warn(f"semmap: {where} holds label texts that break the label rule, written by an older "
+                      f"semmap ({shown}); they are kept so, and saved so with the next save", RuntimeWarning,
+                      stacklevel=3)
 
 
 @dataclass
@@ -116,7 +185,7 @@ class LabelBook:
 
     def add(self, text: str, anchor: np.ndarray, kind: str, given_to: int, environment=None,
             node=None) -> Label:
-        label = Label(self.next_index, _check_text(text), np.array(anchor, dtype=np.float64), time.time(),
+        label = Label(self.next_index, label_text(text), np.array(anchor, dtype=np.float64), time.time(),
                       kind, environment, None if node is None else int(node), int(given_to))
         self.labels.append(label)
         self.next_index += 1
@@ -200,6 +269,7 @@ class LabelBook:
             raise bad(f"anchors of dimension {anchors.shape[1]}, the model has {n_objects}")
         book = cls(next_index=next_index)
         seen = set()
+        repaired = []
         for k, r in enumerate(records):
             try:
                 index, text, when, kind = r["index"], r["text"], float(r["time"]), r["kind"]
@@ -216,7 +286,11 @@ class LabelBook:
             if anchored and not np.all(np.isfinite(row)):
                 raise bad(f"record {k}: anchor is not finite")
             seen.add(index)
-            book.labels.append(Label(index, text, row.copy() if anchored else None, when, kind, env, node, given_to))
+            if _repaired(text) != text.strip():
+                repaired.append((index, text, _repaired(text)))
+            book.labels.append(Label(index, _repaired(text), row.copy() if anchored else None, when, kind, env, node,
+                                     given_to))
+        _warn_repaired(f"model file {path}", repaired)
         return book
 
     @classmethod
@@ -229,10 +303,14 @@ class LabelBook:
         book = cls()
         ids = som.cluster_ids_.tolist() if som.n_clusters_ else []
         centers = som.centers_ if som.n_clusters_ else None
+        repaired = []
         for cid, text in sorted(labels.items()):
             anchor = centers[ids.index(cid)].copy() if cid in ids else None
-            book.labels.append(Label(book.next_index, text.strip() or text, anchor, when, "cluster", None, None, cid))
+            if _repaired(text) != text.strip():
+                repaired.append((book.next_index, text, _repaired(text)))
+            book.labels.append(Label(book.next_index, _repaired(text), anchor, when, "cluster", None, None, cid))
             book.next_index += 1
+        _warn_repaired("a model file of the format before anchored labels", repaired)
         return book
 
 

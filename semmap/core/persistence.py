@@ -14,7 +14,15 @@ a newer format version is refused with a message saying so.
 
 Saving writes a temporary file next to the target, flushes and fsyncs it, then
 renames it over the target (``os.replace`` is atomic on POSIX and Windows), so
-a crash at any moment leaves either the previous save or the new one.
+a crash at any moment leaves either the previous save or the new one. A path
+that is a symbolic link is saved to the file it points to (the link stays); a
+read-only model file is refused, not replaced; the new file keeps the old one's
+mode.
+
+Reading trusts nothing in the file: every member must be stored (semmap never
+compressed one), no member may claim more bytes than the file has, and each
+array's header must describe exactly the bytes that follow it, so that a load
+never allocates more than the file's own size.
 
 One writer at a time: :func:`model_lock` holds a model file exclusively (an OS
 lock on ``<path>.lock`` that names its holder); every semmap writer takes it, and
@@ -24,11 +32,13 @@ a file another process saved since the mapper read it (:func:`saved_checksum`).
 from __future__ import annotations
 
 import contextlib
+import errno
 import glob
 import hashlib
 import io
 import json
 import os
+import stat
 import sys
 import tempfile
 import threading
@@ -102,16 +112,20 @@ def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
     >>> meta["kind"], meta["format"], arrays["x"].tolist()
     ('demo', 'semmap-model', [0, 1, 2])
     """
-    path = Path(path)
+    given = Path(path)
+    # a symbolic link is saved through: renaming over the link itself would turn it into
+    # a file of its own, and the file it points to (and its lock) would never see the save
+    path = Path(os.path.realpath(given))
     meta = dict(meta)
     meta.update(format=FORMAT_NAME, version=FORMAT_VERSION, semmap_version=__version__)
     meta["checksum"] = checksum(arrays, meta)
     directory = path.parent if str(path.parent) else Path(".")
     directory.mkdir(parents=True, exist_ok=True)
+    mode = _mode_to_keep(path)
     # the pid in the name lets a later save recognise the leftovers of a killed one
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=directory)
     try:
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a model file is like any file the user writes
+        os.fchmod(fd, mode)  # mkstemp makes 0600; a new model file is like any file the user writes
         with os.fdopen(fd, "wb") as fh:
             with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_STORED) as zf:
                 zf.writestr("meta.json", json.dumps(meta, indent=1, sort_keys=True))
@@ -137,7 +151,22 @@ def write_archive(path, meta: dict, arrays: dict[str, np.ndarray]) -> Path:
     except OSError:
         pass
     _remove_stale_temporaries(path)
-    return path
+    return given
+
+
+def _mode_to_keep(path: Path) -> int:
+    """The permissions of the file a save replaces (a new file: the umask's). A file
+    without write permission for its owner is refused: someone made it read-only, and
+    renaming a new file over it would undo that silently (the folder allows it)."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return 0o666 & ~_umask()
+    mode = stat.S_IMODE(st.st_mode)
+    if stat.S_ISREG(st.st_mode) and not mode & stat.S_IWUSR:
+        raise PermissionError(errno.EACCES, f"model file is read-only (mode {mode:04o}); not replaced: make it "
+                                            "writable (chmod u+w) or save to another file", str(path))
+    return mode
 
 
 def _pid_alive(pid: int) -> bool:
@@ -179,7 +208,9 @@ def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
     """
     path = existing_file(path, "model file", ModelFileError)
     try:
+        size = path.stat().st_size
         with zipfile.ZipFile(path) as zf:
+            _check_members(path, zf.infolist(), size)
             names = zf.namelist()
             if "meta.json" not in names:
                 raise ModelFileError(f"model file {path}: not a semmap model (no meta.json)")
@@ -197,16 +228,57 @@ def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
             arrays = {}
             for name in names:
                 if name.endswith(".npy"):
-                    with zf.open(name) as fh:
-                        arrays[name[:-4]] = np.lib.format.read_array(io.BytesIO(fh.read()), allow_pickle=False)
+                    arrays[name[:-4]] = _array(path, name, zf.read(name))
     except ModelFileError:
         raise
     except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError, ValueError, KeyError,
-            NotImplementedError, RuntimeError) as exc:  # the last two: flipped compression/encryption flags
-        raise ModelFileError(f"model file {path}: unreadable, truncated or corrupted ({exc})") from None
+            NotImplementedError, RuntimeError, SyntaxError) as exc:
+        # NotImplementedError, RuntimeError: flipped compression / encryption flags; RuntimeError
+        # also covers a meta.json nested too deeply (RecursionError); SyntaxError: an array header
+        raise ModelFileError(f"model file {path}: unreadable, truncated or corrupted "
+                             f"({type(exc).__name__}: {str(exc)[:200]})") from None
     if checksum(arrays, meta) != meta.get("checksum"):
         raise ModelFileError(f"model file {path}: checksum mismatch (the file is corrupted)")
     return meta, arrays
+
+
+def _check_members(path: Path, infos: list, size: int) -> None:
+    """Refuse members that could make reading them cost more than the file's size:
+    compressed ones (a few kB can inflate to GB before any check), and ones claiming
+    more bytes than the file holds."""
+    total = 0
+    for info in infos:
+        if info.compress_type != zipfile.ZIP_STORED:
+            raise ModelFileError(f"model file {path}: member {info.filename[:80]!r} is compressed; semmap writes "
+                                 "its members stored, never compressed, and reads no other")
+        total += info.file_size
+        if info.file_size != info.compress_size or total > size:
+            raise ModelFileError(f"model file {path}: unreadable, truncated or corrupted (member "
+                                 f"{info.filename[:80]!r} claims {info.file_size} bytes; the file has {size})")
+
+
+def _array(path: Path, name: str, blob: bytes) -> np.ndarray:
+    """The array of one ``.npy`` member, its header checked against the bytes that
+    follow it before anything is allocated (numpy would allocate what the header says)."""
+    fh = io.BytesIO(blob)
+    version = np.lib.format.read_magic(fh)
+    if version == (1, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_1_0(fh)
+    elif version == (2, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_2_0(fh)
+    else:
+        raise ModelFileError(f"model file {path}: array {name[:80]!r} has an unknown format version {version}")
+    if dtype.hasobject:
+        raise ModelFileError(f"model file {path}: array {name[:80]!r} holds Python objects (never loaded)")
+    count = 1
+    for n in shape:
+        count *= int(n)
+    if count * dtype.itemsize != len(blob) - fh.tell():
+        raise ModelFileError(f"model file {path}: unreadable, truncated or corrupted (array {name[:80]!r} "
+                             f"claims shape {tuple(shape)} of {dtype}, {count * dtype.itemsize} bytes; the member "
+                             f"holds {len(blob) - fh.tell()})")
+    flat = np.frombuffer(blob, dtype=dtype, count=count, offset=fh.tell())
+    return (flat.reshape(shape[::-1]).transpose() if fortran else flat.reshape(shape)).copy()
 
 
 # ------------------------------------------------------------------------ one writer
@@ -307,8 +379,7 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
         if not checkable or _still_the_lock_file(lock, lock_file):
             break
         lock.release()  # we locked a file its last holder had removed: lock the one there now
-    holder = {"owner": str(owner), "pid": os.getpid(), "command": " ".join(sys.argv)[:300],
-              "since": time.time()}
+    holder = {"owner": str(owner), "pid": os.getpid(), "command": _command_line()[:300], "since": time.time()}
     try:
         with _HELD_GUARD:
             if key in _HELD:  # another thread of this process got here first
@@ -335,6 +406,28 @@ def model_lock(path, owner: str = "semmap serve", timeout: float = 0.0):
                     pass
     finally:
         lock.release()
+
+
+#: Options whose value is a secret: the lock file, readable by anyone who can read the
+#: folder, and the messages of other writers show the command line without it.
+_SECRET_OPTIONS = ("--token",)
+
+
+def _command_line() -> str:
+    """This process's command line as the lock file names it, secrets left out."""
+    shown, hide = [], False
+    for arg in sys.argv:
+        if hide:
+            shown.append("***")
+            hide = False
+        elif arg in _SECRET_OPTIONS:
+            shown.append(arg)
+            hide = True
+        elif arg.startswith(tuple(f"{option}=" for option in _SECRET_OPTIONS)):
+            shown.append(arg.split("=", 1)[0] + "=***")
+        else:
+            shown.append(arg)
+    return " ".join(shown)
 
 
 def _still_the_lock_file(lock, lock_file: Path) -> bool:
