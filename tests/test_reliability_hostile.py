@@ -202,7 +202,8 @@ def test_the_api_refuses_text_that_is_not_unicode_and_the_page_keeps_working(mod
         for body in bodies:
             response = client.post("/api/labels", content=body, headers={"content-type": "application/json"})
             assert response.status_code == 400, (body, response.text)
-            assert "text" in response.json()["error"]
+            error = response.json()["error"]
+            assert error.startswith("label text:" if b"\xff" not in body else "request body: not valid JSON"), error
         state = client.get("/api/state")
         assert state.status_code == 200 and state.json()["labels"] == []
         assert client.get("/api/map/lab").status_code == 200
@@ -631,8 +632,7 @@ def test_show_into_a_closed_pipe_is_not_an_error(model):
 
 
 def test_a_query_from_far_off_the_map_says_so(model):
-    sm = SemanticMapper.load(model)
-    target = sm.clusters()[0]["id"]
+    target = int(SemanticMapper.load(model).categories("lab")[-1])
     far = semmap("query", model, "--environment", "lab", "--from", "1000,1000", "--to", target)
     assert far.returncode == 0, far.stderr
     assert b"off the map" in far.stdout + far.stderr

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from ..exceptions import InputError
+from .common import OutputClosed
 from .parser import build_parser
 
 
@@ -94,6 +95,27 @@ def _one_blas_thread(command: str) -> None:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings as one line each, like errors: ``semmap: warning: ...``."""
+    text = " ".join(str(message).split())
+    text = text.removeprefix("semmap: ") if text.startswith("semmap: ") else f"{category.__name__}: {text}"
+    try:
+        print(f"semmap: warning: {text}", file=sys.stderr if file is None else file, flush=True)
+    except OSError:
+        pass  # nowhere to say it
+
+
+def _output_closed() -> int:
+    """The reader of stdout left (``semmap show | head``): what it read was all it wanted.
+    Point stdout at /dev/null so that the final flush at exit has somewhere to go."""
+    import os
+
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    return 0
+
+
 def main(argv=None) -> int:
     """Run the ``semmap`` command; returns the exit status (0, 2 on an error, 130 on Ctrl-C).
 
@@ -109,7 +131,10 @@ def main(argv=None) -> int:
     0
     """
     created: list[Path] = []
-    with _CtrlC() as ctrl_c:
+    import warnings
+
+    with _CtrlC() as ctrl_c, warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning
         try:
             parser = build_parser()
             args = parser.parse_args(argv)
@@ -122,6 +147,8 @@ def main(argv=None) -> int:
         except KeyboardInterrupt:
             _remove_if_empty(created)
             return _interrupted()
+        except OutputClosed:
+            return _output_closed()
         except InputError as exc:
             _remove_if_empty(created)
             print(f"semmap: error: {exc}", file=sys.stderr)

@@ -5,7 +5,7 @@ import contextlib
 from pathlib import Path
 
 from ..exceptions import InputError
-from .common import echo
+from .common import echo, token_of
 
 
 def live_outputs(args, model_path: Path, owner: str, stack: contextlib.ExitStack) -> list:
@@ -27,7 +27,8 @@ def live_outputs(args, model_path: Path, owner: str, stack: contextlib.ExitStack
         model_path.parent.mkdir(parents=True, exist_ok=True)
         if not holds_lock(model_path):  # semmap map holds it already, from reading to saving
             stack.enter_context(model_lock(model_path, owner=owner))
-        outputs.append(start_page(None, model_path, host, port, args.token, echo))
+        outputs.append(start_page(None, model_path, host, port, token_of(args), echo,
+                                  allowed_hosts=getattr(args, "allowed_host", ())))
     return outputs
 
 

@@ -14,6 +14,11 @@ from .live import end_live, following, live_outputs, viewer_outputs
 
 def cmd_map(args) -> int:
     """Build (or continue) a semantic map from a robot's recordings."""
+    if args.model:  # a folder of its own is the person's to make: a typo must not make one
+        folder = Path(args.model).parent
+        if not folder.is_dir():
+            raise InputError(f"--model {args.model}: the folder {folder} does not exist"
+                             + (" (it is a file)" if folder.exists() else "; create it first"))
     # first: its matplotlib import overlaps this process's imports (torch's above all)
     figure = FigureProcess(Path(args.out), ["semantic_map"])
     try:
@@ -67,10 +72,18 @@ def _map(args, live: contextlib.ExitStack, figure: FigureProcess) -> int:
         if args.categorizer is not None and args.categorizer != mapper.categorizer:
             raise InputError(f"{model_path} categorizes with {mapper.categorizer!r}, not {args.categorizer!r}; "
                              "leave out --categorizer or use another --model")
+        if args.config is not None:  # a saved model keeps its parameters: say so rather than ignore them
+            from ..core.config import get_config
+
+            wanted, saved = get_config(args.config), mapper.config_
+            if (wanted.semmap, wanted.olarfdssom) != (saved.semmap, saved.olarfdssom):
+                shown = mapper.config if isinstance(mapper.config, str) else "its own parameters"
+                raise InputError(f"--config {args.config}: {model_path} was learned with configuration {shown}, "
+                                 "which it keeps; leave out --config or use another --model")
         echo(f"continuing {model_path}: {mapper.model_.n_clusters_} place categories, "
                f"environments {list(mapper.maps_)}")
     else:
-        mapper = SemanticMapper(args.config, object_names=list(object_names) if object_names else None,
+        mapper = SemanticMapper(args.config or "A", object_names=list(object_names) if object_names else None,
                                 categorizer=args.categorizer or "olarfdssom")
     env = args.environment or Path(str(args.bag or args.images or args.vectors)).stem
     if env in getattr(mapper, "maps_", {}):

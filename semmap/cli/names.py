@@ -60,7 +60,9 @@ def cmd_label(args) -> int:
 
 def _remove_labels(mapper, cluster, place, text: str) -> str:
     """Remove the labels with ``text`` given to that place, or naming (or given to) that cluster."""
-    text = text.strip()
+    from ..core.naming import label_text
+
+    text = label_text(text)  # no label holds a text the rule refuses
     if place is not None:
         chosen = [r for r in mapper.labels() if r["kind"] == "place" and (r["environment"], r["node"]) == place
                   and r["text"] == text]
@@ -101,6 +103,7 @@ def cmd_query(args) -> int:
     m = mapper.maps_.get(env)
     if m is None:
         raise InputError(f"unknown environment {env!r}; known: {list(mapper.maps_)}")
+    off_map, reach = False, None
     if args.node is not None:
         start, leg = args.node, 0.0
         nodes, length = mapper.path(env, start, target)
@@ -110,9 +113,11 @@ def cmd_query(args) -> int:
         start = m.nearest_node(position)                   # the node nearest() starts from
         nodes, length = mapper.path(env, start, target)
         leg = total - length
+        reach = _reach(m)
+        off_map = leg > reach
     centers = m.centers_
     answer = {"environment": env, "to": args.to, "path": nodes, "length": leg + length,
-              "start_node": start, "leg_to_start": leg,
+              "start_node": start, "leg_to_start": leg, "off_map": off_map,
               "positions": [[float(centers[j, 0]), float(centers[j, 1])] for j in nodes],
               "name": mapper.name_at(env, nodes[-1]), "cluster": mapper.category_of(env, nodes[-1])}
     if args.json:
@@ -120,6 +125,21 @@ def cmd_query(args) -> int:
         return 0
     what = f"{answer['name']!r}" if isinstance(target, str) else f"category {target}"
     start_text = f"node {start}" if args.node is not None else f"({args.from_}), {leg:.2f} m from node {start},"
+    if off_map:  # a start far from every place is most likely a mistake (other units, another map)
+        start_text += (f" which is off the map (farther from its nearest node than the map's longest edge, "
+                       f"{reach:.2f} m),")
     echo(f"{env}: from {start_text} to {what} at node {nodes[-1]}: {' -> '.join(map(str, nodes))}, "
            f"{leg + length:.2f} m")
     return 0
+
+
+def _reach(m) -> float:
+    """How far from its nodes a position still counts as on the map: the longest edge
+    (the widest step between two places the robot made), at least one map unit."""
+    import numpy as np
+
+    edges = m.edges_
+    if not len(edges):
+        return 1.0
+    centers = m.centers_
+    return max(1.0, float(np.max(np.hypot(*(centers[edges[:, 0]] - centers[edges[:, 1]]).T))))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .. import __version__
-from .common import LOCK_WAIT
+from .common import LOCK_WAIT, TOKEN_ENV
 from .compile import cmd_compile
 from .data import cmd_data
 from .demo import DEMO_LIVE_RATE, cmd_demo
@@ -80,12 +80,23 @@ def add_recognizer(p: argparse.ArgumentParser) -> None:
     rate.add_argument("--max-rate", type=positive_float, metavar="HZ", help="keep at most HZ frames per second")
 
 
+def add_token(p: argparse.ArgumentParser, what: str = "the page") -> None:
+    """--token / --token-file (one of them) and --allowed-host, for every command that serves the page."""
+    token = p.add_mutually_exclusive_group()
+    token.add_argument("--token", metavar="T", help=f"token {what} needs to change the model (default: "
+                       f"${TOKEN_ENV}, else none on 127.0.0.1, generated and printed for any other host); "
+                       "other users can see a command line: prefer --token-file or the variable")
+    token.add_argument("--token-file", metavar="FILE", help="read the token from the first line of FILE")
+    p.add_argument("--allowed-host", action="append", default=[], metavar="NAME",
+                   help="a host name the page is opened by (e.g. robot.local), beyond localhost and IP "
+                        "addresses; requests naming any other host are refused (DNS rebinding); repeatable")
+
+
 def add_serve(p: argparse.ArgumentParser) -> None:
     p.add_argument("--serve", nargs="?", const="127.0.0.1:8765", metavar="[HOST:]PORT",
                    help="show the map live in a web page (default 127.0.0.1:8765) and keep serving "
                         "after the mapping until Ctrl-C")
-    p.add_argument("--token", metavar="T", help="token the page needs to change the model (default: none "
-                   "on 127.0.0.1, generated and printed for any other host)")
+    add_token(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -163,8 +174,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-gap", type=positive_float, default=None, metavar="S",
                    help="longest pose gap (s) to interpolate over (default 1)")
     add_recognizer(p)
-    add_config(p)
-    p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap)")
+    p.add_argument("--config", default=None, metavar="A|B|FILE",
+                   help="parameter configuration of a new model: A or B (the published ones) or a JSON file "
+                        "(default: A); a saved model keeps its own, and another one given here is refused")
+    p.add_argument("--model", metavar="PATH", help="model file to continue and save (default OUT/model.semmap; "
+                                                   "its folder must exist)")
     p.add_argument("--categorizer", choices=["olarfdssom", "mapcontext"], default=None,
                    help="place categorizer of a new model: olarfdssom (the paper's, default) or mapcontext "
                         "(with the map's context, docs/categorizer.md); a saved model keeps its own")
@@ -200,8 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1, this machine "
                    "only; any other needs a token)")
     p.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free port)")
-    p.add_argument("--token", metavar="T", help="token for changes (default: none on 127.0.0.1, generated "
-                   "and printed for any other host)")
+    add_token(p, "the page")
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("export", help="write a saved map for Foxglove (MCAP) or RViz (ROS 2 bag of markers)")

@@ -1,7 +1,7 @@
 """``semmap serve``: a saved model's page, and the only writer of its file while it runs."""
 from __future__ import annotations
 
-from .common import echo
+from .common import echo, token_of
 
 
 def cmd_serve(args) -> int:
@@ -13,10 +13,11 @@ def cmd_serve(args) -> int:
 
     require_app()
     host, port = parse_address(f"[{args.host}]:{args.port}" if ":" in args.host else f"{args.host}:{args.port}")
+    token = token_of(args)
     model_path = existing_file(args.model, "model file")  # before the lock, which would leave MODEL.lock behind
     with model_lock(model_path, owner="semmap serve"):
         mapper = SemanticMapper.load(model_path)
-        server = start_page(mapper, model_path, host, port, args.token, echo)
+        server = start_page(mapper, model_path, host, port, token, echo, allowed_hosts=args.allowed_host)
         try:
             echo(f"serving {model_path}: {len(mapper.maps_)} environments, "
                    f"{mapper.model_.n_clusters_} place categories; every label is saved to it")

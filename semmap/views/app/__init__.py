@@ -67,9 +67,10 @@ def parse_address(text: str, default_port: int = 8765) -> tuple[str, int]:
     return host, port
 
 
-def start_page(mapper, model_path, host: str, port: int, token: str | None, echo):
-    """Start a :class:`LiveServer` and tell the person where the page is (and its
-    token, when one was generated).
+def start_page(mapper, model_path, host: str, port: int, token: str | None, echo, allowed_hosts=()):
+    """Start a :class:`LiveServer` and tell the person where the page is, and its
+    token when one was generated (a token the person gave is never printed: the
+    page asks for it).
 
     Examples
     --------
@@ -83,10 +84,14 @@ def start_page(mapper, model_path, host: str, port: int, token: str | None, echo
     require_app()
     from .server import LiveServer
 
-    server = LiveServer(mapper, model_path, host=host, port=port, token=token)
-    echo(f"semantic map page: {server.url}")
-    if server.token and token is None:
+    server = LiveServer(mapper, model_path, host=host, port=port, token=token, allowed_hosts=allowed_hosts)
+    if server.token and token is None:  # generated: this link is the only way the person gets it
+        echo(f"semantic map page: {server.url}")
         echo(f"token for changes (also in the link above): {server.token}")
+    else:
+        echo(f"semantic map page: {server.address}")
+        if server.token:
+            echo("changes need the token you gave: the page asks for it (or add #token=... to the address)")
     return server
 
 

@@ -14,12 +14,13 @@ import hmac
 import ipaddress
 import json
 import logging
+import re
 import secrets
 import socket
 import threading
-import unicodedata
 from pathlib import Path
 
+import anyio
 from starlette.applications import Starlette
 from starlette.datastructures import MutableHeaders
 from starlette.exceptions import HTTPException
@@ -29,17 +30,28 @@ from starlette.responses import FileResponse, JSONResponse, StreamingResponse
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
+from ...core.naming import MAX_LABEL_LENGTH, label_text
 from ...exceptions import InputError, ModelLockedError
 from .views import map_view, snapshot, state_view
 
 __all__ = ["create_app", "LiveHub", "LiveServer", "MAX_LABEL_LENGTH", "MAX_BODY_BYTES", "is_loopback",
-           "resolve_token"]
+           "resolve_token", "AllowedHosts"]
 
 _log = logging.getLogger("semmap.app")  # the name docs/serve.md gives
 STATIC = Path(__file__).with_name("static")
-#: Longest label text (characters), and largest request body (bytes).
-MAX_LABEL_LENGTH = 60
+#: Largest request body (bytes); label text follows semmap.core.naming.label_text (at most
+#: MAX_LABEL_LENGTH characters).
 MAX_BODY_BYTES = 2048
+#: The server's limits (docs/serve.md): seconds a connection may take to send a request's
+#: headers (and a body), connections open at once (a live page holds one), seconds an idle
+#: kept-alive connection stays open, and the size of a request's headers.
+HEADER_TIMEOUT = 10.0
+MAX_CONNECTIONS = 100
+KEEP_ALIVE_TIMEOUT = 5.0
+MAX_HEADER_BYTES = 16 * 1024
+#: A number in a path or a query: ASCII digits only (str.isdigit() also says yes to "²" and
+#: "١", which int() refuses or reads as another number), and few enough for any index.
+_NUMBER = re.compile(r"[0-9]{1,18}")
 #: Seconds between live snapshots (at most; none while nothing changes).
 EVENT_INTERVAL = 0.25
 #: Seconds between keep-alive comments on an idle event stream.
@@ -74,7 +86,9 @@ def is_loopback(host: str) -> bool:
 
 def resolve_token(host: str, token: str | None) -> str | None:
     """The token changes need: the one given, else a new random one when
-    ``host`` is reachable from other machines, else None (loopback).
+    ``host`` is reachable from other machines, else None (loopback). A token is
+    printable ASCII without spaces (what an HTTP header carries unchanged: any other
+    character could never match), at most 200 characters.
 
     Examples
     --------
@@ -83,9 +97,61 @@ def resolve_token(host: str, token: str | None) -> str | None:
     """
     if token is None:
         return None if is_loopback(host) else secrets.token_urlsafe(18)
-    if not token or any(ch.isspace() or not ch.isprintable() for ch in token) or len(token) > 200:
-        raise InputError("--token: expected a non-empty token of printable characters, without spaces")
+    if (not isinstance(token, str) or not token or len(token) > 200 or not token.isascii()
+            or any(ch.isspace() or not ch.isprintable() for ch in token)):
+        raise InputError("--token: expected a non-empty token of printable ASCII characters, without spaces, "
+                         "at most 200")
     return token
+
+
+#: A host name: labels of letters, digits and hyphens, joined by dots.
+_HOST_NAME = re.compile(r"(?=.{1,253}$)[a-z0-9]([a-z0-9-]{0,61}[a-z0-9])?(\.[a-z0-9]([a-z0-9-]{0,61}[a-z0-9])?)*\.?")
+
+
+class AllowedHosts:
+    """The names a request's ``Host`` header may carry, so that no web page can reach
+    the server through DNS rebinding (a page of evil.example whose name is made to
+    point at this machine sends ``Host: evil.example``): ``localhost``, the address
+    the server listens on, the names given (``--allowed-host``), and IP addresses:
+    on loopback only loopback ones, elsewhere any (an address is not a name anyone
+    can make point here).
+
+    Examples
+    --------
+    >>> anywhere = AllowedHosts("0.0.0.0", ["robot.local"])
+    >>> "robot.local" in anywhere, "192.168.1.5" in anywhere, "evil.example" in anywhere
+    (True, True, False)
+    >>> here = AllowedHosts("127.0.0.1")
+    >>> "localhost" in here, "127.0.0.2" in here, "192.168.1.5" in here
+    (True, True, False)
+    """
+
+    def __init__(self, bound: str, extra=()):
+        names = {"localhost", bound.strip("[]").lower()}
+        for name in extra:
+            name = str(name).strip().strip("[]").lower()
+            if not (_HOST_NAME.fullmatch(name) or _ip(name) is not None):
+                raise InputError(f"--allowed-host {name[:60]!r}: expected a host name (robot.local) or an address")
+            names.add(name)
+        self.names = frozenset(names)
+        self.loopback_only = is_loopback(bound)
+
+    def __contains__(self, name) -> bool:
+        name = str(name).strip("[]").lower()
+        if name in self.names:
+            return True
+        ip = _ip(name)
+        return ip is not None and (ip.is_loopback or not self.loopback_only)
+
+    def __repr__(self) -> str:
+        return f"AllowedHosts({sorted(self.names)}, {'loopback' if self.loopback_only else 'any'} addresses)"
+
+
+def _ip(text: str):
+    try:
+        return ipaddress.ip_address(text)
+    except ValueError:
+        return None
 
 
 class ApiError(Exception):
@@ -218,7 +284,7 @@ class _Guard:
         if self.hosts is not None:
             host = dict(scope["headers"]).get(b"host", b"").decode("latin-1").lower()
             name = host if host.endswith("]") else host.rsplit(":", 1)[0]
-            if name not in self.hosts:
+            if not name or name not in self.hosts:
                 response = JSONResponse({"error": f"unexpected Host header {host[:60]!r}"}, status_code=400)
                 return await response(scope, receive, send)
 
@@ -232,23 +298,17 @@ class _Guard:
         await self.app(scope, receive, send_with_headers)
 
 
-def _label_text(value) -> str:
-    if not isinstance(value, str):
-        raise ApiError(400, f"text: expected a string, got {type(value).__name__}")
-    text = value.strip()
-    if not text:
-        raise ApiError(400, "text: empty")
-    if len(text) > MAX_LABEL_LENGTH:
-        raise ApiError(400, f"text: at most {MAX_LABEL_LENGTH} characters, got {len(text)}")
-    if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in text):
-        raise ApiError(400, "text: control characters are not allowed")
-    return text
-
-
 def _integer(value, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise ApiError(400, f"{what}: expected an integer, got {json.dumps(value)[:40]}")
     return value
+
+
+def _number(text: str, what: str) -> int:
+    """A non-negative number given in a path or a query (ASCII digits)."""
+    if not _NUMBER.fullmatch(text):
+        raise ApiError(400, f"{what}: expected a non-negative integer (digits 0-9), got {text[:20]!r}")
+    return int(text)
 
 
 def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHub | None = None,
@@ -267,10 +327,10 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         ``Authorization: Bearer <token>``.
     hub : LiveHub, optional
         The live snapshots (a new one when None).
-    allowed_hosts : list of str, optional
-        Host names the ``Host`` header may carry (None: any). A server on
-        loopback allows only loopback names, so that no other web site can
-        reach it through DNS rebinding.
+    allowed_hosts : AllowedHosts or list of str, optional
+        Host names the ``Host`` header may carry (None: any), so that no other
+        web site can reach the server through DNS rebinding;
+        :class:`LiveServer` always gives an :class:`AllowedHosts`.
 
     Examples
     --------
@@ -299,20 +359,20 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
             return
         given = request.headers.get("authorization", "")
         scheme, _, value = given.partition(" ")
-        if scheme.lower() != "bearer" or not hmac.compare_digest(value.strip().encode(), token.encode()):
+        # header values arrive as latin-1; the token is ASCII, compared as the bytes that were sent
+        if scheme.lower() != "bearer" or not hmac.compare_digest(value.strip().encode("latin-1"), token.encode()):
             raise ApiError(401, "this server needs its token to change the model: "
                                 "send 'Authorization: Bearer <token>' (printed when the server started)")
 
-    def save_or_undo(undo) -> None:
+    def save(m) -> None:
+        """Save, inside ``m.keeping_labels()``: a failure raises, and the labels go back exactly."""
         if model_path is None:
             return
         try:
-            current().save(model_path)
+            m.save(model_path)
         except OSError as exc:
-            undo()
-            raise ApiError(503, f"could not save the model ({exc.strerror or exc}); the change was not kept")
+            raise ApiError(503, f"could not save the model ({exc.strerror or exc}); the change was not kept") from None
         except ModelLockedError as exc:  # another process wrote or holds the file: its work stays
-            undo()
             raise ApiError(409, f"{exc}; the change was not kept") from None
 
     def environment_of(value) -> str:
@@ -324,17 +384,21 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         if request.headers.get("content-type", "").split(";")[0].strip().lower() != "application/json":
             raise ApiError(415, "expected a JSON body (Content-Type: application/json)")
         size = request.headers.get("content-length")
-        if size is not None and (not size.isdigit() or int(size) > MAX_BODY_BYTES):
+        if size is not None and (not _NUMBER.fullmatch(size) or int(size) > MAX_BODY_BYTES):
             raise ApiError(413, f"request body: at most {MAX_BODY_BYTES} bytes")
         body = b""
-        async for chunk in request.stream():
-            body += chunk
-            if len(body) > MAX_BODY_BYTES:
-                raise ApiError(413, f"request body: at most {MAX_BODY_BYTES} bytes")
+        try:
+            with anyio.fail_after(HEADER_TIMEOUT):  # a body sent a byte at a time must not hold the connection
+                async for chunk in request.stream():
+                    body += chunk
+                    if len(body) > MAX_BODY_BYTES:
+                        raise ApiError(413, f"request body: at most {MAX_BODY_BYTES} bytes")
+        except TimeoutError:
+            raise ApiError(408, f"request body: not complete after {HEADER_TIMEOUT:g} s") from None
         try:
             return json.loads(body)
-        except (ValueError, UnicodeDecodeError):
-            raise ApiError(400, "request body: not valid JSON") from None
+        except (ValueError, RecursionError):  # UnicodeDecodeError is a ValueError
+            raise ApiError(400, "request body: not valid JSON (or nested too deeply)") from None
 
     # -- handlers -------------------------------------------------------------------
     async def index(request: Request):
@@ -353,45 +417,34 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
             raise ApiError(400, "request body: expected a JSON object")
         keys = set(body)
         if keys == {"cluster", "text"}:
-            args = (_integer(body["cluster"], "cluster"), _label_text(body["text"]))
+            args = (_integer(body["cluster"], "cluster"), label_text(body["text"]))
             method = "label"
         elif keys == {"environment", "node", "text"}:
             args = (environment_of(body["environment"]), _integer(body["node"], "node"),
-                    _label_text(body["text"]))
+                    label_text(body["text"]))
             method = "label_place"
         else:
             raise ApiError(400, 'request body: expected {"cluster", "text"} or {"environment", "node", "text"}, '
                                 f"got keys {sorted(keys)}")
 
         def apply():
-            with write_lock:
-                m = current()
+            m = current()
+            with write_lock, m.keeping_labels():  # a failed save takes the label back, number and all
                 label = getattr(m, method)(*args)
-                save_or_undo(lambda: m.unlabel(label["index"]))
+                save(m)
                 return label
 
-        from anyio import to_thread
-
-        label = await to_thread.run_sync(apply)
+        label = await anyio.to_thread.run_sync(apply)
         hub.mark()
         return JSONResponse(label, status_code=201)
 
     def delete_label(request: Request):
         check_token(request)
-        text = request.path_params["index"]
-        if not text.isdigit():
-            raise ApiError(400, f"label index: expected a non-negative integer, got {text[:20]!r}")
-        with write_lock:
-            m = current()
-            removed = m.unlabel(int(text))
-
-            def undo():
-                if removed["kind"] == "place":
-                    m.label_place(removed["environment"], removed["node"], removed["text"])
-                else:
-                    m.label(removed["cluster"], removed["text"])
-
-            save_or_undo(undo)
+        index = _number(request.path_params["index"], "label index")
+        m = current()
+        with write_lock, m.keeping_labels():  # a failed save puts the label back as it was
+            removed = m.unlabel(index)
+            save(m)
         hub.mark()
         return JSONResponse(removed)
 
@@ -400,11 +453,11 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         start, target = request.query_params.get("from"), request.query_params.get("to")
         if start is None or target is None:
             raise ApiError(400, "path: expected ?from=NODE&to=NAME")
-        if not start.isdigit():
-            raise ApiError(400, f"from: expected a node number, got {start[:20]!r}")
+        if not _NUMBER.fullmatch(start):
+            raise ApiError(400, f"from: expected a node number (digits 0-9), got {start[:20]!r}")
         target = target.strip()
         m = current()
-        if target not in m.names().values() and target.isdigit():
+        if target not in m.names().values() and _NUMBER.fullmatch(target):
             target = int(target)  # a cluster id
         nodes, length = m.path(env, int(start), target)
         return JSONResponse({"nodes": [int(n) for n in nodes], "length": float(length)})
@@ -449,12 +502,59 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         Route("/api/events", events),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
     ]
-    hosts = None if allowed_hosts is None else frozenset(h.lower() for h in allowed_hosts)
+    hosts = (allowed_hosts if allowed_hosts is None or isinstance(allowed_hosts, AllowedHosts)
+             else frozenset(h.lower() for h in allowed_hosts))
     app = Starlette(routes=routes, lifespan=lifespan, middleware=[Middleware(_Guard, hosts=hosts)],
                     exception_handlers={
         ApiError: on_api_error, InputError: on_input_error, HTTPException: on_http_error, Exception: on_crash})
     app.state.hub = hub
     return app
+
+
+# ------------------------------------------------------------------ server limits
+def _limited_protocol(header_timeout: float, max_connections: int):
+    """uvicorn's HTTP protocol with the two limits it lacks: a connection beyond
+    ``max_connections`` is closed as it opens, and one that has not sent a request's
+    headers ``header_timeout`` seconds after it opened (or after its last answer) is
+    closed, so that idle and half-open sockets cannot pile up. A request being
+    answered (a live page's event stream) is never cut off."""
+    from uvicorn.protocols.http.h11_impl import H11Protocol
+
+    class LimitedProtocol(H11Protocol):
+        def connection_made(self, transport):
+            super().connection_made(transport)
+            self._semmap_timer = None
+            if len(self.connections) > max_connections:
+                transport.close()
+                return
+            self._semmap_arm()
+
+        def _semmap_arm(self):
+            self._semmap_timer = self.loop.call_later(header_timeout, self._semmap_expire, self.cycle)
+
+        def _semmap_expire(self, cycle):
+            self._semmap_timer = None
+            # no request since the timer was set (the cycle is the same), and none being answered
+            if self.cycle is cycle and (cycle is None or cycle.response_complete) \
+                    and not self.transport.is_closing():
+                self.transport.close()
+
+        def _semmap_cancel(self):
+            if getattr(self, "_semmap_timer", None) is not None:
+                self._semmap_timer.cancel()
+                self._semmap_timer = None
+
+        def on_response_complete(self):
+            super().on_response_complete()
+            self._semmap_cancel()
+            if not self.transport.is_closing():
+                self._semmap_arm()
+
+        def connection_lost(self, exc):
+            self._semmap_cancel()
+            super().connection_lost(exc)
+
+    return LimitedProtocol
 
 
 # --------------------------------------------------------------------- live server
@@ -473,6 +573,14 @@ class LiveServer:
     host, port : where to listen (port 0: any free port; see ``url``).
     token : str or None
         Required for changes; generated when None and ``host`` is not loopback.
+    allowed_hosts : list of str, optional
+        Host names (beyond ``localhost``, ``host`` and IP addresses, see
+        :class:`AllowedHosts`) that requests may name in their ``Host`` header.
+    header_timeout : float
+        Seconds a connection may take to send a request's headers, or its body,
+        before it is closed (:data:`HEADER_TIMEOUT`).
+    max_connections : int
+        Connections open at once (:data:`MAX_CONNECTIONS`); one more is closed at once.
 
     Examples
     --------
@@ -489,14 +597,16 @@ class LiveServer:
     """
 
     def __init__(self, mapper, model_path=None, host: str = "127.0.0.1", port: int = 8765,
-                 token: str | None = None):
+                 token: str | None = None, allowed_hosts=(), header_timeout: float = HEADER_TIMEOUT,
+                 max_connections: int = MAX_CONNECTIONS):
         import uvicorn
 
         self.token = token = resolve_token(host, token)
         self.host = host
         self.hub = LiveHub(mapper)
-        allowed = ["127.0.0.1", "localhost", "[::1]", "::1"] if is_loopback(host) else None
-        self.app = create_app(mapper, model_path, token=token, hub=self.hub, allowed_hosts=allowed)
+        if not isinstance(allowed_hosts, AllowedHosts):
+            allowed_hosts = AllowedHosts(host, allowed_hosts)
+        self.app = create_app(mapper, model_path, token=token, hub=self.hub, allowed_hosts=allowed_hosts)
         try:
             family = socket.AF_INET6 if ":" in host else socket.AF_INET
             sock = socket.socket(family, socket.SOCK_STREAM)
@@ -507,7 +617,9 @@ class LiveServer:
                              "choose another --port or --host") from None
         self.port = sock.getsockname()[1]
         config = uvicorn.Config(self.app, log_level="warning", lifespan="on", timeout_graceful_shutdown=2,
-                                access_log=False)
+                                access_log=False, http=_limited_protocol(float(header_timeout), int(max_connections)),
+                                timeout_keep_alive=KEEP_ALIVE_TIMEOUT, h11_max_incomplete_event_size=MAX_HEADER_BYTES,
+                                backlog=max(int(max_connections), 16))
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [sock]},
                                        name="semmap-serve", daemon=True)
@@ -518,10 +630,15 @@ class LiveServer:
             raise InputError(f"the web server did not start on {host}:{self.port}")
 
     @property
-    def url(self) -> str:
+    def address(self) -> str:
+        """The page's address, without the token."""
         host = f"[{self.host.strip('[]')}]" if ":" in self.host else self.host
-        base = f"http://{host}:{self.port}/"
-        return base + (f"#token={self.token}" if self.token else "")
+        return f"http://{host}:{self.port}/"
+
+    @property
+    def url(self) -> str:
+        """The page's address, with the token (if any) after ``#``, which browsers never send."""
+        return self.address + (f"#token={self.token}" if self.token else "")
 
     def update(self, mapper, stamp) -> None:
         self.hub.mapper = mapper

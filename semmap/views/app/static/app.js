@@ -49,6 +49,20 @@ async function api(method, url, body) {
     throw err;
   }
   const data = await response.json().catch(() => ({error: response.statusText}));
+  if (response.status === 401 && method !== "GET" && !api.asked) {
+    // the server needs its token (one given with --token-file is never printed): ask once per try
+    api.asked = true;
+    try {
+      const given = window.prompt("This page needs the server's token to change the model:");
+      if (given) {
+        token = given.trim();
+        sessionStorage.setItem("semmap-token", token);
+        return await api(method, url, body);
+      }
+    } finally {
+      api.asked = false;
+    }
+  }
   if (!response.ok) {
     showError(data.error || ("error " + response.status));
     throw new Error(data.error);
