@@ -1,7 +1,7 @@
 """Reliability, part 5: no input, file or request can break a person's map.
 
 What an attacker or a careless user tried on the landed version, one test per way
-in (docs/reliability.md, section 7): label text that is not text, a model path
+in (docs/reliability.md, section 6): label text that is not text, a model path
 that is a symbolic link, malformed requests, a failed change that must be undone
 exactly, the token, a model file that points at other files or claims huge arrays,
 a read-only model, idle and half-open connections, and the newcomer's command-line

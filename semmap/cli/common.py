@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 from ..exceptions import InputError
@@ -18,7 +19,11 @@ class OutputClosed(Exception):
 
 def echo(text: str = "") -> None:
     try:
-        print(text, flush=True)
+        try:
+            print(text, flush=True)
+        except UnicodeEncodeError:  # a name from an older file that the terminal cannot show: escaped
+            encoding = getattr(sys.stdout, "encoding", None) or "utf-8"
+            print(text.encode(encoding, "backslashreplace").decode(encoding), flush=True)
     except BrokenPipeError:
         raise OutputClosed() from None
 

@@ -231,6 +231,9 @@ class SemanticMapper(Lockable):
                 name = f"env{k}"
             if not isinstance(name, str) or not name:
                 raise InputError(f"environment name: expected a non-empty string, got {name!r}")
+            if not _is_text(name):  # a page, a file or a terminal could not show it
+                raise InputError(f"environment name {name!r}: not valid Unicode text (a lone surrogate; on a "
+                                 "command line or in a file name: bytes that are not UTF-8)")
             if name in self.maps_:
                 raise InputError(f"environment {name!r} exists already")
             self.maps_[name] = self._new_map()
@@ -881,3 +884,11 @@ def _check_dimensions(path, arrays: dict) -> None:
             if values.dtype.kind not in "iu" or values.size != 1 or not -1 <= int(values[0]) <= MAX_FILE_OBJECTS:
                 raise ModelFileError(f"model file {path}: inconsistent content ({name} must be one object "
                                      f"dimension of at most {MAX_FILE_OBJECTS})")
+
+
+def _is_text(name: str) -> bool:
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True

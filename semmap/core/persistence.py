@@ -456,9 +456,10 @@ def saved_checksum(path) -> str | None:
     """
     try:
         with zipfile.ZipFile(path) as zf:
+            _check_members(Path(path), zf.infolist(), os.path.getsize(path))
             meta = json.loads(zf.read("meta.json"))
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile, EOFError,
-            NotImplementedError, RuntimeError):
+            NotImplementedError, RuntimeError):  # ModelFileError is a ValueError
         return None
     value = meta.get("checksum") if isinstance(meta, dict) else None
     return value if isinstance(value, str) else None

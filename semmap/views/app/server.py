@@ -154,6 +154,15 @@ def _ip(text: str):
         return None
 
 
+class _Json(JSONResponse):
+    """JSON with every non-ASCII character escaped: a string the rules let through from an
+    older model file (an environment name holding a lone surrogate) still makes valid
+    JSON, where UTF-8 has no bytes for it and the answer would fail."""
+
+    def render(self, content) -> bytes:
+        return json.dumps(content, ensure_ascii=True, allow_nan=False, separators=(",", ":")).encode("ascii")
+
+
 class ApiError(Exception):
     def __init__(self, status: int, message: str):
         super().__init__(message)
@@ -285,7 +294,7 @@ class _Guard:
             host = dict(scope["headers"]).get(b"host", b"").decode("latin-1").lower()
             name = host if host.endswith("]") else host.rsplit(":", 1)[0]
             if not name or name not in self.hosts:
-                response = JSONResponse({"error": f"unexpected Host header {host[:60]!r}"}, status_code=400)
+                response = _Json({"error": f"unexpected Host header {host[:60]!r}"}, status_code=400)
                 return await response(scope, receive, send)
 
         async def send_with_headers(message):
@@ -405,10 +414,10 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         return FileResponse(STATIC / "index.html", media_type="text/html")
 
     def get_state(request: Request):
-        return JSONResponse(EMPTY_STATE if hub.mapper is None else state_view(hub.mapper))
+        return _Json(EMPTY_STATE if hub.mapper is None else state_view(hub.mapper))
 
     def get_map(request: Request):
-        return JSONResponse(map_view(current(), environment_of(request.path_params["environment"])))
+        return _Json(map_view(current(), environment_of(request.path_params["environment"])))
 
     async def post_label(request: Request):
         check_token(request)
@@ -436,7 +445,7 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
 
         label = await anyio.to_thread.run_sync(apply)
         hub.mark()
-        return JSONResponse(label, status_code=201)
+        return _Json(label, status_code=201)
 
     def delete_label(request: Request):
         check_token(request)
@@ -446,7 +455,7 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
             removed = m.unlabel(index)
             save(m)
         hub.mark()
-        return JSONResponse(removed)
+        return _Json(removed)
 
     def get_path(request: Request):
         env = environment_of(request.path_params["environment"])
@@ -460,15 +469,15 @@ def create_app(mapper, model_path=None, *, token: str | None = None, hub: LiveHu
         if target not in m.names().values() and _NUMBER.fullmatch(target):
             target = int(target)  # a cluster id
         nodes, length = m.path(env, int(start), target)
-        return JSONResponse({"nodes": [int(n) for n in nodes], "length": float(length)})
+        return _Json({"nodes": [int(n) for n in nodes], "length": float(length)})
 
     async def events(request: Request):
         return StreamingResponse(hub.events(), media_type="text/event-stream",
                                  headers={"x-accel-buffering": "no"})
 
     # -- errors ---------------------------------------------------------------------
-    def error(status: int, message: str) -> JSONResponse:
-        return JSONResponse({"error": message}, status_code=status)
+    def error(status: int, message: str) -> _Json:
+        return _Json({"error": message}, status_code=status)
 
     async def on_api_error(request, exc: ApiError):
         return error(exc.status, str(exc))
