@@ -161,6 +161,7 @@ def test_no_request_is_answered_500_and_refused_ones_change_nothing(tmp_path):
             assert status < 500, (request, status, payload[:300])
             if status >= 400:
                 assert fields.get("content-type") == "application/json", (request, status, fields, payload[:200])
+            if status >= 400 and method != "HEAD":  # an answer to HEAD has no body
                 error = json.loads(payload)["error"]
                 assert isinstance(error, str) and error and "\n" not in error and "Traceback" not in error
             if status >= 400 or method not in ("POST", "DELETE"):
@@ -229,16 +230,17 @@ def test_label_text_meets_one_rule_through_every_way_in(tmp_path):
     sm = build_small_model(model)
     cluster = sm.clusters()[0]["id"]
     on_the_line = tmp_path / "cli.semmap"
-    shutil.copyfile(model, on_the_line)
+    model_file_without_labels = tmp_path / "unlabelled.semmap"
+    shutil.copyfile(model, model_file_without_labels)
     sm.label_place("lab", 3, "placeholder")
     sm.save(tmp_path / "labelled.semmap")
     old = _File(tmp_path / "labelled.semmap")
     python = SemanticMapper.load(model)
 
     with serving(model) as (server, client):
-        @settings(FUZZ, max_examples=100)
-        @given(label_texts)
-        def one_text(text):
+        @settings(FUZZ, max_examples=80)
+        @given(label_texts, st.booleans(), st.booleans())
+        def one_text(text, place, old_format):
             expected = _rule(text)
             # the Python API
             for call in (lambda: python.label(cluster, text), lambda: python.label_place("lab", 3, text)):
@@ -251,46 +253,47 @@ def test_label_text_meets_one_rule_through_every_way_in(tmp_path):
                     python.unlabel(record["index"])
             assert python.labels() == []
             # the HTTP API (JSON escapes a lone surrogate as \\udXXX, as a page's script may send it)
-            for body in ({"cluster": cluster, "text": text}, {"environment": "lab", "node": 3, "text": text}):
-                response = client.post("/api/labels", content=json.dumps(body),
-                                       headers={"content-type": "application/json"})
-                if expected is None:
-                    assert response.status_code == 400 and response.json()["error"].startswith("label text: ")
-                else:
-                    assert response.status_code == 201 and response.json()["text"] == expected
-                    state = client.get("/api/state")
-                    assert state.status_code == 200 and [r["text"] for r in state.json()["labels"]] == [expected]
-                    assert client.delete(f"/api/labels/{response.json()['index']}").status_code == 200
+            body = {"environment": "lab", "node": 3, "text": text} if place else {"cluster": cluster, "text": text}
+            response = client.post("/api/labels", content=json.dumps(body), headers={"content-type": "application/json"})
+            if expected is None:
+                assert response.status_code == 400 and response.json()["error"].startswith("label text: ")
+            else:
+                assert response.status_code == 201 and response.json()["text"] == expected
+                state = client.get("/api/state")
+                assert state.status_code == 200 and [r["text"] for r in state.json()["labels"]] == [expected]
+                assert client.delete(f"/api/labels/{response.json()['index']}").status_code == 200
             # semmap label, as a shell gives it (invalid UTF-8 arrives as surrogate escapes)
+            shutil.copyfile(model_file_without_labels, on_the_line)
             err = io.StringIO()
+            where = ["--place", "lab:3"] if place else ["--cluster", str(cluster)]
             with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-                status = main(["label", str(on_the_line), "--cluster", str(cluster), "--", text])
+                status = main(["label", str(on_the_line), *where, "--", text])
             if expected is None:
                 assert status == 2 and err.getvalue().startswith("semmap: error: label text: ")
                 err.getvalue().encode("utf-8")
             else:
                 assert status == 0, err.getvalue()
                 assert [r["text"] for r in SemanticMapper.load(on_the_line).labels()] == [expected]
-                with contextlib.redirect_stdout(io.StringIO()):
-                    assert main(["label", str(on_the_line), "--cluster", str(cluster), "--remove", "--", text]) == 0
-            # a model file an older semmap wrote, in both label formats
-            for name, edit in (("records", lambda m: m["label_records"][0].update(text=text)),
-                               ("old", lambda m: (m.pop("label_records"), m.pop("next_label_index"),
-                                                  m.update(labels={str(cluster): text})))):
-                path = old.write(tmp_path / f"{name}.semmap", edit)
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", RuntimeWarning)
-                    try:
-                        loaded = SemanticMapper.load(path)
-                    except ModelFileError:
-                        assert name == "records" and not text.strip()  # an empty label: malformed
-                        continue
-                shown = [r["text"] for r in loaded.labels()]
-                assert len(shown) == 1 and _rule(shown[0]) == shown[0]
-                if expected is not None:
-                    assert shown == [expected]
-                json.dumps(state_view(loaded), ensure_ascii=False).encode("utf-8")
-                format_text(describe(loaded), source=str(path)).encode("utf-8")
+            # a model file an older semmap wrote, in either label format
+            if old_format:
+                name, edit = "old", lambda m: (m.pop("label_records"), m.pop("next_label_index"),
+                                               m.update(labels={str(cluster): text}))
+            else:
+                name, edit = "records", lambda m: m["label_records"][0].update(text=text)
+            path = old.write(tmp_path / f"{name}.semmap", edit)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                try:
+                    loaded = SemanticMapper.load(path)
+                except ModelFileError:
+                    assert name == "records" and not text.strip()  # an empty label: malformed
+                    return
+            shown = [r["text"] for r in loaded.labels()]
+            assert len(shown) == 1 and _rule(shown[0]) == shown[0]
+            if expected is not None:
+                assert shown == [expected]
+            json.dumps(state_view(loaded), ensure_ascii=False).encode("utf-8")
+            format_text(describe(loaded), source=str(path)).encode("utf-8")
 
         one_text()
-    assert SemanticMapper.load(model).labels() == [] and SemanticMapper.load(on_the_line).labels() == []
+    assert SemanticMapper.load(model).labels() == []

@@ -18,10 +18,8 @@ import socket
 import stat
 import subprocess
 import sys
-import threading
 import time
 import tracemalloc
-import warnings
 import zipfile
 from pathlib import Path
 
@@ -263,6 +261,27 @@ def test_a_model_file_with_label_texts_older_versions_accepted_still_loads_serve
         assert state.status_code == 200 and len(state.json()["labels"]) == 3
         assert get_json(base + "api/map/lab").status_code == 200
         assert len(first_event(base)["labels"]) == 3
+
+
+def test_an_environment_name_that_is_not_text_is_refused_and_an_old_one_still_shows(model, tmp_path):
+    sm = SemanticMapper.load(model)
+    with pytest.raises(InputError, match="not valid Unicode text"):
+        sm.new_environment("hall\udcff")    # what the bytes b"hall\xff" of a file name or a command line become
+    assert list(sm.maps_) == ["lab", "hall/2"]
+    vectors = _vectors(tmp_path / "tour.csv")
+    before = model.read_bytes()
+    line = one_error_line(semmap("map", "--vectors", vectors, "--model", model, "--out", tmp_path / "o",
+                                 "--environment", b"hall\xff"))
+    assert "not valid Unicode text" in line and model.read_bytes() == before
+    # a file an older semmap wrote with such a name: the page and semmap show still work
+    old = resigned(model, tmp_path / "old.semmap", lambda m: m.update(environments=["lab", "hall\udcff"],
+                                                                      current_environment="hall\udcff"))
+    shown = semmap("show", old)
+    assert shown.returncode == 0 and shown.stderr == b"" and b"hall\\udcff" in shown.stdout
+    with serve_process(old) as (proc, base, _):
+        state = get_json(base + "api/state")
+        assert state.status_code == 200 and state.json()["environments"] == ["lab", "hall\udcff"]
+        assert first_event(base)["current_environment"] == "hall\udcff"
 
 
 # ------------------------------------------------------------- 2. a symbolic link

@@ -147,7 +147,7 @@ def _repaired(text: str) -> str:
     follow it and to keep what can be kept: each refused character written out as its
     escape (``\\ud800``, ``\\x1b``), a text too long cut with an ellipsis."""
     out = "".join(ch.encode("unicode_escape").decode("ascii") if unicodedata.category(ch) in _NOT_IN_LABELS
-                  else ch for ch in text).strip()
+                  else ch for ch in text.strip()).strip()
     if len(out) > MAX_LABEL_LENGTH:
         out = out[:MAX_LABEL_LENGTH - 1].rstrip() + "\u2026"
     return out or "(empty label)"

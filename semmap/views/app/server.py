@@ -563,6 +563,20 @@ def _limited_protocol(header_timeout: float, max_connections: int):
             self._semmap_cancel()
             super().connection_lost(exc)
 
+        def send_400_response(self, msg: str) -> None:
+            """A request HTTP itself refuses (a malformed header, say) gets the API's answer
+            too, one line of JSON, not uvicorn's plain text."""
+            import h11
+
+            body = json.dumps({"error": f"not a valid HTTP request ({msg.rstrip('.').lower()})"}).encode()
+            headers = [(b"content-type", b"application/json"), (b"content-length", b"%d" % len(body)),
+                       (b"connection", b"close")] + [(k.encode(), v.encode()) for k, v in _SECURITY_HEADERS.items()]
+            with contextlib.suppress(h11.LocalProtocolError):
+                for event in (h11.Response(status_code=400, headers=headers, reason=b"Bad Request"),
+                              h11.Data(data=body), h11.EndOfMessage()):
+                    self.transport.write(self.conn.send(event))
+            self.transport.close()
+
     return LimitedProtocol
 
 
