@@ -116,6 +116,29 @@ def test_naming_a_category_in_the_page_saves_it(browser, cold_model, tmp_path):
     assert [(l["text"], l["kind"]) for l in saved.labels()] == [("reading room", "cluster"), ("my desk", "place")]
 
 
+def test_the_page_asks_for_a_token_it_was_not_given(browser, cold_model, tmp_path):
+    """A token given with --token-file is never printed: the page opened without it asks
+    for it at the first change, and the change is saved."""
+    sm = SemanticMapper.load(cold_model)
+    env = COLD_NAMES[-1]
+    cluster = int(sm.categories(env)[0])
+    with serving(cold_model, token="the-token-0123456789") as (server, client):
+        set_viewport(browser, 1280, 800)
+        open_page(browser, server.address, sm.maps_[env].n_nodes)
+        item = browser.find_element(By.CSS_SELECTOR, f'#legend li[data-cluster="{cluster}"]')
+        item.find_element(By.CSS_SELECTOR, "button.name-cluster").click()
+        field = browser.find_element(By.CSS_SELECTOR, f'#legend li[data-cluster="{cluster}"] input')
+        field.send_keys("reading room")
+        field.submit()
+        prompt = wait(browser, ec.alert_is_present())
+        assert "token" in prompt.text
+        prompt.send_keys("the-token-0123456789")
+        prompt.accept()
+        wait(browser, lambda d: d.find_element(
+            By.CSS_SELECTOR, f'#legend li[data-cluster="{cluster}"] .title').text == "reading room")
+    assert SemanticMapper.load(cold_model).names()[cluster] == "reading room"
+
+
 def test_label_text_is_shown_as_text(browser, cold_model, tmp_path):
     sm = SemanticMapper.load(cold_model)
     env = COLD_NAMES[-1]
