@@ -581,31 +581,56 @@ def _closed_by_the_server(sock: socket.socket, within: float) -> bool:
         return False
 
 
-def test_idle_and_half_open_connections_are_closed_and_capped(model):
+def test_connections_beyond_the_cap_are_closed_as_they_open(model):
     from semmap.views.app.server import LiveServer
 
     import httpx
 
-    sm = SemanticMapper.load(model)
-    server = LiveServer(sm, model, port=0, header_timeout=1.0, max_connections=30)
+    server = LiveServer(SemanticMapper.load(model), model, port=0, header_timeout=120.0, max_connections=10)
+    sockets = []
+    try:
+        for _ in range(15):
+            sockets.append(socket.create_connection(("127.0.0.1", server.port)))
+        assert all(_closed_by_the_server(s, 10.0) for s in sockets[10:]), "one more connection than the cap"
+        assert not any(_closed_by_the_server(s, 0.2) for s in sockets[:10]), "a connection within the cap"
+        for s in sockets[:10]:
+            s.close()
+        deadline = time.monotonic() + 30
+        while True:  # the server sees the closed sockets go: a page gets in again
+            try:
+                assert httpx.get(f"http://127.0.0.1:{server.port}/api/state", timeout=5).status_code == 200
+                break
+            except httpx.TransportError:
+                assert time.monotonic() < deadline
+                time.sleep(0.1)
+    finally:
+        for s in sockets:
+            s.close()
+        server.close()
+
+
+def test_idle_and_half_open_connections_are_closed_and_a_live_page_is_not(model):
+    from semmap.views.app.server import LiveServer
+
+    import httpx
+
+    server = LiveServer(SemanticMapper.load(model), model, port=0, header_timeout=1.0)
     sockets = []
     try:
         with httpx.Client(base_url=f"http://127.0.0.1:{server.port}", timeout=30) as client:
-            with client.stream("GET", "/api/events") as events:   # a live page: not idle, never cut off
+            with client.stream("GET", "/api/events") as events:   # a live page: a request being answered
                 for k in range(40):
                     s = socket.create_connection(("127.0.0.1", server.port))
                     if k % 2:
                         s.sendall(b"GET /api/state HTTP/1.1\r\nHost: 127.0")   # headers that never end
                     sockets.append(s)
-                extra = [s for s in sockets if _closed_by_the_server(s, 0.5)]
-                assert len(extra) >= 40 - 30, "connections beyond the cap are closed at once"
-                assert all(_closed_by_the_server(s, 15.0) for s in sockets), "idle connections stay open"
+                assert all(_closed_by_the_server(s, 15.0) for s in sockets), "an idle connection stays open"
                 cluster = client.get("/api/state").json()["clusters"][0]["id"]
                 assert client.post("/api/labels", json={"cluster": cluster, "text": "lab"}).status_code == 201
                 lines = events.iter_lines()
                 snapshot = next(json.loads(line[6:]) for line in lines if line.startswith("data: ")
                                 and json.loads(line[6:])["labels"])
-                assert snapshot["labels"][0]["text"] == "lab"
+                assert snapshot["labels"][0]["text"] == "lab"   # the stream outlived the timeout
     finally:
         for s in sockets:
             s.close()
@@ -669,3 +694,16 @@ def test_map_refuses_a_model_in_a_folder_that_does_not_exist(tmp_path):
                                  "--out", tmp_path / "o"))
     assert str(tmp_path / "no" / "such") in line and "does not exist" in line
     assert not (tmp_path / "no").exists() and not (tmp_path / "o").exists()
+
+
+def test_the_reliability_page_names_the_test_of_every_promise():
+    import re
+
+    page = (REPO / "docs" / "reliability.md").read_text()
+    section = page[page.index("## 6. Hostile input"):page.index("## 7.")]
+    named = set(re.findall(r"`(?:test_reliability_\w+\.py::)?(test_\w+)`", section))
+    here = {name for path in ("test_reliability_hostile.py", "test_reliability_fuzz.py")
+            for name in re.findall(r"^def (test_\w+)", (REPO / "tests" / path).read_text(), flags=re.M)}
+    here.discard("test_the_reliability_page_names_the_test_of_every_promise")
+    assert sorted(here - named) == [], "tests of promises the page does not list"
+    assert sorted(named - here) == [], "tests the page lists that do not exist"
