@@ -1,7 +1,7 @@
 """``semmap serve``: a saved model's page, and the only writer of its file while it runs."""
 from __future__ import annotations
 
-from .common import echo
+from .common import echo, token_of
 
 
 def cmd_serve(args) -> int:
@@ -13,10 +13,11 @@ def cmd_serve(args) -> int:
 
     require_app()
     host, port = parse_address(f"[{args.host}]:{args.port}" if ":" in args.host else f"{args.host}:{args.port}")
+    token = token_of(args)
     model_path = existing_file(args.model, "model file")  # before the lock, which would leave MODEL.lock behind
     with model_lock(model_path, owner="semmap serve"):
         mapper = SemanticMapper.load(model_path)
-        server = start_page(mapper, model_path, host, port, args.token, echo)
+        server = start_page(mapper, model_path, host, port, token, echo, allowed_hosts=args.allowed_host)
         # where another command that finds the file locked sends the person (never the token)
         note_on_lock(model_path, url=server.url.split("?", 1)[0])
         try:
