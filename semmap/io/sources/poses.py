@@ -9,6 +9,7 @@ import numpy as np
 
 from ...exceptions import InputError
 from .records import SKIP_OUTSIDE_POSES, SKIP_POSE_GAP
+from .stamps import TimeBase
 
 #: Largest time between two consecutive poses across which a position is interpolated
 #: (seconds, or the unit of a pose table's timestamp column).
@@ -47,7 +48,12 @@ class PoseTrack:
         ``(m, 2)`` positions ``(x, y)``.
     max_gap : float
         A time between two consecutive poses longer than this is a gap: no position
-        is interpolated inside it. ``math.inf`` disables the check.
+        is interpolated inside it. ``math.inf`` disables the check. In seconds when
+        ``clock`` counts nanoseconds, else in the unit of ``times``.
+    clock : TimeBase, optional
+        How ``times`` are counted and shown in messages. A bag's clock
+        (``TimeBase(per_second=10**9)``) takes integer nanoseconds, interpolated
+        exactly; the default takes numbers in any unit.
 
     Examples
     --------
@@ -60,10 +66,21 @@ class PoseTrack:
     Traceback (most recent call last):
     ...
     semmap.io.sources.poses.PoseLookupError: time 3 is outside the pose time range [0, 2]
+    >>> from semmap.io.sources.stamps import TimeBase
+    >>> clock = TimeBase(per_second=10 ** 9, start=1_700_000_000 * 10 ** 9)
+    >>> bag = PoseTrack([1_700_000_000 * 10 ** 9, 1_700_000_004 * 10 ** 9], [[0, 0], [4, 0]], max_gap=5, clock=clock)
+    >>> bag.at(1_700_000_002 * 10 ** 9 + 1).tolist()
+    [2.000000001, 0.0]
+    >>> PoseTrack(bag.times, bag.positions, max_gap=1, clock=clock).at(1_700_000_001 * 10 ** 9)
+    Traceback (most recent call last):
+    ...
+    semmap.io.sources.poses.PoseLookupError: time 2023-11-14T22:13:21Z (+1 s) falls in a gap of 4 s between poses at 2023-11-14T22:13:20Z (+0 s) and 2023-11-14T22:13:24Z (+4 s) (max_gap=1 s)
     """
 
-    def __init__(self, times, positions, max_gap: float = DEFAULT_MAX_GAP):
-        self.times = np.asarray(times, dtype=np.float64)
+    def __init__(self, times, positions, max_gap: float = DEFAULT_MAX_GAP, clock: TimeBase | None = None):
+        self.clock = clock if clock is not None else TimeBase()
+        # a bag's stamps stay integer nanoseconds: a float64 of 1.7e9 s is a quarter of a microsecond coarse
+        self.times = np.asarray(times, dtype=np.int64 if self.clock.nanoseconds else np.float64)
         self.positions = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
         if self.times.ndim != 1 or self.times.shape[0] != self.positions.shape[0]:
             raise InputError(
@@ -71,7 +88,7 @@ class PoseTrack:
             )
         if self.times.size == 0:
             raise InputError("pose track: no poses")
-        if not np.all(np.isfinite(self.times)):
+        if not self.clock.nanoseconds and not np.all(np.isfinite(self.times)):
             i = int(np.flatnonzero(~np.isfinite(self.times))[0])
             raise InputError(f"pose track: timestamp {i} is not finite ({self.times[i]!r})")
         if not np.all(np.isfinite(self.positions)):
@@ -82,6 +99,7 @@ class PoseTrack:
         if not (max_gap > 0):
             raise InputError(f"max_gap must be positive, got {max_gap!r}")
         self.max_gap = float(max_gap)
+        self._gap = self.clock.units(self.max_gap)
 
     @classmethod
     def from_samples(
@@ -91,6 +109,7 @@ class PoseTrack:
         max_gap: float = DEFAULT_MAX_GAP,
         labels: Sequence[str] | None = None,
         on_conflict: Literal["error", "last"] = "error",
+        clock: TimeBase | None = None,
     ) -> tuple[PoseTrack, int]:
         """Build a track from poses in any order.
 
@@ -104,7 +123,8 @@ class PoseTrack:
         (PoseTrack, int)
             The track and the number of conflicting duplicates resolved by "last".
         """
-        t = np.asarray(times, dtype=np.float64)
+        show = (clock or TimeBase()).show
+        t = np.asarray(times, dtype=np.int64 if clock is not None and clock.nanoseconds else np.float64)
         p = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
         if t.size == 0:
             raise InputError("no poses")
@@ -121,7 +141,7 @@ class PoseTrack:
                     first = labels[keep_index[-1]] if labels else f"pose {keep_index[-1]}"
                     second = labels[i] if labels else f"pose {i}"
                     raise InputError(
-                        f"duplicate timestamp {t[i]:.9g} with different positions: "
+                        f"duplicate timestamp {show(t[i])} with different positions: "
                         f"{first} gives {tuple(keep_positions[-1].tolist())}, "
                         f"{second} gives {tuple(p[i].tolist())}"
                     )
@@ -129,18 +149,20 @@ class PoseTrack:
                 keep_positions[-1] = p[i]
                 keep_index[-1] = int(i)
                 continue
-            keep_times.append(float(t[i]))
+            keep_times.append(t[i])
             keep_positions.append(p[i])
             keep_index.append(int(i))
-        return cls(keep_times, np.array(keep_positions), max_gap=max_gap), conflicts
+        return cls(keep_times, np.array(keep_positions), max_gap=max_gap, clock=clock), conflicts
 
     @property
-    def start(self) -> float:
-        return float(self.times[0])
+    def start(self):
+        """The first pose's time (an int for a nanosecond clock)."""
+        return self.times[0].item()
 
     @property
-    def end(self) -> float:
-        return float(self.times[-1])
+    def end(self):
+        """The last pose's time."""
+        return self.times[-1].item()
 
     def __len__(self) -> int:
         return int(self.times.shape[0])
@@ -154,21 +176,22 @@ class PoseTrack:
             ``t`` is outside ``[start, end]`` or falls in a gap longer than
             ``max_gap`` between two poses.
         """
-        times = self.times
+        times, show = self.times, self.clock.show
         if not (times[0] <= t <= times[-1]):
             raise PoseLookupError(
-                f"time {t:.9g} is outside the pose time range [{times[0]:.9g}, {times[-1]:.9g}]",
+                f"time {show(t)} is outside the pose time range [{show(times[0])}, {show(times[-1])}]",
                 SKIP_OUTSIDE_POSES,
             )
         k = bisect.bisect_left(times, t)  # times[k-1] < t <= times[k]
         if times[k] == t:
             return self.positions[k].copy()
-        t0, t1 = times[k - 1], times[k]
-        if t1 - t0 > self.max_gap:
+        t0, t1 = times[k - 1].item(), times[k].item()
+        if t1 - t0 > self._gap:
+            unit = " s" if self.clock.nanoseconds else ""
             raise PoseLookupError(
-                f"time {t:.9g} falls in a gap of {t1 - t0:.6g} between poses at {t0:.9g} "
-                f"and {t1:.9g} (max_gap={self.max_gap:g})",
+                f"time {show(t)} falls in a gap of {self.clock.span(t1 - t0)} between poses at {show(t0)} "
+                f"and {show(t1)} (max_gap={self.max_gap:g}{unit})",
                 SKIP_POSE_GAP,
             )
-        w = (t - t0) / (t1 - t0)
+        w = (t - t0) / (t1 - t0)  # integers for a bag: the weight is exact before it becomes a float
         return (1.0 - w) * self.positions[k - 1] + w * self.positions[k]

@@ -12,6 +12,7 @@ from typing import Literal
 import numpy as np
 
 from ...exceptions import InputError
+from .stamps import seconds_to_ns
 
 #: every source logs its skips here (the name the docs give)
 log = logging.getLogger("semmap.sources")
@@ -59,12 +60,20 @@ class Frame:
     origin : str
         Where the frame came from (file name, ``topic[index]`` or ``file:line``),
         for messages.
+    stamp_ns : int or None
+        The exact time stamp in integer nanoseconds, where the input has one (the
+        header stamp of a bag, a table's decimal timestamp): what the outputs write,
+        so that a stamp comes out as it went in. ``timestamp`` is its nearest float.
+    camera_frame : str or None
+        The frame id of the image's header (the camera), where a bag gives one.
 
     Examples
     --------
     >>> import numpy as np
     >>> Frame(12.5, np.array([1.0, 2.0]), objects=np.array([0.9, 0.0]))
     Frame(t=12.5, position=(1, 2), objects=(2,), origin='')
+    >>> Frame(1700000000.1, np.zeros(2), stamp_ns=1700000000100000000).nanoseconds()
+    1700000000100000000
     """
 
     timestamp: float
@@ -73,6 +82,17 @@ class Frame:
     objects: np.ndarray | None = None
     category: int | str | None = None
     origin: str = ""
+    stamp_ns: int | None = None
+    camera_frame: str | None = None
+
+    def nanoseconds(self) -> int | None:
+        """The stamp in integer nanoseconds: :attr:`stamp_ns`, else the nearest to
+        :attr:`timestamp` (None without a time)."""
+        if self.stamp_ns is not None:
+            return int(self.stamp_ns)
+        if self.timestamp is None:
+            return None
+        return seconds_to_ns(self.timestamp)
 
     def __repr__(self) -> str:
         content = []
@@ -97,6 +117,9 @@ class SourceStats:
     ----------
     yielded : int
         Frames handed out.
+    unstamped : collections.Counter
+        Messages per topic whose header stamp was unset (zero) and that took the
+        bag's receive time instead (they are not skipped).
     skipped : collections.Counter
         Skipped inputs per reason (e.g. ``"unreadable image"``, ``"corrupt message"``,
         ``"image outside pose time range"``).
@@ -118,6 +141,7 @@ class SourceStats:
     skipped: Counter = field(default_factory=Counter)
     examples: dict[str, list[str]] = field(default_factory=dict)
     max_examples: int = 5
+    unstamped: Counter = field(default_factory=Counter)
 
     def record_skip(self, reason: str, detail: str) -> None:
         """Count one skipped input.
@@ -199,6 +223,10 @@ class Source(abc.ABC):
     def description(self) -> str:
         """One line saying what is read."""
 
+    def explain_empty(self) -> str:
+        """Why the last pass yielded no frame, in one line (for an error message)."""
+        return f"{self.description}: no frame could be read ({self.stats})"
+
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.description}>"
 
@@ -220,8 +248,10 @@ def subsample(frames, every: float) -> Iterator[Frame]:
     """
     if not (every >= 0.0) or math.isinf(every):
         raise InputError(f"every must be a non-negative number of seconds, got {every!r}")
+    step = seconds_to_ns(every) - 1000  # in integer nanoseconds: exact at 1.7e9 s as at 0
     last = None
     for frame in frames:
-        if last is None or frame.timestamp >= last + every - 1e-6:
-            last = frame.timestamp
+        t = frame.nanoseconds()
+        if last is None or t >= last + step:
+            last = t
             yield frame
