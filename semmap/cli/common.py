@@ -1,9 +1,63 @@
-"""What every command shares: how it prints, and how long it waits for a model file."""
+"""What every command shares: how it prints, how long it waits for a model file, how it names
+the library's parameters, and the steps a Ctrl-C must not cut in half."""
 from __future__ import annotations
+
+import contextlib
+import re
 
 #: Seconds a command waits for another holder of a model file (e.g. a second `semmap label`).
 LOCK_WAIT = 10.0
 
+#: The library's parameters, as the command line spells them (messages of the library
+#: name the Python parameter; a person typed the option).
+OPTIONS = {"image_topic": "--image-topic", "pose_topic": "--pose-topic", "max_gap": "--max-gap",
+           "base_frame": "--base-frame", "frame": "--frame", "every": "--every"}
+_PARAMETER = re.compile(r"\b(" + "|".join(sorted(OPTIONS, key=len, reverse=True)) + r")(=|\b)")
+
 
 def echo(text: str = "") -> None:
     print(text, flush=True)
+
+
+def cli_words(text) -> str:
+    """A message of the library in the words of the command line: ``image_topic=``
+    becomes ``--image-topic ``, ``max_gap=1`` ``--max-gap 1``, ``max_gap`` ``--max-gap``
+    (``frame`` only where it is followed by ``=``)."""
+
+    def option(match) -> str:
+        name, sign = match.group(1), match.group(2)
+        if name in ("frame", "every") and sign != "=":
+            return match.group(0)  # an ordinary word
+        return OPTIONS[name] + (" " if sign == "=" else "")
+
+    return _PARAMETER.sub(option, str(text))
+
+
+class _Held:
+    depth = 0
+    pending = False
+
+
+@contextlib.contextmanager
+def uninterrupted():
+    """A step that Ctrl-C must not cut in half (observing one frame and writing its
+    vector): a Ctrl-C pressed inside is raised when the step ends."""
+    _Held.depth += 1
+    try:
+        yield
+    finally:
+        _Held.depth -= 1
+        pending = _Held.pending and _Held.depth == 0
+        if _Held.depth == 0:
+            _Held.pending = False
+    if pending:
+        raise KeyboardInterrupt
+
+
+def hold_interrupt() -> bool:
+    """For the Ctrl-C handler: inside :func:`uninterrupted`, remember the press and
+    say so (True); outside, False (raise it now)."""
+    if _Held.depth:
+        _Held.pending = True
+        return True
+    return False

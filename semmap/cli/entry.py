@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from ..exceptions import InputError
+from .common import cli_words, hold_interrupt
 from .parser import build_parser
 
 
@@ -46,7 +47,14 @@ def _interrupted() -> int:
 class _CtrlC:
     """While the command runs, Ctrl-C raises KeyboardInterrupt as usual and is also
     remembered: an extension module interrupted while it loads (numpy) may report it
-    as an ImportError of its own, which must read as the interrupt it was."""
+    as an ImportError of its own, which must read as the interrupt it was.
+
+    Two places would lose it. Inside a step marked
+    :func:`~semmap.cli.common.uninterrupted` it waits for the step's end. Inside a
+    finalizer (``__del__``) or a callback from C code -- numba and llvmlite free
+    their objects so while kernels load -- Python cannot raise it and only prints
+    "Exception ignored"; this handler takes it from ``sys.unraisablehook`` and
+    delivers it again to the main thread, where the command stops."""
 
     #: Seconds after a Ctrl-C within which another one is the same press repeated.
     REPEAT = 1.0
@@ -55,13 +63,43 @@ class _CtrlC:
         self.seen = False
         self._last = None
         self._previous = None
+        self._previous_hook = None
+        self._again = False
 
     def _handler(self, signum, frame):
+        if self._again:  # the press a finalizer swallowed, delivered again
+            self._again = False
+            if hold_interrupt():
+                return
+            raise KeyboardInterrupt
         now = time.monotonic()
         if self._last is not None and now - self._last < self.REPEAT:
             return  # the command is stopping already; a quick second press must not break its goodbye
         self.seen, self._last = True, now
+        if hold_interrupt():
+            return  # raised when the step that must not be cut in half ends
         raise KeyboardInterrupt
+
+    def _unraisable(self, unraisable):
+        if isinstance(unraisable.exc_value, KeyboardInterrupt) and self._previous is not None:
+            import threading
+
+            # from another thread: delivered here, it would be raised inside this hook, and lost again
+            self._again = True
+            threading.Thread(target=self._deliver, name="semmap-ctrl-c", daemon=True).start()
+            return
+        self._previous_hook(unraisable)
+
+    def swallowed(self) -> bool:
+        """A Ctrl-C was taken from a finalizer and not raised since."""
+        return self._again
+
+    @staticmethod
+    def _deliver() -> None:
+        import _thread
+
+        time.sleep(0.001)  # let the finalizer that swallowed it return first
+        _thread.interrupt_main(signal.SIGINT)
 
     def __enter__(self):
         import threading
@@ -70,11 +108,14 @@ class _CtrlC:
         if threading.current_thread() is threading.main_thread() and \
                 signal.getsignal(signal.SIGINT) is signal.default_int_handler:
             self._previous = signal.signal(signal.SIGINT, self._handler)
+            self._previous_hook, sys.unraisablehook = sys.unraisablehook, self._unraisable
         return self
 
     def __exit__(self, *exc):
         if self._previous is not None and signal.getsignal(signal.SIGINT) == self._handler:
             signal.signal(signal.SIGINT, self._previous)
+        if self._previous_hook is not None and sys.unraisablehook == self._unraisable:
+            sys.unraisablehook = self._previous_hook
         return False
 
 
@@ -118,13 +159,16 @@ def main(argv=None) -> int:
                 return 0
             created = _check_out(args)
             _one_blas_thread(args.command)
-            return int(args.func(args) or 0)
+            status = int(args.func(args) or 0)
+            if ctrl_c.swallowed():  # every delivery of a Ctrl-C landed in a finalizer again: still a Ctrl-C
+                raise KeyboardInterrupt
+            return status
         except KeyboardInterrupt:
             _remove_if_empty(created)
             return _interrupted()
         except InputError as exc:
             _remove_if_empty(created)
-            print(f"semmap: error: {exc}", file=sys.stderr)
+            print(f"semmap: error: {cli_words(exc)}", file=sys.stderr)
             return 2
         except OSError as exc:  # the file system refused something (permissions, a full disk, ...)
             _remove_if_empty(created)

@@ -43,8 +43,9 @@ def end_live(page: list, viewers: list) -> None:
         finish_outputs(viewers)
 
 
-def viewer_outputs(args, environment=None) -> list:
-    """The live outputs asked for on the command line (MCAP, ROS 2 bag, Foxglove server)."""
+def viewer_outputs(args, environment=None, frame: str = "map") -> list:
+    """The live outputs asked for on the command line (MCAP, ROS 2 bag, Foxglove server),
+    in the coordinate frame ``frame`` (the input's)."""
     if not (getattr(args, "mcap", None) or getattr(args, "ros2_bag", None) or getattr(args, "foxglove", False)):
         return []
     from ..views.viewers import open_outputs
@@ -52,10 +53,12 @@ def viewer_outputs(args, environment=None) -> list:
     outputs = open_outputs(mcap=getattr(args, "mcap", None), mcap_images=getattr(args, "mcap_images", False),
                            ros2_bag=getattr(args, "ros2_bag", None),
                            foxglove_port=args.port if getattr(args, "foxglove", False) else None,
-                           environment=environment)
+                           environment=environment, frame=frame,
+                           ros2_distro=getattr(args, "ros2_distro", None) or "jazzy")
     for out in outputs:
         if getattr(out, "url", None):
-            echo(f"Foxglove: open {out.url} (Open connection > Foxglove WebSocket), 3D panel, frame 'map'")
+            echo(f"Foxglove: open {out.url} (Open connection > Foxglove WebSocket), 3D panel, "
+                 f"display frame {frame!r}")
     return outputs
 
 

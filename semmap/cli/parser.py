@@ -45,6 +45,31 @@ def positive_float(text: str) -> float:
     return value
 
 
+def seconds_as_ns(text: str) -> int:
+    """argparse type of a time stamp given in seconds: exact integer nanoseconds, from 0 on."""
+    from ..io.sources.stamps import text_to_ns
+
+    value = text_to_ns(text)
+    if value is None or value < 0:
+        raise argparse.ArgumentTypeError(f"expected seconds since 1970 (a number from 0 on), got {text!r}")
+    return value
+
+
+def add_frames(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--frame", metavar="F",
+                   help="coordinate frame to map in (default: the poses' own frame, or map when the bag's /tf "
+                        "puts map above it); another frame is reached through the bag's /tf and /tf_static")
+    p.add_argument("--base-frame", metavar="F",
+                   help="with poses from /tf (--pose-topic /tf, or a bag without a pose topic): the robot's "
+                        "frame (default: base_link, else base_footprint)")
+
+
+def add_ros2_distro(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ros2-distro", default="jazzy", choices=["jazzy", "humble"],
+                   help="which ROS 2 distributions play the --ros2-bag: jazzy (default; Iron, Jazzy, Kilted, "
+                        "Rolling: metadata version 8) or humble (Humble: version 5)")
+
+
 def add_config(p: argparse.ArgumentParser, default: str | None = "A") -> None:
     p.add_argument("--config", default=default, metavar="A|B|FILE",
                    help="parameter configuration: A or B (the published ones) or a JSON file" +
@@ -156,7 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--images", metavar="DIR", help="folder of images (with --poses)")
     src.add_argument("--vectors", metavar="FILE", help="ARFF/CSV of x, y and object certainties")
     p.add_argument("--image-topic", metavar="T", help="image topic of the bag (default: detected when there is one)")
-    p.add_argument("--pose-topic", metavar="T", help="pose topic of the bag (default: detected when there is one)")
+    p.add_argument("--pose-topic", metavar="T", help="pose topic of the bag, or /tf for the robot's frame from TF "
+                                                      "(default: detected when there is one; /tf without one)")
+    add_frames(p)
     p.add_argument("--poses", metavar="FILE", help="pose table CSV: timestamp or file, x, y")
     p.add_argument("--pair-by", default="auto", choices=["auto", "file", "timestamp", "order"],
                    help="how images meet their poses (image folders)")
@@ -176,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                    "at the input's time stamps")
     p.add_argument("--mcap-images", action="store_true", help="also record the images in the MCAP (large)")
     p.add_argument("--ros2-bag", metavar="DIR", help="record the growing map as RViz markers (a new ROS 2 bag)")
+    add_ros2_distro(p)
     add_foxglove(p)
     add_serve(p)
     add_wait(p)
@@ -186,7 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("input", metavar="INPUT", help="ROS 1 (.bag) or ROS 2 bag, or a folder of images")
     p.add_argument("--out", required=True, metavar="FILE", help="the vector table to write (CSV)")
     p.add_argument("--image-topic", metavar="T", help="image topic of the bag (default: detected when there is one)")
-    p.add_argument("--pose-topic", metavar="T", help="pose topic of the bag (default: detected when there is one)")
+    p.add_argument("--pose-topic", metavar="T", help="pose topic of the bag, or /tf for the robot's frame from TF "
+                                                      "(default: detected when there is one; /tf without one)")
+    add_frames(p)
     p.add_argument("--poses", metavar="FILE", help="pose table CSV of an image folder (default: its poses.csv)")
     p.add_argument("--pair-by", default="auto", choices=["auto", "file", "timestamp", "order"],
                    help="how images meet their poses (image folders)")
@@ -209,8 +239,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mcap", metavar="FILE", help="new MCAP file for Foxglove")
     p.add_argument("--ros2-bag", metavar="DIR", help="new ROS 2 bag folder (MarkerArray on /semmap/markers)")
     p.add_argument("--environment", metavar="NAME", help="which map (default: the last one observed)")
-    p.add_argument("--stamp", type=float, default=None, metavar="S",
-                   help="time of the messages, s since 1970 (default: the model file's time)")
+    p.add_argument("--stamp", type=seconds_as_ns, default=None, metavar="S",
+                   help="time of the messages, s since 1970 (default: the last frame mapped in that environment; "
+                        "for models saved before semmap kept it, the model file's time)")
+    add_ros2_distro(p)
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("show", help="what a saved model holds: environments, categories, names, labels")

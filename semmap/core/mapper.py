@@ -194,6 +194,7 @@ class SemanticMapper(Lockable):
             self.maps_: dict[str, TopologicalMap] = {}
             self.environment_: str | None = None
             self.label_book_ = LabelBook()
+            self._recordings: dict[str, dict] = {}  # environment -> its positions' frame and time span
             self._bases: dict[str, str] = {}  # model file -> checksum of the save this mapper last read or wrote
             self.n_transitions_ = 0
             self.autosave_error_: Exception | None = None
@@ -229,6 +230,55 @@ class SemanticMapper(Lockable):
             self.maps_[name] = self._new_map()
             self.environment_ = name
             return name
+
+    def set_recording(self, environment: str, *, frame: str | None = None, first_ns: int | None = None,
+                      last_ns: int | None = None) -> dict:
+        """Say where the positions of ``environment`` come from: their coordinate frame
+        (``map``, ``odom``) and the first and last stamp (integer nanoseconds) of the
+        recording mapped there; a later tour keeps the first stamp and moves the last.
+        Saved with the model; what :meth:`recording` answers.
+
+        Examples
+        --------
+        >>> sm = SemanticMapper("A")
+        >>> _ = sm.new_environment("floor-1")
+        >>> sm.set_recording("floor-1", frame="odom", first_ns=1_700_000_000 * 10 ** 9, last_ns=1_700_000_060 * 10 ** 9)
+        {'frame': 'odom', 'first_ns': 1700000000000000000, 'last_ns': 1700000060000000000}
+        """
+        with self.lock():
+            self._map(environment)
+            if frame is not None and (not isinstance(frame, str) or not frame):
+                raise InputError(f"frame: expected a frame name, got {frame!r}")
+            for name, value in (("first_ns", first_ns), ("last_ns", last_ns)):
+                if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
+                    raise InputError(f"{name}: expected integer nanoseconds, got {value!r}")
+            info = self.recording(environment)
+            if frame is not None:
+                info["frame"] = frame
+            if first_ns is not None and info["first_ns"] is None:
+                info["first_ns"] = int(first_ns)
+            if last_ns is not None:
+                info["last_ns"] = int(last_ns)
+            self._recordings[environment] = info
+            return dict(info)
+
+    def recording(self, environment: str | None = None) -> dict:
+        """The frame and time span of the recording mapped in ``environment`` (default:
+        the current one): ``{"frame", "first_ns", "last_ns"}``, each None when unknown
+        (models saved before semmap kept them, inputs without a frame or stamps).
+
+        Examples
+        --------
+        >>> sm = SemanticMapper("A")
+        >>> _ = sm.new_environment("lab")
+        >>> sm.recording("lab")
+        {'frame': None, 'first_ns': None, 'last_ns': None}
+        """
+        with self.lock():
+            self._ensure_state()
+            env = environment if environment is not None else self.environment_
+            self._map(env)
+            return dict(self._recordings.get(env, {"frame": None, "first_ns": None, "last_ns": None}))
 
     def switch_environment(self, name: str) -> None:
         """Continue observing in an existing environment."""
@@ -730,6 +780,7 @@ class SemanticMapper(Lockable):
                 "next_label_index": self.label_book_.next_index,
                 "n_transitions": self.n_transitions_,
                 "categorizer": categorizer_to_json(self.categorizer),
+                "recordings": {name: self._recordings[name] for name in envs if name in self._recordings},
             }
             if holds_lock(path):
                 out = self._write(path, meta, arrays)
@@ -791,6 +842,9 @@ class SemanticMapper(Lockable):
                 raise ModelFileError(f"model file {path}: current environment {current!r} is not among "
                                      f"the saved ones {list(sm.maps_)}")
             sm.environment_ = current
+            for name, info in (meta.get("recordings") or {}).items():  # files from before it have none
+                if name in sm.maps_ and isinstance(info, dict):
+                    sm._recordings[name] = {key: info.get(key) for key in ("frame", "first_ns", "last_ns")}
             if not isinstance(meta["labels"], dict):
                 raise ModelFileError(f"model file {path}: inconsistent content (labels must be a mapping, "
                                      f"got {meta['labels']!r})")

@@ -41,7 +41,7 @@ from .records import (SKIP_CORRUPT_IMAGE, SKIP_CORRUPT_MESSAGE, SKIP_DUPLICATE_P
                       SKIP_UNREADABLE_IMAGE, Frame, Source, SourceStats, subsample)
 from .rosbag import IMAGE_MESSAGE_TYPES, POSE_MESSAGE_TYPES, TF_MESSAGE_TYPES, RosbagSource
 from .stamps import format_stamp
-from .tables import PoseTable, read_pose_table
+from .tables import PoseTable, read_pose_table  # noqa: F401  (PoseTable: importable from here, as before)
 from .vectors import ObjectVectorSource, VectorWriter
 
 __all__ = [

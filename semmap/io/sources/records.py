@@ -248,10 +248,14 @@ def subsample(frames, every: float) -> Iterator[Frame]:
     """
     if not (every >= 0.0) or math.isinf(every):
         raise InputError(f"every must be a non-negative number of seconds, got {every!r}")
-    step = seconds_to_ns(every) - 1000  # in integer nanoseconds: exact at 1.7e9 s as at 0
-    last = None
+    step_ns = seconds_to_ns(every) - 1000  # a bag's stamps in integer nanoseconds: exact at 1.7e9 s as at 0
+    last = last_ns = None
     for frame in frames:
-        t = frame.nanoseconds()
-        if last is None or t >= last + step:
-            last = t
+        exact = frame.stamp_ns
+        if exact is not None and last_ns is not None:
+            keep = exact >= last_ns + step_ns
+        else:
+            keep = last is None or frame.timestamp >= last + every - 1e-6
+        if keep:
+            last, last_ns = frame.timestamp, exact
             yield frame

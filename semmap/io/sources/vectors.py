@@ -13,6 +13,7 @@ from ...core.validation import existing_file
 from ...exceptions import InputError
 from ..arff import read_arff
 from .records import Frame, Source
+from .stamps import ns_to_text, seconds_to_ns, text_to_ns
 from .tables import CATEGORY_COLUMN, TIMESTAMP_COLUMNS, parse_number, read_csv
 
 
@@ -122,6 +123,14 @@ class ObjectVectorSource(Source):
         self.objects = np.column_stack([numeric(name, True) for name in object_columns])
         self.times = (numeric(time_name, False) if time_name is not None
                       else np.arange(len(lines), dtype=np.float64))
+        #: The timestamps as exact integer nanoseconds (the decimal text of a CSV, read
+        #: without passing through a float), or None without a timestamp column.
+        self.stamps_ns: list[int] | None = None
+        if time_name is not None:
+            values = columns[time_name]
+            exact = ([text_to_ns(v) for v in values] if not isinstance(values, np.ndarray) else
+                     [seconds_to_ns(float(v)) for v in values])
+            self.stamps_ns = exact if all(v is not None for v in exact) else [seconds_to_ns(t) for t in self.times]
         self.categories: list[int | str] | None = None
         if category_name is not None:
             values = columns[category_name]
@@ -145,6 +154,7 @@ class ObjectVectorSource(Source):
                 objects=self.objects[i].copy(),
                 category=None if self.categories is None else self.categories[i],
                 origin=f"{self.path.name}, {self._lines[i]}",
+                stamp_ns=None if self.stamps_ns is None else self.stamps_ns[i],
             )
 
 
@@ -153,7 +163,9 @@ class VectorWriter:
 
     Columns ``timestamp, x, y`` and one per object; every number is written with
     ``repr`` (the shortest text that reads back as the same float64), so mapping
-    from the file gives the very model mapping from the images gave. The table is
+    from the file gives the very model mapping from the images gave, and a frame's
+    integer-nanosecond stamp (:attr:`Frame.stamp_ns`) as exact decimal seconds, so
+    that the outputs of a mapping from the file carry the recording's stamps. The table is
     written to ``PATH.part`` and renamed to ``path`` by :meth:`close`; after an
     error (:meth:`discard`) an existing ``path`` is left as it was.
 
@@ -187,8 +199,9 @@ class VectorWriter:
         self.rows = 0
 
     def write(self, frame: Frame) -> None:
-        values = (frame.timestamp, *frame.position, *frame.objects)
-        self._file.write(",".join(repr(float(v)) for v in values) + "\n")
+        stamp = ns_to_text(frame.stamp_ns) if frame.stamp_ns is not None else repr(float(frame.timestamp))
+        values = (*frame.position, *frame.objects)
+        self._file.write(",".join((stamp, *(repr(float(v)) for v in values))) + "\n")
         self.rows += 1
 
     def close(self) -> Path:

@@ -22,9 +22,11 @@ __all__ = ["Scene", "scene_of", "place_of", "open_outputs", "finish_outputs"]
 
 
 def open_outputs(*, mcap=None, mcap_images: bool = False, ros2_bag=None, foxglove_port: int | None = None,
-                 environment: str | None = None, interval: float = 1.0) -> list:
-    """The live outputs asked for (recorders first, the server last); if one
-    cannot be made, those made already are removed and the error raised.
+                 environment: str | None = None, interval: float = 1.0, frame: str = "map",
+                 ros2_distro: str = "jazzy") -> list:
+    """The live outputs asked for (recorders first, the server last), in the
+    coordinate frame ``frame``; if one cannot be made, those made already are
+    removed and the error raised.
 
     Examples
     --------
@@ -40,15 +42,17 @@ def open_outputs(*, mcap=None, mcap_images: bool = False, ros2_bag=None, foxglov
         if mcap is not None:
             from .mcap import McapRecorder
 
-            made.append(McapRecorder(mcap, environment=environment, images=mcap_images, interval=interval))
+            made.append(McapRecorder(mcap, environment=environment, images=mcap_images, interval=interval,
+                                     frame=frame))
         if ros2_bag is not None:
             from .ros2 import Ros2BagRecorder
 
-            made.append(Ros2BagRecorder(ros2_bag, environment=environment, interval=interval))
+            made.append(Ros2BagRecorder(ros2_bag, environment=environment, interval=interval, frame=frame,
+                                        distro=ros2_distro))
         if foxglove_port is not None:
             from .foxglove_live import FoxgloveServer
 
-            made.append(FoxgloveServer(foxglove_port, environment=environment))
+            made.append(FoxgloveServer(foxglove_port, environment=environment, frame=frame))
     except BaseException:
         for out in made:
             getattr(out, "abort", out.close)()

@@ -10,6 +10,7 @@ _EXTRAS = {
     "foxglove": ("foxglove", "Foxglove output (MCAP and live) needs the foxglove-sdk package"),
     "rosbags": ("ros", "ROS 2 bag output needs the rosbags package"),
     "PIL": ("foxglove", "images in the MCAP need the pillow package"),
+    "ruamel": ("ros", "ROS 2 bag output needs the rosbags package"),
 }
 
 

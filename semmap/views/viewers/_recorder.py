@@ -6,7 +6,7 @@ import math
 
 from ...exceptions import InputError
 from ._partial import PartialOutput
-from .scene import Scene, place_of, scene_of
+from .scene import FRAME, Scene, place_of, scene_of, stamp_ns
 
 __all__ = ["Recorder", "MOVES_EVERY"]
 
@@ -24,16 +24,24 @@ class Recorder:
     seconds of input time; it is written when a node, an edge, a category or a
     name changed, or when only positions changed and ``MOVES_EVERY`` intervals
     passed, and always at the end if it differs from the last one written.
+
+    Every message is in the coordinate frame ``frame`` and stamped in integer
+    nanoseconds: a frame's own :attr:`~semmap.io.sources.Frame.stamp_ns` where it
+    has one, so that the recording's stamps come out exactly as they went in.
     """
 
     #: How the output is named in messages ("MCAP file", "ROS 2 bag").
     what = "recording"
 
-    def __init__(self, path, *, environment: str | None = None, interval: float = 1.0):
+    def __init__(self, path, *, environment: str | None = None, interval: float = 1.0, frame: str = FRAME):
         if isinstance(interval, bool) or not isinstance(interval, (int, float)) or not interval >= 0:
             raise InputError(f"interval: expected a non-negative number of seconds, got {interval!r}")
+        if not isinstance(frame, str) or not frame:
+            raise InputError(f"frame: expected a frame name, got {frame!r}")
         self.environment = environment
+        self.frame = frame
         self.interval = float(interval)
+        self._interval_ns = stamp_ns(self.interval)
         self.output = PartialOutput(path, self.what)
         self.path = self.output.path
         try:
@@ -42,9 +50,10 @@ class Recorder:
             self.output.discard()
             raise
         self._mapper = None
-        self._stamp: float | None = None       # last input time seen
-        self._looked: float | None = None      # input time the map was last looked at
-        self._written: float | None = None     # input time of the last map written
+        self._stamp: int | None = None         # last input time seen (ns)
+        self._frame_time = None                # (the float stamp, its exact ns) of the last frame
+        self._looked: int | None = None        # input time the map was last looked at
+        self._written: int | None = None       # input time of the last map written
         self._written_scene: Scene | None = None
         self._last_place = None
         self.closed = False
@@ -55,17 +64,18 @@ class Recorder:
     def _open(self, path) -> None:
         raise NotImplementedError
 
-    def _pose(self, position, stamp: float) -> None:
+    # stamps are integer nanoseconds
+    def _pose(self, position, ns: int) -> None:
         raise NotImplementedError
 
-    def _image(self, rgb, stamp: float) -> bool:
+    def _image(self, rgb, ns: int, camera_frame: str | None) -> bool:
         """Write an image; False when this recorder keeps no images."""
         return False
 
-    def _place(self, place: dict, stamp: float) -> None:
+    def _place(self, place: dict, ns: int) -> None:
         raise NotImplementedError
 
-    def _map(self, scene: Scene, stamp: float) -> None:
+    def _map(self, scene: Scene, ns: int) -> None:
         raise NotImplementedError
 
     def _finish(self) -> None:
@@ -73,34 +83,52 @@ class Recorder:
         raise NotImplementedError
 
     # -- live output ---------------------------------------------------------------
-    def _check_stamp(self, stamp) -> float:
-        stamp = float(stamp)
-        if not math.isfinite(stamp) or stamp < 0:
+    def _check_stamp(self, stamp, exact: bool = False) -> int:
+        """A time in seconds, or in exact integer nanoseconds (``exact``) -> nanoseconds."""
+        if exact:
+            ns = int(stamp)
+        else:
+            seconds = float(stamp)
+            ns = stamp_ns(seconds) if math.isfinite(seconds) else -1
+        if ns < 0:
             raise InputError(f"time stamp {stamp!r}: a {self.what} needs finite times from 0 s "
                              "(the Unix epoch) on")
-        return stamp
+        return ns
 
     def frame(self, frame) -> None:
         """One observed sample: the robot pose (and image) at its time stamp."""
-        stamp = (self._stamp or 0.0) if frame.timestamp is None else self._check_stamp(frame.timestamp)
-        self._stamp = stamp
-        self._pose(frame.position, stamp)
+        given = getattr(frame, "stamp_ns", None)
+        if given is not None:
+            ns = self._check_stamp(given, exact=True)
+        elif frame.timestamp is None:
+            ns = self._stamp or 0
+        else:
+            ns = self._check_stamp(frame.timestamp)
+        self._stamp = ns
+        self._frame_time = (frame.timestamp, ns)
+        self._pose(frame.position, ns)
         self.counts["pose"] += 1
-        if getattr(frame, "image", None) is not None and self._image(frame.image, stamp):
+        if getattr(frame, "image", None) is not None and \
+                self._image(frame.image, ns, getattr(frame, "camera_frame", None)):
             self.counts["image"] = self.counts.get("image", 0) + 1
 
-    def update(self, mapper, stamp: float | None) -> None:
-        if stamp is not None:
-            self._stamp = self._check_stamp(stamp)
+    def update(self, mapper, stamp: float | None, *, stamp_ns: int | None = None) -> None:
+        """The map after new samples, at ``stamp`` (s) or exactly at ``stamp_ns``;
+        the stamp of the frame just seen (:meth:`frame`) is taken exactly."""
+        if stamp_ns is not None:
+            self._stamp = self._check_stamp(stamp_ns, exact=True)
+        elif stamp is not None:
+            seen = self._frame_time
+            self._stamp = seen[1] if seen is not None and seen[0] == stamp else self._check_stamp(stamp)
         elif self._stamp is None:
-            self._stamp = 0.0
+            self._stamp = 0
         self._mapper = mapper
         place = place_of(mapper, self.environment)
         if place != self._last_place:
             self._place(place, self._stamp)
             self.counts["place"] += 1
             self._last_place = place
-        if self._looked is None or self._stamp - self._looked >= self.interval:
+        if self._looked is None or self._stamp - self._looked >= self._interval_ns:
             self._looked = self._stamp
             self._look(final=False)
 
@@ -110,7 +138,7 @@ class Recorder:
         if last is not None and scene.key() == last.key():
             return
         moved_only = last is not None and scene.structure() == last.structure()
-        if not final and moved_only and self._stamp - self._written < MOVES_EVERY * self.interval:
+        if not final and moved_only and self._stamp - self._written < MOVES_EVERY * self._interval_ns:
             return
         self._map(scene, self._stamp)
         self.counts["map"] += 1

@@ -6,6 +6,11 @@
 ``/semmap/pose``, ``/semmap/place``) stamped with the wall-clock time, at
 most ``rate`` maps a second. Open Foxglove, "Open connection", Foxglove
 WebSocket, ``ws://127.0.0.1:8765``.
+
+The Foxglove SDK's server speaks the WebSocket subprotocol ``foxglove.sdk.v1``
+only; a relay (:mod:`semmap.views.viewers._relay`) on the port the user asked
+for admits the clients that offer the same protocol by its older name,
+``foxglove.websocket.v1`` (Foxglove Studio before the SDK, Lichtblick), too.
 """
 from __future__ import annotations
 
@@ -14,7 +19,8 @@ import time
 from ...exceptions import InputError
 from ._extras import require
 from ._foxglove import FoxgloveChannels
-from .scene import place_of, scene_of
+from ._relay import SubprotocolRelay
+from .scene import FRAME, place_of, scene_of
 
 __all__ = ["FoxgloveServer", "DEFAULT_PORT"]
 
@@ -32,6 +38,8 @@ class FoxgloveServer:
         The environment to show (default: the one being observed).
     rate : float
         Most maps per second sent to the viewers.
+    frame : str
+        The coordinate frame of the map and the poses (default ``map``).
 
     Examples
     --------
@@ -42,7 +50,8 @@ class FoxgloveServer:
     >>> server.close()                          # doctest: +SKIP
     """
 
-    def __init__(self, port: int = DEFAULT_PORT, *, environment: str | None = None, rate: float = 5.0):
+    def __init__(self, port: int = DEFAULT_PORT, *, environment: str | None = None, rate: float = 5.0,
+                 frame: str = FRAME):
         fg = require("foxglove")
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise InputError(f"port: expected an integer in 0..65535, got {port!r}")
@@ -50,15 +59,22 @@ class FoxgloveServer:
             raise InputError(f"rate: expected a positive number of maps per second, got {rate!r}")
         self.environment = environment
         self.period = 1.0 / float(rate)
-        self.channels = FoxgloveChannels()
+        self.channels = FoxgloveChannels(frame=frame)
         try:
-            self.server = fg.start_server(name="semmap", host="127.0.0.1", port=port,
-                                          context=self.channels.context)
-        except Exception as exc:  # the SDK raises a RuntimeError naming the OS error
+            # the SDK's server on a port of its own; the port asked for is the relay's (both names of the protocol)
+            self.relay = SubprotocolRelay("127.0.0.1", port, upstream=0)
+        except OSError as exc:
             self.channels.close()
-            raise InputError(f"cannot serve Foxglove on 127.0.0.1:{port} ({exc}); "
+            raise InputError(f"cannot serve Foxglove on 127.0.0.1:{port} ({exc.strerror or exc}); "
                              "choose another port with --port") from None
-        self.port = self.server.port
+        try:
+            self.server = fg.start_server(name="semmap", host="127.0.0.1", port=0, context=self.channels.context)
+        except Exception as exc:  # the SDK raises a RuntimeError naming the OS error
+            self.relay.stop()
+            self.channels.close()
+            raise InputError(f"cannot serve Foxglove on 127.0.0.1 ({exc})") from None
+        self.relay.upstream = self.server.port
+        self.port = self.relay.port
         self.url = f"ws://127.0.0.1:{self.port}"
         self._mapper = None
         self._sent = None     # monotonic time of the last map sent
@@ -67,11 +83,11 @@ class FoxgloveServer:
 
     def frame(self, frame) -> None:
         """One observed sample: the robot pose, now."""
-        self.channels.log_pose(frame.position, time.time())
+        self.channels.log_pose(frame.position, time.time_ns())
 
     def update(self, mapper, stamp: float | None) -> None:
         self._mapper = mapper
-        now = time.time()
+        now = time.time_ns()
         place = place_of(mapper, self.environment)
         if place != self._place:
             self.channels.log_place(place, now)
@@ -83,7 +99,7 @@ class FoxgloveServer:
         """Send the whole current map (a viewer that connects late gets it at the next one)."""
         if self._mapper is None:
             return
-        self.channels.log_scene(scene_of(self._mapper, self.environment), time.time())
+        self.channels.log_scene(scene_of(self._mapper, self.environment), time.time_ns())
         self._sent = time.monotonic()
 
     def hold(self, echo=print, period: float = 1.0) -> None:
@@ -104,4 +120,7 @@ class FoxgloveServer:
             try:
                 self.channels.close()
             finally:
-                self.server.stop()
+                try:
+                    self.server.stop()
+                finally:
+                    self.relay.stop()

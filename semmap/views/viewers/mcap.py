@@ -29,7 +29,7 @@ from pathlib import Path
 from ._extras import require
 from ._foxglove import FoxgloveChannels
 from ._recorder import Recorder
-from .scene import scene_of
+from .scene import FRAME, scene_of
 
 __all__ = ["McapRecorder", "export_mcap"]
 
@@ -48,6 +48,9 @@ class McapRecorder(Recorder):
     interval : float
         Least input time (s) between two maps on ``/semmap/map`` (see
         :class:`~semmap.views.viewers._recorder.Recorder` for when a map is written).
+    frame : str
+        The coordinate frame of the map and the poses: the frame of the positions
+        the mapper is given (default ``map``).
 
     Examples
     --------
@@ -68,29 +71,30 @@ class McapRecorder(Recorder):
 
     what = "MCAP file"
 
-    def __init__(self, path, *, environment: str | None = None, images: bool = False, interval: float = 1.0):
+    def __init__(self, path, *, environment: str | None = None, images: bool = False, interval: float = 1.0,
+                 frame: str = FRAME):
         self.images = images
-        super().__init__(path, environment=environment, interval=interval)
+        super().__init__(path, environment=environment, interval=interval, frame=frame)
 
     def _open(self, path) -> None:
         fg = require("foxglove")
-        self.channels = FoxgloveChannels(images=self.images)
+        self.channels = FoxgloveChannels(images=self.images, frame=self.frame)
         self._writer = fg.open_mcap(path, context=self.channels.context)
 
-    def _pose(self, position, stamp: float) -> None:
-        self.channels.log_pose(position, stamp)
+    def _pose(self, position, ns: int) -> None:
+        self.channels.log_pose(position, ns)
 
-    def _image(self, rgb, stamp: float) -> bool:
+    def _image(self, rgb, ns: int, camera_frame: str | None) -> bool:
         if self.channels.image is None:
             return False
-        self.channels.log_image(rgb, stamp)
+        self.channels.log_image(rgb, ns, camera_frame)
         return True
 
-    def _place(self, place: dict, stamp: float) -> None:
-        self.channels.log_place(place, stamp)
+    def _place(self, place: dict, ns: int) -> None:
+        self.channels.log_place(place, ns)
 
-    def _map(self, scene, stamp: float) -> None:
-        self.channels.log_scene(scene, stamp)
+    def _map(self, scene, ns: int) -> None:
+        self.channels.log_scene(scene, ns)
 
     def _finish(self) -> None:
         try:
@@ -99,9 +103,11 @@ class McapRecorder(Recorder):
             self._writer.close()
 
 
-def export_mcap(mapper, path, environment: str | None = None, stamp: float = 0.0) -> Path:
+def export_mcap(mapper, path, environment: str | None = None, stamp: float = 0.0, *, frame: str = FRAME,
+                stamp_ns: int | None = None) -> Path:
     """Write the map of ``environment`` (default: the current one) as one
-    ``/semmap/map`` update and the robot's place, at time ``stamp`` (s).
+    ``/semmap/map`` update and the robot's place, at time ``stamp`` (s) or exactly
+    at ``stamp_ns`` (integer nanoseconds), in the coordinate frame ``frame``.
 
     Examples
     --------
@@ -116,9 +122,9 @@ def export_mcap(mapper, path, environment: str | None = None, stamp: float = 0.0
     ('.mcap', True)
     """
     scene_of(mapper, environment)  # an unknown environment fails before the file is made
-    recorder = McapRecorder(path, environment=environment)
+    recorder = McapRecorder(path, environment=environment, frame=frame)
     try:
-        recorder.update(mapper, stamp)
+        recorder.update(mapper, stamp, stamp_ns=stamp_ns)
     except BaseException:
         recorder.abort()
         raise

@@ -8,9 +8,11 @@ recorder, the live Foxglove server and the ROS 2 bag writer all render this
 one description, so they cannot disagree with each other or with the page, and
 the colours come from :mod:`semmap.core.palette`, as in the figures.
 
-Frame convention (see docs/viewers.md): everything is in the ``map`` frame, in
-metres, on the plane z = 0 (the x, y of the positions the mapper was given);
-texts float :data:`TEXT_HEIGHT` above the node they name.
+Frame convention (see docs/viewers.md): everything is in one frame -- the
+frame of the positions the mapper was given (the bag's, or the one chosen with
+``--frame``; :data:`FRAME`, ``map``, when the input names none), in metres, on
+the plane z = 0; texts float :data:`TEXT_HEIGHT` above the node they name. The
+outputs take the frame as a parameter; the scene itself has none.
 
 Examples
 --------
@@ -28,15 +30,16 @@ Examples
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from ...io.sources.stamps import seconds_to_ns
 from ..snapshot import UNCATEGORIZED_COLOR, view_of
 
 __all__ = ["FRAME", "NODE_DIAMETER", "TEXT_HEIGHT", "EDGE_COLOR", "UNCATEGORIZED_COLOR",
            "SceneNode", "SceneText", "Scene", "scene_of", "place_of", "stamp_ns"]
 
-#: The coordinate frame of every message (positions are the mapper's x, y in metres, z = 0).
+#: The coordinate frame of the messages when the input names none (positions are the
+#: mapper's x, y in metres, z = 0).
 FRAME = "map"
 #: Diameter of a node's sphere (m).
 NODE_DIAMETER = 0.3
@@ -53,7 +56,9 @@ EDGE_COLOR = "#b0b0b0"
 @dataclass(frozen=True)
 class SceneNode:
     """One node: its index in the map, center (x, y), cluster id (None before the
-    first category exists), the cluster's name (or None) and colour (``#rrggbb``).
+    first category exists), the cluster's name (or None), colour (``#rrggbb``)
+    and the objects most certainly seen there (``((name, certainty), ...)``, the
+    view's, largest first).
 
     Examples
     --------
@@ -63,8 +68,8 @@ class SceneNode:
     >>> x = np.arange(0.0, 8.0, 0.1)
     >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
     >>> node = scene_of(mapper).nodes[0]
-    >>> (round(node.x, 2), node.y), node.name
-    ((0.06, 0.0), None)
+    >>> (round(node.x, 2), node.y), node.name, node.objects_text()
+    ((0.06, 0.0), None, 'stove 0.80')
     """
 
     index: int
@@ -73,6 +78,11 @@ class SceneNode:
     category: int | None
     name: str | None
     color: str
+    objects: tuple = ()
+
+    def objects_text(self, separator: str = ", ") -> str:
+        """The objects seen here, for people: ``"stove 0.80, desk 0.10"``."""
+        return separator.join(f"{name} {certainty:.2f}" for name, certainty in self.objects)
 
 
 @dataclass(frozen=True)
@@ -137,23 +147,15 @@ class Scene:
         return (self.environment, self.nodes, self.edges, self.texts)
 
     def structure(self) -> tuple:
-        """Equal for scenes that differ at most in where nodes are (which drift a
-        little with every sample): the same nodes, edges, categories and names."""
+        """Equal for scenes that differ at most in where nodes are and what their
+        objects' certainties are (both drift a little with every sample): the same
+        nodes, edges, categories and names."""
         return (self.environment, tuple((n.category, n.name) for n in self.nodes), self.edges,
                 tuple((t.text, t.category, t.node) for t in self.texts))
 
 
-def stamp_ns(seconds: float) -> int:
-    """A time in seconds as integer nanoseconds (the nearest; the whole seconds are
-    split off first, so that 1.7e9 s keeps its sub-microsecond digits).
-
-    Examples
-    --------
-    >>> stamp_ns(1700000000.25), stamp_ns(0.1)
-    (1700000000250000000, 100000000)
-    """
-    whole = math.floor(seconds)
-    return int(whole) * 1_000_000_000 + int(round((seconds - whole) * 1e9))
+#: A time in seconds as integer nanoseconds (:func:`semmap.io.sources.stamps.seconds_to_ns`).
+stamp_ns = seconds_to_ns
 
 
 def _environment(mapper, environment: str | None) -> str:
@@ -197,6 +199,7 @@ def scene_of(mapper, environment: str | None = None) -> Scene:
     (0, True, True)
     """
     view = view_of(mapper, _environment(mapper, environment))
-    nodes = tuple(SceneNode(n.index, n.x, n.y, n.category, n.name, n.color) for n in view.nodes)
+    nodes = tuple(SceneNode(n.index, n.x, n.y, n.category, n.name, n.color,
+                            tuple((str(o), float(c)) for o, c in n.objects)) for n in view.nodes)
     texts = tuple(SceneText(t.text, t.category, t.node, t.x, t.y, t.color) for t in view.tags)
     return Scene(environment=view.environment, nodes=nodes, edges=view.edges, texts=texts, current=view.current)
