@@ -77,6 +77,11 @@ def ns(seconds: float) -> int:
     return round(Fraction(seconds) * 10 ** 9)
 
 
+def exact_ns(text: str) -> int:
+    """Decimal seconds written as text, in nanoseconds (exact arithmetic)."""
+    return round(Fraction(text) * 10 ** 9)
+
+
 def of_topic(messages, topic):
     return [(t, m) for top, t, m in messages if top == topic]
 
@@ -84,7 +89,7 @@ def of_topic(messages, topic):
 # --------------------------------------------------------------------------- the model's map
 
 
-def expected_map(sm: SemanticMapper, env: str) -> dict:
+def expected_map(sm: SemanticMapper, env: str, frame: str = "map") -> dict:
     """What a viewer must show of ``env``, from the model's public API."""
     m = sm.maps_[env]
     categories = sm.categories(env).tolist()
@@ -92,10 +97,20 @@ def expected_map(sm: SemanticMapper, env: str) -> dict:
                             {c: sm.name_of(c) for c in sm.model_.cluster_ids_.tolist() if sm.name_of(c)})
     # a text per named cluster present (two clusters of one name get a text each)
     names = sorted(sm.name_of(c) for c in set(categories) if sm.name_of(c))
+    object_names = list(sm.object_names) if sm.object_names is not None else [
+        f"object {i}" for i in range(m.objects_.shape[1])]
+    # the objects seen at each node: its three most certain ones (none of them 0), largest first
+    objects = [[(object_names[i], row[i]) for i in np.argsort(-row, kind="stable")[:3] if row[i] > 0]
+               for row in m.objects_]
     return {"centers": m.centers_, "edges": [tuple(e) for e in m.edges_.tolist()],
             "rgb": [hex_to_rgb(colors[c]) for c in categories], "names": names,
             "categories": categories, "text_rgb": {sm.name_of(c): hex_to_rgb(colors[c])
-                                                   for c in categories if sm.name_of(c)}}
+                                                   for c in categories if sm.name_of(c)},
+            "objects": objects, "frame": frame}
+
+
+def objects_text(objects, separator=", ") -> str:
+    return separator.join(f"{name} {value:.2f}" for name, value in objects)
 
 
 def check_scene_update(update: SceneUpdate, want: dict) -> None:
@@ -104,8 +119,8 @@ def check_scene_update(update: SceneUpdate, want: dict) -> None:
     assert len(by_id) == len(update.entities)
     nodes = [by_id[f"node/{j}"] for j in range(len(want["centers"]))]
     assert sum(k.startswith("node/") for k in by_id) == len(want["centers"])
+    assert {e.frame_id for e in update.entities} == {want["frame"]}
     for j, entity in enumerate(nodes):
-        assert entity.frame_id == "map"
         [sphere] = entity.spheres
         # positions are the model's float64 centers, exactly; z = 0
         assert (sphere.pose.position.x, sphere.pose.position.y, sphere.pose.position.z) == (
@@ -113,6 +128,7 @@ def check_scene_update(update: SceneUpdate, want: dict) -> None:
         assert (sphere.color.r, sphere.color.g, sphere.color.b, sphere.color.a) == (*want["rgb"][j], 1.0)
         meta = {kv.key: kv.value for kv in entity.metadata}
         assert meta["category"] == str(want["categories"][j])
+        assert meta["objects"] == objects_text(want["objects"][j])  # what was seen there, on a click
     if want["edges"]:
         [line] = by_id["edges"].lines
         assert line.type == 2  # LINE_LIST
@@ -129,13 +145,15 @@ def check_marker_array(array, want: dict) -> None:
     Marker = JAZZY.types["visualization_msgs/msg/Marker"]
     first, *markers = array.markers
     assert first.action == Marker.DELETEALL
-    [spheres] = [m for m in markers if m.ns == "nodes"]
-    assert spheres.type == Marker.SPHERE_LIST and spheres.action == Marker.ADD
-    assert {m.header.frame_id for m in array.markers} == {"map"}
-    assert [(p.x, p.y, p.z) for p in spheres.points] == [(x, y, 0.0) for x, y in want["centers"].tolist()]
-    assert len(spheres.colors) == len(want["rgb"])
-    for color, rgb in zip(spheres.colors, want["rgb"]):
-        assert (color.r, color.g, color.b, color.a) == pytest.approx((*rgb, 1.0), abs=1e-7)  # float32 in ROS
+    assert {m.header.frame_id for m in array.markers} == {want["frame"]}
+    # a marker per node, its id the node's index: RViz selects one node
+    spheres = [m for m in markers if m.ns == "nodes"]
+    assert [m.id for m in spheres] == list(range(len(want["centers"])))
+    assert all(m.type == Marker.SPHERE and m.action == Marker.ADD for m in spheres)
+    assert [(m.pose.position.x, m.pose.position.y, m.pose.position.z) for m in spheres] == [
+        (x, y, 0.0) for x, y in want["centers"].tolist()]
+    for m, rgb in zip(spheres, want["rgb"]):
+        assert (m.color.r, m.color.g, m.color.b, m.color.a) == pytest.approx((*rgb, 1.0), abs=1e-7)  # float32
     if want["edges"]:
         [lines] = [m for m in markers if m.ns == "edges"]
         assert lines.type == Marker.LINE_LIST
@@ -143,6 +161,12 @@ def check_marker_array(array, want: dict) -> None:
     texts = [m for m in markers if m.ns == "names"]
     assert all(m.type == Marker.TEXT_VIEW_FACING for m in texts)
     assert sorted(m.text for m in texts) == want["names"]
+    # the objects seen at each node, in a text under it (namespace "objects", id = node index)
+    seen = {m.id: m for m in markers if m.ns == "objects"}
+    assert sorted(seen) == [j for j, objects in enumerate(want["objects"]) if objects]
+    for j, m in seen.items():
+        assert m.type == Marker.TEXT_VIEW_FACING and m.text == objects_text(want["objects"][j], "\n")
+        assert (m.pose.position.x, m.pose.position.y) == tuple(want["centers"][j]) and m.pose.position.z < 0
 
 
 # --------------------------------------------------------------------------- fixtures
@@ -188,7 +212,9 @@ def test_map_command_records_mcap_and_ros2_bag_at_the_input_time_stamps(tmp_path
     sm = SemanticMapper.load(out / "model.semmap")
     want = expected_map(sm, "run")
     src = ObjectVectorSource(stamped_csv)
-    input_ns = [ns(t) for t in src.times]
+    # the stamps as the table writes them, to the nanosecond (not the nearest float's nanosecond)
+    input_ns = [exact_ns(line.split(",")[0]) for line in stamped_csv.read_text().splitlines()[1:]]
+    assert input_ns[1] == 1_700_000_000_100_000_000 != ns(src.times[1])
 
     messages = read_mcap(tmp_path / "run.mcap")
     poses = of_topic(messages, "/semmap/pose")
@@ -219,6 +245,15 @@ def test_map_command_records_mcap_and_ros2_bag_at_the_input_time_stamps(tmp_path
     assert [t for t, _ in of_topic(bag, "/semmap/pose")] == input_ns
     assert [json.loads(s.data) for _, s in of_topic(bag, "/semmap/place")] == [p for _, p in places]
     assert not list(tmp_path.glob(".semmap-partial-*"))
+    # the saved model knows its recording's time: `semmap export` stamps the map with the last frame's time
+    assert sm.recording("run") == {"frame": None, "first_ns": input_ns[0], "last_ns": input_ns[-1]}
+    assert main(["export", str(out / "model.semmap"), "--mcap", str(tmp_path / "export.mcap"),
+                 "--ros2-bag", str(tmp_path / "export_bag")]) == 0
+    assert "stamped 2023-11-14T22:14:24.5Z (the last frame mapped)" in capsys.readouterr().out
+    [(t, update)] = of_topic(read_mcap(tmp_path / "export.mcap"), "/semmap/map")
+    [(t2, _)] = of_topic(read_ros2_bag(tmp_path / "export_bag"), "/semmap/markers")
+    assert t == t2 == input_ns[-1]
+    check_scene_update(update, want)
 
 
 def test_export_writes_the_saved_map_with_its_names(tmp_path, capsys, cold_file):
@@ -381,9 +416,9 @@ def test_the_foxglove_and_rviz_messages_of_any_map_equal_the_model(walk):
         sm.label(ids[k % len(ids)], text)
     scene = scene_of(sm)
     update = SceneUpdate()
-    update.ParseFromString(FoxgloveChannels().scene_update(scene, 12.5).encode())
+    update.ParseFromString(FoxgloveChannels().scene_update(scene, 12_500_000_000).encode())
     check_scene_update(update, expected_map(sm, "walk"))
-    array = JAZZY.deserialize_cdr(JAZZY.serialize_cdr(markers(scene, 12.5, JAZZY),
+    array = JAZZY.deserialize_cdr(JAZZY.serialize_cdr(markers(scene, 12_500_000_000, JAZZY),
                                                       "visualization_msgs/msg/MarkerArray"),
                                   "visualization_msgs/msg/MarkerArray")
     check_marker_array(array, expected_map(sm, "walk"))

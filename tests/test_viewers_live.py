@@ -46,17 +46,20 @@ REPO = Path(__file__).resolve().parents[1]
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 
 
-async def follow_map(url: str, wanted: int = 1, timeout: float = 60.0, growing: int = 0) -> list[tuple[int, SceneUpdate]]:
-    """Connect, subscribe to /semmap/map once it is advertised, and return the
-    messages (log time ns, decoded SceneUpdate) until ``wanted`` came and the maps
-    had ``growing`` different node counts."""
+async def follow_map(url: str, wanted: int = 1, timeout: float = 60.0, growing: int = 0,
+                     subprotocols=SUBPROTOCOLS) -> list[tuple[int, SceneUpdate]]:
+    """Connect (offering ``subprotocols``), subscribe to /semmap/map once it is
+    advertised, and return the messages (log time ns, decoded SceneUpdate) until
+    ``wanted`` came and the maps had ``growing`` different node counts."""
     received = []
 
     def enough() -> bool:
         return len(received) >= wanted and len({node_count(u) for _, u in received}) >= growing
 
     async def run():
-        async with websockets.connect(url, subprotocols=SUBPROTOCOLS, open_timeout=timeout) as ws:
+        async with websockets.connect(url, subprotocols=subprotocols, open_timeout=timeout) as ws:
+            # the server answers in the client's own name of the protocol
+            assert ws.subprotocol == ("foxglove.sdk.v1" if "foxglove.sdk.v1" in subprotocols else subprotocols[0])
             info = json.loads(await ws.recv())
             assert info["op"] == "serverInfo" and info["name"] == "semmap"
             while not enough():
@@ -152,6 +155,41 @@ def test_a_foxglove_client_follows_the_map_while_it_is_learned(cold_run):
     assert port_is_free(server.port)
 
 
+@pytest.mark.parametrize("subprotocol", ["foxglove.sdk.v1", "foxglove.websocket.v1"])
+def test_clients_offering_either_name_of_the_protocol_connect(subprotocol, cold_run):
+    """The Foxglove SDK serves "foxglove.sdk.v1" only; older Foxglove Studio and
+    Lichtblick offer "foxglove.websocket.v1", the same protocol by its older name:
+    both get the map (a relay renames it in the handshake)."""
+    server = FoxgloveServer(0)
+    sm = SemanticMapper("A")
+    sm.new_environment("lab")
+    feed(sm, cold_run.positions[:200], cold_run.objects[:200], [server])
+    stop = threading.Event()
+
+    def republish():
+        while not stop.wait(0.1):
+            server.publish()
+
+    publisher = threading.Thread(target=republish)
+    publisher.start()
+    try:
+        [(_, update)] = asyncio.run(follow_map(server.url, timeout=30, subprotocols=[subprotocol]))
+        check_scene_update(update, expected_map(sm, "lab"))
+
+        async def refused():  # a client speaking neither is refused, as by the SDK itself
+            with pytest.raises(websockets.exceptions.InvalidStatus) as info:
+                async with websockets.connect(server.url, subprotocols=["other.v1"], open_timeout=30):
+                    pass
+            return info.value.response.status_code
+
+        assert asyncio.run(refused()) == 400
+    finally:
+        stop.set()
+        publisher.join()
+        server.close()
+    assert port_is_free(server.port)
+
+
 def test_a_taken_port_is_one_clear_error(cold_run):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -183,11 +221,20 @@ def start(*argv, cwd: Path) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def server_line(proc: subprocess.Popen) -> str:
+    """The line that gives the server's address (after the one saying what is read)."""
+    for _ in range(5):
+        line = proc.stdout.readline()
+        if "ws://" in line or not line:
+            return line
+    return line
+
+
 def test_demo_streams_live_to_foxglove_and_stops_cleanly_on_ctrl_c(tmp_path):
     proc = start("demo", "--foxglove", "--port", "0", "--buildings", "1", "--runs", "1", "--rate", "400",
                  "--no-figures", "--out", tmp_path / "demo", cwd=tmp_path)
     try:
-        line = proc.stdout.readline()  # printed once the server is up
+        line = server_line(proc)  # printed once the server is up
         match = re.search(r"ws://127\.0\.0\.1:(\d+)", line)
         assert match, (line, proc.stderr.read() if proc.poll() is not None else "")
         received = asyncio.run(follow_map(match.group(0), growing=3, timeout=90))
@@ -249,15 +296,21 @@ def test_ctrl_c_while_recording_leaves_complete_files(tmp_path, cold_run):
     assert longer[:len(shorter)] == shorter and len(longer) - len(shorter) <= 1
     last_update = of_topic(messages, "/semmap/map")[-1][1]
     last_array = of_topic(bag, "/semmap/markers")[-1][1]
-    [spheres] = [m for m in last_array.markers if m.ns == "nodes"]
-    assert node_count(last_update) == len(spheres.points) > 0
+    spheres = [m for m in last_array.markers if m.ns == "nodes"]
+    assert node_count(last_update) == len(spheres) > 0
+    # and the model is saved with the frames mapped until then, as the recordings show them
+    assert f"wrote {tmp_path / 'out' / 'model.semmap'} (interrupted: it holds the {len(shorter)} frames" in out \
+        or f"wrote {tmp_path / 'out' / 'model.semmap'} (interrupted: it holds the {len(longer)} frames" in out
+    model = SemanticMapper.load(tmp_path / "out" / "model.semmap")
+    assert model.maps_["long"].n_nodes == len(spheres)
+    assert model.recording("long")["last_ns"] == longer[-1]
 
 
 def test_map_with_foxglove_serves_the_final_map_until_ctrl_c(tmp_path, cold_dir):
     proc = start("map", "--vectors", cold_dir / "paths" / SMALL_COLD, "--out", tmp_path / "out",
                  "--environment", "run", "--foxglove", "--port", "0", cwd=tmp_path)
     try:
-        match = re.search(r"ws://127\.0\.0\.1:(\d+)", proc.stdout.readline())
+        match = re.search(r"ws://127\.0\.0\.1:(\d+)", server_line(proc))
         assert match
         lines = []
         while not any(line.startswith("serving the map on ") for line in lines):  # mapping done

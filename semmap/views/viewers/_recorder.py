@@ -39,7 +39,7 @@ class Recorder:
         if not isinstance(frame, str) or not frame:
             raise InputError(f"frame: expected a frame name, got {frame!r}")
         self.environment = environment
-        self.frame = frame
+        self.frame_id = frame  # the coordinate frame (frame() is the live-output method)
         self.interval = float(interval)
         self._interval_ns = stamp_ns(self.interval)
         self.output = PartialOutput(path, self.what)

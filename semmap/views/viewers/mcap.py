@@ -78,7 +78,7 @@ class McapRecorder(Recorder):
 
     def _open(self, path) -> None:
         fg = require("foxglove")
-        self.channels = FoxgloveChannels(images=self.images, frame=self.frame)
+        self.channels = FoxgloveChannels(images=self.images, frame=self.frame_id)
         self._writer = fg.open_mcap(path, context=self.channels.context)
 
     def _pose(self, position, ns: int) -> None:

@@ -223,7 +223,7 @@ class Ros2BagRecorder(Recorder):
     def _open(self, path) -> None:
         rosbag2 = require("rosbags.rosbag2")
         self.store = typestore(self.distro)
-        self._make = _Messages(self.store, self.frame)
+        self._make = _Messages(self.store, self.frame_id)
         self._path = Path(path)
         # rosbags writes version 8 at least; a Humble bag is then given Humble's own metadata (_finish)
         self._writer = rosbag2.Writer(path, version=8, storage_plugin=rosbag2.StoragePlugin.SQLITE3)
@@ -246,7 +246,7 @@ class Ros2BagRecorder(Recorder):
         self._write(TOPIC_PLACE, STRING, self._make.T[STRING](data=json.dumps(place)), ns)
 
     def _map(self, scene, ns: int) -> None:
-        self._write(TOPIC_MARKERS, MARKER_ARRAY, markers(scene, ns, self.store, self.frame), ns)
+        self._write(TOPIC_MARKERS, MARKER_ARRAY, markers(scene, ns, self.store, self.frame_id), ns)
 
     def _finish(self) -> None:
         self._writer.close()
