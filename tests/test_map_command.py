@@ -378,7 +378,7 @@ def test_image_folder_pose_table_with_a_gap(tmp_path, capsys, fast_weights):
     code, stdout, stderr = run(capsys, *args)
     assert code == 2
     assert "semmap: error:" in stderr and "t2.500.png" in stderr
-    assert "gap of 3 between poses at 2 and 5 (max_gap=1)" in stderr
+    assert "gap of 3 between poses at 2 and 5 (--max-gap 1)" in stderr  # the option the person typed
     assert not (out / "model.semmap").exists()
     code, stdout, stderr = run(capsys, *args, "--max-gap", "3.5")
     assert code == 0, stderr

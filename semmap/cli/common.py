@@ -20,15 +20,24 @@ def echo(text: str = "") -> None:
 
 
 def cli_words(text) -> str:
-    """A message of the library in the words of the command line: ``image_topic=``
-    becomes ``--image-topic ``, ``max_gap=1`` ``--max-gap 1``, ``max_gap`` ``--max-gap``
-    (``frame`` only where it is followed by ``=``)."""
+    """A message of the library in the words of the command line: ``max_gap=1``
+    becomes ``--max-gap 1``, ``choose one with pose_topic=:`` ``choose one with
+    --pose-topic:``, ``max_gap`` ``--max-gap`` (``frame`` and ``every`` only where an
+    ``=`` follows them: elsewhere they are ordinary words).
+
+    Examples
+    --------
+    >>> cli_words("a gap of 3 s (max_gap=1 s); several pose topics, choose one with pose_topic=: /odom")
+    'a gap of 3 s (--max-gap 1 s); several pose topics, choose one with --pose-topic: /odom'
+    """
 
     def option(match) -> str:
         name, sign = match.group(1), match.group(2)
-        if name in ("frame", "every") and sign != "=":
+        if name in ("frame", "every") and not sign:
             return match.group(0)  # an ordinary word
-        return OPTIONS[name] + (" " if sign == "=" else "")
+        rest = match.string[match.end():match.end() + 1]
+        value_follows = bool(sign) and rest not in ("", " ", ":", ";", ",", ")")
+        return OPTIONS[name] + (" " if value_follows else "")
 
     return _PARAMETER.sub(option, str(text))
 

@@ -142,19 +142,23 @@ class SourceStats:
     examples: dict[str, list[str]] = field(default_factory=dict)
     max_examples: int = 5
     unstamped: Counter = field(default_factory=Counter)
+    quiet: int = 0
 
-    def record_skip(self, reason: str, detail: str) -> None:
+    def record_skip(self, reason: str, detail: str, quiet: bool = False) -> None:
         """Count one skipped input.
 
         The first ``max_examples`` skips of each reason are logged at WARNING level and
         kept in :attr:`examples`, later ones at DEBUG level; the source logs a summary
-        at the end of a pass that skipped anything.
+        at the end of a pass that skipped anything. A ``quiet`` skip is logged at DEBUG
+        level only: one the source explains once, as a whole (an image on another
+        clock than the poses, see :meth:`Source.explain_empty`).
         """
         self.skipped[reason] += 1
+        self.quiet += bool(quiet)
         kept = self.examples.setdefault(reason, [])
         if len(kept) < self.max_examples:
             kept.append(detail)
-            log.warning("skipped (%s): %s", reason, detail)
+            (log.debug if quiet else log.warning)("skipped (%s): %s", reason, detail)
         else:
             log.debug("skipped (%s): %s", reason, detail)
 
@@ -208,7 +212,9 @@ class Source(abc.ABC):
             self.stats.yielded += 1
             yield frame
         if self.stats.n_skipped:
-            log.warning("%s: %s", self.description, self.stats)
+            # skips explained as a whole (explain_empty) are not summed up again
+            (log.warning if self.stats.n_skipped > self.stats.quiet else log.debug)(
+                "%s: %s", self.description, self.stats)
 
     @abc.abstractmethod
     def _frames(self) -> Iterator[Frame]:

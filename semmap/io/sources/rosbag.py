@@ -304,6 +304,8 @@ class RosbagSource(Source):
         if topic is None and not candidates:
             raise InputError(f"{self._name}: no pose topic (types {', '.join(POSE_MESSAGE_TYPES)}) and no /tf; "
                              f"topics: {self._listing()}")
+        if topic is None:
+            return candidates[0]
         return self._choose_topic(topic, POSE_MESSAGE_TYPES + TF_MESSAGE_TYPES, "pose", "pose_topic")
 
     # ---- poses, transforms and the frame, read once
@@ -477,7 +479,9 @@ class RosbagSource(Source):
                 try:
                     position = locator.at(stamp)
                 except PoseLookupError as exc:
-                    self.stats.record_skip(exc.reason, f"{origin}: {exc}")
+                    # an image on another clock than the poses: explained once, with both ranges
+                    other_clock = is_epoch(stamp) != is_epoch(locator.start)
+                    self.stats.record_skip(exc.reason, f"{origin}: {exc}", quiet=other_clock)
                     continue
                 try:
                     if connection.msgtype == "sensor_msgs/msg/CompressedImage":

@@ -80,7 +80,8 @@ def finish_outputs(outputs, error: BaseException | None = None, echo=print) -> N
         try:
             if error is not None and not interrupted and hasattr(out, "abort"):
                 out.abort()
-                print(f"semmap: removed the partial {path}", file=sys.stderr)
+                if any(getattr(out, "counts", {"?": 1}).values()):  # nothing written: nothing to tell of
+                    print(f"semmap: removed the partial {path}", file=sys.stderr)
                 continue
             if error is None and hasattr(out, "hold"):
                 out.hold(echo=echo)
