@@ -107,3 +107,48 @@ def test_the_command_starts_without_numpy():
     result = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(REPO)},
                             capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]"
+
+
+#: A `semmap` command whose work is half finalizers (as numba's and llvmlite's frees are
+#: while kernels load): a Ctrl-C often lands in a ``__del__``, where Python can only print
+#: "Exception ignored ... KeyboardInterrupt" and go on.
+FINALIZING = """
+import sys, time
+from semmap.cli import entry
+
+class Finalized:
+    def __del__(self):
+        t = time.monotonic()
+        while time.monotonic() - t < 0.05:
+            pass
+
+def work(args):
+    print("ready", flush=True)
+    for _ in range(100):
+        Finalized()
+        t = time.monotonic()
+        while time.monotonic() - t < 0.05:
+            pass
+    print("finished", flush=True)
+    return 0
+
+build = entry.build_parser
+def parser():
+    p = build()
+    next(a for a in p._actions if a.dest == "command").add_parser("finalize").set_defaults(func=work)
+    return p
+entry.build_parser = parser
+sys.exit(entry.main(["finalize"]))
+"""
+
+
+@pytest.mark.parametrize("delay", [0.1, 0.33, 0.6, 0.85])
+def test_a_ctrl_c_that_lands_in_a_finalizer_still_stops_the_command(delay):
+    process = subprocess.Popen([sys.executable, "-c", FINALIZING], env={**os.environ, "PYTHONPATH": str(REPO)},
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert process.stdout.readline() == "ready\n"
+    time.sleep(delay)
+    stdout, stderr = interrupt(process)
+    assert exit_status(process) == 130, (process.returncode, stderr)
+    assert stderr == "semmap: interrupted\n"  # not "Exception ignored in: ... KeyboardInterrupt"
+    assert "finished" not in stdout

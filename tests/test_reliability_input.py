@@ -1103,7 +1103,7 @@ def write_bag(path: Path, ros, pose_kind, image_type, records) -> Path:
                 conn, msgtype = image_conn, image_type
                 msg = None if a == "garbage" else (
                     _msg(ros, "raw", *stamp, nbytes=5 if a == "short" else 12,
-                         encoding="yuv422" if a == "bad encoding" else "rgb8") if image_type == RAW
+                         encoding="32FC1" if a == "bad encoding" else "rgb8") if image_type == RAW
                     else _msg(ros, "compressed", *stamp, data=b"no png" if a == "undecodable" else PNG))
             if msg is None:
                 data = b"\x01\x02\x03"
@@ -1116,11 +1116,11 @@ def write_bag(path: Path, ros, pose_kind, image_type, records) -> Path:
 def reference_bag(records, max_gap):
     """What RosbagSource must yield, from its documented behaviour. Returns
     ("error", None) or ("frames", [(stamp, position)], skip counts)."""
-    def seconds(stamp, t_ns):
+    def nanoseconds(stamp, t_ns):  # stamps stay integer nanoseconds; an unset (zero) one takes the receive time
         sec, nsec = stamp
-        return sec + nsec * 1e-9 if (sec or nsec) else t_ns * 1e-9
+        return sec * 10 ** 9 + nsec if (sec or nsec) else t_ns
 
-    poses = [(seconds(stamp, t), (a, b)) for t, (topic, stamp, a, b, corrupt) in records
+    poses = [(nanoseconds(stamp, t), (a, b)) for t, (topic, stamp, a, b, corrupt) in records
              if topic == "pose" and not corrupt]
     skips = Counter()
     skips["corrupt pose message"] = sum(1 for _, m in records if m[0] == "pose" and m[4])
@@ -1136,8 +1136,8 @@ def reference_bag(records, max_gap):
         if flavour == "garbage":
             skips["corrupt message"] += 1
             continue
-        when = seconds(stamp, t)
-        pos = reference_at(kt, kp, when, max_gap)
+        when = nanoseconds(stamp, t)
+        pos = reference_at(kt, kp, when, max_gap * 1e9)
         if pos is None:
             outside = not kt[0] <= when <= kt[-1]
             skips["image outside pose time range" if outside else "pose gap longer than max_gap"] += 1
@@ -1147,7 +1147,7 @@ def reference_bag(records, max_gap):
         if flavour in ("short", "undecodable"):
             skips["corrupt image data"] += 1
             continue
-        frames.append((when, pos))
+        frames.append((when / 1e9, pos))  # Frame.timestamp: the float nearest the stamp
     return "frames", frames, +skips
 
 

@@ -247,6 +247,74 @@ def test_raw_image_encodings(tmp_path, ros):
     np.testing.assert_array_equal(frame.image, pattern(9))
 
 
+def blocky(index: int) -> np.ndarray:
+    """A pattern whose colour is constant on each 2x2 block: lossless under the chroma
+    subsampling of YUV 4:2:2 / 4:2:0 and the 2x2 cells of a Bayer mosaic."""
+    small = pattern(index, SIZE // 2)
+    return np.repeat(np.repeat(small, 2, axis=0), 2, axis=1)
+
+
+def yuv(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """BT.601 full range, the inverse of what cameras' YUV is decoded with."""
+    r, g, b = (rgb[..., i].astype(np.float64) for i in range(3))
+    y = 0.299 * r + 0.587 * g + 0.114 * b
+    u = -0.168736 * r - 0.331264 * g + 0.5 * b + 128
+    v = 0.5 * r - 0.418688 * g - 0.081312 * b + 128
+    return tuple(np.clip(np.rint(c), 0, 255).astype(np.uint8) for c in (y, u, v))
+
+
+def camera_image(make: Messages, t: float, rgb: np.ndarray, encoding: str):
+    """``rgb`` as a camera publishes it in ``encoding`` (data laid out here, not by semmap)."""
+    height, width, _ = rgb.shape
+    y, u, v = yuv(rgb)
+    big = False
+    if encoding in ("yuv422", "yuv422_yuy2"):
+        pairs = np.stack([y[:, 0::2], u[:, 0::2], y[:, 1::2], v[:, 0::2]], axis=-1)  # Y0 U Y1 V
+        if encoding == "yuv422":
+            pairs = pairs[..., [1, 0, 3, 2]]  # U Y0 V Y1 (UYVY)
+        data, step = pairs.reshape(height, -1), 2 * width
+    elif encoding == "nv21":
+        chroma = np.stack([v[0::2, 0::2], u[0::2, 0::2]], axis=-1).reshape(height // 2, width)
+        data, step = np.concatenate([y, chroma]), width
+    elif encoding in ("mono16", "rgb16"):
+        values = (rgb[..., :1] if encoding == "mono16" else rgb).astype(np.uint16) * 257  # full 16-bit range
+        big = encoding == "rgb16"
+        data = values.astype(">u2" if big else "<u2").view(np.uint8).reshape(height, -1)
+        step = data.shape[1]
+    elif encoding.startswith("bayer_"):
+        pattern_ = encoding[len("bayer_"):-1]
+        mosaic = np.empty((height, width), np.uint8)
+        channel = {"r": 0, "g": 1, "b": 2}
+        for k, (dy, dx) in enumerate([(0, 0), (0, 1), (1, 0), (1, 1)]):
+            mosaic[dy::2, dx::2] = rgb[dy::2, dx::2, channel[pattern_[k]]]
+        data, step = mosaic, width
+    else:
+        raise ValueError(encoding)
+    return make.T["sensor_msgs/msg/Image"](
+        header=make.header(t), height=height, width=width, encoding=encoding, is_bigendian=int(big), step=step,
+        data=np.ascontiguousarray(data).reshape(-1).copy())
+
+
+@pytest.mark.parametrize("ros", [1, 2])
+def test_camera_encodings_yuv_bayer_and_16_bit(tmp_path, ros):
+    make = Messages(ROS1 if ros == 1 else ROS2)
+    records = [("/odom", ODOM, t, make.odometry(t, *trajectory(t))) for t in POSE_TIMES]
+    encodings = ["yuv422", "yuv422_yuy2", "nv21", "mono16", "rgb16", "bayer_rggb8", "bayer_bggr8", "bayer_gbrg8",
+                 "bayer_grbg8"]
+    for k, encoding in enumerate(encodings):
+        records.append((f"/cam/{encoding}", RAW, 0.5, camera_image(make, 0.5, blocky(k), encoding)))
+    path = write_bag(tmp_path / ("enc.bag" if ros == 1 else "enc"), ros, records)
+    for k, encoding in enumerate(encodings):
+        [frame] = list(RosbagSource(path, image_topic=f"/cam/{encoding}"))
+        expected = blocky(k)
+        if encoding == "mono16":
+            expected = np.repeat(expected[:, :, :1], 3, axis=2)
+        assert frame.image.shape == expected.shape and frame.image.dtype == np.uint8
+        # YUV rounds twice (to 8-bit YUV, back to 8-bit RGB); the others are exact
+        tolerance = 3 if encoding.startswith(("yuv", "nv")) else 0
+        np.testing.assert_allclose(frame.image.astype(int), expected.astype(int), atol=tolerance, err_msg=encoding)
+
+
 def test_unsupported_encoding_is_an_error(tmp_path):
     make = Messages(ROS2)
     records = [("/odom", ODOM, t, make.odometry(t, *trajectory(t))) for t in POSE_TIMES]
