@@ -425,3 +425,16 @@ def test_ctrl_c_while_mapping_a_bag_keeps_the_model_and_the_recognized_vectors(t
     again.observe_many(rows.positions, rows.objects)
     for key, value in sm.maps_["long"].get_state().items():
         assert value.tobytes() == again.maps_["long"].get_state()[key].tobytes(), key
+
+
+def test_an_unset_stamp_takes_the_receive_time_and_the_summary_says_so(tmp_path, capsys, fast_weights):  # noqa: F811
+    stamps = list(STAMPS[:21])
+    stamps[0] = 0  # the driver's first odometry has no stamp: it is not simulated time
+    bag = write_recording(tmp_path / "zero.bag", "ros1", n=21, odom_stamps=stamps)
+    source = RosbagSource(bag)
+    frames = list(source)
+    assert len(frames) == 21 and source.stats.unstamped == {"/odom": 1}
+    code, stdout, err = cli(capsys, "map", "--bag", bag, "--recognizer", FAST, "--weights", fast_weights,
+                            "--out", tmp_path / "out")
+    assert code == 0, err
+    assert "unset (zero) header stamps took the bag's receive time: 1 on /odom" in stdout

@@ -44,6 +44,19 @@ def _interrupted() -> int:
     return 130
 
 
+def _in_finalizer(frame) -> bool:
+    """Whether Python code runs inside a finalizer (a ``__del__``, a ``weakref.finalize``
+    callback) or the unraisable hook: an exception raised there is printed and lost."""
+    hook = _CtrlC._unraisable.__code__
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name == "__del__" or code is hook or (
+                code.co_name == "__call__" and code.co_filename.endswith("weakref.py")):
+            return True
+        frame = frame.f_back
+    return False
+
+
 class _CtrlC:
     """While the command runs, Ctrl-C raises KeyboardInterrupt as usual and is also
     remembered: an extension module interrupted while it loads (numpy) may report it
@@ -53,11 +66,14 @@ class _CtrlC:
     :func:`~semmap.cli.common.uninterrupted` it waits for the step's end. Inside a
     finalizer (``__del__``) or a callback from C code -- numba and llvmlite free
     their objects so while kernels load -- Python cannot raise it and only prints
-    "Exception ignored"; this handler takes it from ``sys.unraisablehook`` and
-    delivers it again to the main thread, where the command stops."""
+    "Exception ignored"; there it is not raised (or it is taken back from
+    ``sys.unraisablehook``) and delivered again, every 10 ms, until it lands in the
+    command's own code."""
 
     #: Seconds after a Ctrl-C within which another one is the same press repeated.
     REPEAT = 1.0
+    #: Seconds between two deliveries of a press that could not be raised.
+    AGAIN = 0.01
 
     def __init__(self):
         self.seen = False
@@ -65,41 +81,56 @@ class _CtrlC:
         self._previous = None
         self._previous_hook = None
         self._again = False
+        self._courier = None
 
     def _handler(self, signum, frame):
-        if self._again:  # the press a finalizer swallowed, delivered again
+        if self._again:  # a press that could not be raised yet, delivered again
+            if _in_finalizer(frame):
+                return  # the courier brings it again
             self._again = False
             if hold_interrupt():
-                return
+                return  # raised when the step that must not be cut in half ends
             raise KeyboardInterrupt
         now = time.monotonic()
         if self._last is not None and now - self._last < self.REPEAT:
             return  # the command is stopping already; a quick second press must not break its goodbye
         self.seen, self._last = True, now
         if hold_interrupt():
-            return  # raised when the step that must not be cut in half ends
+            return
+        if _in_finalizer(frame):  # raised here, it would be printed and lost
+            self._deliver_again()
+            return
         raise KeyboardInterrupt
+
+    def _deliver_again(self) -> None:
+        import threading
+
+        self._again = True
+        if self._courier is None or not self._courier.is_alive():
+            self._courier = threading.Thread(target=self._carry, name="semmap-ctrl-c", daemon=True)
+            self._courier.start()
+
+    def _carry(self) -> None:
+        import _thread
+
+        while self._again:
+            time.sleep(self.AGAIN)
+            if self._again:
+                _thread.interrupt_main(signal.SIGINT)
 
     def _unraisable(self, unraisable):
         if isinstance(unraisable.exc_value, KeyboardInterrupt) and self._previous is not None:
-            import threading
-
-            # from another thread: delivered here, it would be raised inside this hook, and lost again
-            self._again = True
-            threading.Thread(target=self._deliver, name="semmap-ctrl-c", daemon=True).start()
+            self._deliver_again()  # raised in a callback of C code: deliver it where it can stop the command
             return
         self._previous_hook(unraisable)
 
     def swallowed(self) -> bool:
-        """A Ctrl-C was taken from a finalizer and not raised since."""
+        """A Ctrl-C is waiting to be delivered (the command ended first)."""
         return self._again
 
-    @staticmethod
-    def _deliver() -> None:
-        import _thread
-
-        time.sleep(0.001)  # let the finalizer that swallowed it return first
-        _thread.interrupt_main(signal.SIGINT)
+    def delivered(self) -> None:
+        """The KeyboardInterrupt reached the command's end: nothing more to deliver."""
+        self._again = False
 
     def __enter__(self):
         import threading
@@ -112,6 +143,7 @@ class _CtrlC:
         return self
 
     def __exit__(self, *exc):
+        self._again = False
         if self._previous is not None and signal.getsignal(signal.SIGINT) == self._handler:
             signal.signal(signal.SIGINT, self._previous)
         if self._previous_hook is not None and sys.unraisablehook == self._unraisable:
@@ -160,10 +192,11 @@ def main(argv=None) -> int:
             created = _check_out(args)
             _one_blas_thread(args.command)
             status = int(args.func(args) or 0)
-            if ctrl_c.swallowed():  # every delivery of a Ctrl-C landed in a finalizer again: still a Ctrl-C
+            if ctrl_c.swallowed():  # the command ended before a Ctrl-C could be delivered: still a Ctrl-C
                 raise KeyboardInterrupt
             return status
         except KeyboardInterrupt:
+            ctrl_c.delivered()
             _remove_if_empty(created)
             return _interrupted()
         except InputError as exc:

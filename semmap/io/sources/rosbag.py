@@ -364,7 +364,8 @@ class RosbagSource(Source):
         times = []
         for stamp, bag_time, _ in samples:
             stamp, unset = self._clock_of.resolve(stamp, bag_time)
-            self._unstamped[self.pose_topic] += unset
+            if unset:
+                self._unstamped[self.pose_topic] += 1
             times.append(stamp)
         track, conflicts = PoseTrack.from_samples(times, [xy for _, _, xy in samples], max_gap=self.max_gap,
                                                   on_conflict="last", clock=self.clock)
