@@ -433,8 +433,8 @@ def test_an_unset_stamp_takes_the_receive_time_and_the_summary_says_so(tmp_path,
     bag = write_recording(tmp_path / "zero.bag", "ros1", n=21, odom_stamps=stamps)
     source = RosbagSource(bag)
     frames = list(source)
-    assert len(frames) == 21 and source.stats.unstamped == {"/odom": 1}
+    assert len(frames) == 21 and source.stats.unstamped == {"/odom": 1, "/tf": 1}  # /tf is stamped as /odom
     code, stdout, err = cli(capsys, "map", "--bag", bag, "--recognizer", FAST, "--weights", fast_weights,
                             "--out", tmp_path / "out")
     assert code == 0, err
-    assert "unset (zero) header stamps took the bag's receive time: 1 on /odom" in stdout
+    assert "unset (zero) header stamps took the bag's receive time: 1 on /odom, 1 on /tf" in stdout
