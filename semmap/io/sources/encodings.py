@@ -28,7 +28,19 @@ __all__ = ["SUPPORTED_ENCODINGS", "CorruptImage", "decode_raw"]
 
 
 class CorruptImage(Exception):
-    """The data of an image message do not hold the image its header describes."""
+    """The data of an image message do not hold the image its header describes (the
+    source skips and counts that image).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> short = SimpleNamespace(encoding="rgb8", width=2, height=2, step=6, data=np.zeros(5, np.uint8))
+    >>> try:
+    ...     decode_raw(short, "/camera/image_raw")
+    ... except CorruptImage as error:
+    ...     print(error)
+    5 bytes for 2x2 rgb8 with step 6
+    """
 
 
 _EIGHT_BIT = {

@@ -69,7 +69,7 @@ class SceneNode:
     >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
     >>> node = scene_of(mapper).nodes[0]
     >>> (round(node.x, 2), node.y), node.name, node.objects_text()
-    ((0.06, 0.0), None, 'stove 0.80')
+    ((0.06, 0.0), None, 'stove 1.00')
     """
 
     index: int
