@@ -289,21 +289,19 @@ def test_ctrl_c_while_recording_leaves_complete_files(tmp_path, cold_run):
     poses = of_topic(messages, "/semmap/pose")
     assert 0 < len(poses) < n
     bag = read_ros2_bag(tmp_path / "bag")
-    # the two recordings hold the same frames (Ctrl-C may fall between the two
-    # outputs of one frame) and the same last map
+    # the two recordings hold the same frames (a Ctrl-C waits for the frame being
+    # mapped to reach every output) and the same last map
     mcap_times, bag_times = [t for t, _ in poses], [t for t, _ in of_topic(bag, "/semmap/pose")]
-    shorter, longer = sorted((mcap_times, bag_times), key=len)
-    assert longer[:len(shorter)] == shorter and len(longer) - len(shorter) <= 1
+    assert mcap_times == bag_times
     last_update = of_topic(messages, "/semmap/map")[-1][1]
     last_array = of_topic(bag, "/semmap/markers")[-1][1]
     spheres = [m for m in last_array.markers if m.ns == "nodes"]
     assert node_count(last_update) == len(spheres) > 0
     # and the model is saved with the frames mapped until then, as the recordings show them
-    assert f"wrote {tmp_path / 'out' / 'model.semmap'} (interrupted: it holds the {len(shorter)} frames" in out \
-        or f"wrote {tmp_path / 'out' / 'model.semmap'} (interrupted: it holds the {len(longer)} frames" in out
+    assert f"wrote {tmp_path / 'out' / 'model.semmap'} (interrupted: it holds the {len(poses)} frames" in out
     model = SemanticMapper.load(tmp_path / "out" / "model.semmap")
     assert model.maps_["long"].n_nodes == len(spheres)
-    assert model.recording("long")["last_ns"] == longer[-1]
+    assert model.recording("long")["last_ns"] == mcap_times[-1]
 
 
 def test_map_with_foxglove_serves_the_final_map_until_ctrl_c(tmp_path, cold_dir):
