@@ -8,6 +8,13 @@ is missing on the machine (as the GPU test does)."""
 from __future__ import annotations
 
 import doctest
+import os
+
+# A process that finds no compiled kernels starts compiling them in the background
+# (semmap.kernels.compiled); the tests' processes must not, or every run on a fresh
+# checkout would spend minutes of processor time on it. The tests of that start it
+# themselves, into folders of their own.
+os.environ["SEMMAP_AUTO_COMPILE"] = "0"
 
 
 def pytest_collection_modifyitems(config, items):

@@ -281,8 +281,14 @@ def build_parser() -> argparse.ArgumentParser:
                                    "Processes then run them without importing numba, which saves about half "
                                    "a second of every command; results are bit-identical. Without it (or "
                                    "with SEMMAP_DISABLE_AOT=1), numba compiles them on first use as before. "
-                                   "Run it again after updating semmap.")
-    p.add_argument("--status", action="store_true", help="only say whether compiled kernels exist and where")
+                                   "The first process that finds no compiled kernels starts this compile in "
+                                   "the background by itself (SEMMAP_AUTO_COMPILE=0: not).")
+    p.add_argument("--status", action="store_true",
+                   help="only say where the compiled kernels are and whether they are current")
     p.add_argument("--force", action="store_true", help="compile again even when up-to-date kernels exist")
+    p.add_argument("--wait", action="store_true",
+                   help="wait for a compile running in the background; exit status 1 if no kernels result")
+    p.add_argument("--background", action="store_true", help=argparse.SUPPRESS)  # what a process starts by itself
+    p.add_argument("--folder", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_compile)
     return parser

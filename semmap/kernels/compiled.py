@@ -23,6 +23,15 @@ Where: ``$SEMMAP_KERNEL_CACHE`` if set, else ``__pycache__`` beside semmap's
 own modules (like the ``.pyc`` files), else the user cache
 (``~/.cache/semmap/kernels`` on Linux). ``SEMMAP_DISABLE_AOT=1`` ignores the
 module (numba's JIT then, as without one).
+
+Nobody has to remember ``semmap compile``: the first process that finds no
+module for its sources (:func:`load` with ``compile_missing``) starts it as a
+program of its own in the background (:func:`start_background_build`), says so
+in one line on stderr, and goes on with numba's JIT; processes started after
+the module is written run from it. A lock file in the folder the module goes to
+lets one process compile while the others keep the JIT; a compile that failed
+leaves a note there instead, so that it is not retried by every process
+(``semmap compile`` retries it). ``SEMMAP_AUTO_COMPILE=0`` turns this off.
 """
 from __future__ import annotations
 
@@ -34,13 +43,15 @@ import os
 import platform
 import sys
 import threading
+import time
 from pathlib import Path
 
 from .sources import PACKAGE_ROOT, kernel_sources_stamp
 
-__all__ = ["load", "status", "Signature", "ENV_DIR", "ENV_DISABLE"]
+__all__ = ["load", "status", "Signature", "start_background_build", "ENV_DIR", "ENV_DISABLE", "ENV_AUTO"]
 ENV_DIR = "SEMMAP_KERNEL_CACHE"
 ENV_DISABLE = "SEMMAP_DISABLE_AOT"
+ENV_AUTO = "SEMMAP_AUTO_COMPILE"
 PREFIX = "_semmap_kernels_"
 FORMAT = 1  # of the module's manifest (how call signatures are described); part of the module's key
 
@@ -208,10 +219,14 @@ def disabled() -> bool:
     return os.environ.get(ENV_DISABLE, "0") not in ("", "0")
 
 
-def load() -> dict:
+def load(compile_missing: bool = False) -> dict:
     """``{kernel name: [(Signature, compiled function), ...]}`` from the compiled
     module for these sources on this machine; empty when there is none, it is
     disabled, or it cannot be loaded (numba's JIT is then used).
+
+    ``compile_missing``: when there is no module, start compiling one in the
+    background (:func:`start_background_build`) for the processes to come; the
+    kernels' first call asks for that.
 
     Examples
     --------
@@ -226,7 +241,10 @@ def load() -> dict:
         if _table is not None:
             return _table
         table = {}
-        path = None if disabled() else module_path()
+        key = module_key()
+        path = None if disabled() else module_path(key)
+        if path is None and compile_missing and not disabled():
+            start_background_build(key)
         if path is not None:
             try:
                 manifest = json.loads(manifest_path(path).read_text())
@@ -242,14 +260,188 @@ def load() -> dict:
 
 
 def status() -> dict:
-    """Where the compiled kernels are, or why there are none (``semmap compile --status``).
+    """Where the compiled kernels are, whether they are current, or why there are
+    none (``semmap compile --status``).
+
+    ``state`` is ``"current"`` (``module`` is for these sources on this machine),
+    ``"compiling"`` (a process, ``pid``, is compiling them), ``"failed"`` (the last
+    compile failed: ``error``), ``"none"`` or ``"disabled"``; ``stale`` lists modules
+    of other sources or machines found in the folders (never loaded).
 
     Examples
     --------
     >>> sorted(status())
-    ['disabled', 'folders', 'key', 'module']
+    ['disabled', 'error', 'folders', 'key', 'module', 'pid', 'stale', 'state']
     """
     key = module_key()
     path = None if disabled() else module_path(key)
+    folders = cache_folders()
+    pid = error = None
+    for folder in folders:
+        pid = pid or holder(folder, key)
+        if error is None and failure_path(folder, key).is_file():
+            error = failure_path(folder, key).read_text(errors="replace").strip() or "(no message)"
+    stale = sorted(str(f) for folder in folders if folder.is_dir()
+                   for f in folder.glob(PREFIX + "*" + extension_suffix()) if key not in f.name)
+    state = ("disabled" if disabled() else "current" if path else "compiling" if pid else
+             "failed" if error else "none")
     return {"key": key, "module": str(path) if path else None, "disabled": disabled(),
-            "folders": [str(f) for f in cache_folders()]}
+            "folders": [str(f) for f in folders], "state": state, "pid": pid, "error": error, "stale": stale}
+
+
+# -- compiling in the background ----------------------------------------------
+
+#: a lock older than this is taken for one left by a machine's crash (a compile takes minutes)
+LOCK_STALE_SECONDS = 3 * 3600
+
+#: the one line a process says when it starts the compile
+STARTED = ("semmap: compiling the kernels ahead of time in the background, once (a few minutes); meanwhile "
+           "numba's JIT runs them. `semmap compile --status` tells where they are.")
+
+
+def auto_compile_wanted() -> bool:
+    """Whether a process that finds no compiled kernels starts compiling them
+    (``SEMMAP_AUTO_COMPILE``, on unless ``0``)."""
+    return os.environ.get(ENV_AUTO, "1") not in ("", "0")
+
+
+def lock_path(folder: Path, key: str) -> Path:
+    """The lock of the compile of module ``key`` into ``folder``."""
+    return Path(folder) / f".semmap-compile-{key}.lock"
+
+
+def failure_path(folder: Path, key: str) -> Path:
+    """The note a failed compile of module ``key`` leaves in ``folder`` (its error)."""
+    return Path(folder) / f".semmap-compile-{key}.failed"
+
+
+def log_path(folder: Path, key: str) -> Path:
+    """What the background compile of module ``key`` printed."""
+    return Path(folder) / f".semmap-compile-{key}.log"
+
+
+def writable_folder() -> Path | None:
+    """The first folder of :func:`cache_folders` this process can write into
+    (semmap's ``__pycache__`` of a read-only install is not: the user cache then)."""
+    for folder in cache_folders():
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK | os.X_OK):
+            return folder
+    return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True  # exists, another user's
+    return True
+
+
+def holder(folder: Path, key: str) -> int | None:
+    """The process compiling module ``key`` into ``folder`` now, or None (no lock,
+    or a lock whose process has ended or that is older than :data:`LOCK_STALE_SECONDS`)."""
+    try:
+        info = json.loads(lock_path(folder, key).read_text())
+        pid, since = int(info["pid"]), float(info["time"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if time.time() - since > LOCK_STALE_SECONDS or not _alive(pid):
+        return None
+    return pid
+
+
+def _write_lock(path: Path, pid: int) -> None:
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps({"pid": pid, "time": time.time()}))
+    os.replace(tmp, path)
+
+
+def claim(folder: Path, key: str, pid: int | None = None) -> bool:
+    """Take the lock of the compile of module ``key`` into ``folder`` for ``pid``
+    (default: this process). Exactly one of several processes claiming at once
+    gets it (the file is created exclusively); a stale lock is taken over."""
+    path = lock_path(folder, key)
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            if holder(folder, key) is not None:
+                return False
+            try:  # stale (its process ended without releasing it): take it over
+                os.unlink(path)
+            except OSError:
+                pass
+            continue
+        except OSError:
+            return False
+        with os.fdopen(fd, "w") as fh:
+            fh.write(json.dumps({"pid": pid or os.getpid(), "time": time.time()}))
+        return True
+    return False
+
+
+def hand_over(folder: Path, key: str, pid: int) -> None:
+    """Give the lock this process claimed to the process ``pid`` that compiles."""
+    _write_lock(lock_path(folder, key), pid)
+
+
+def release(folder: Path, key: str) -> None:
+    """Drop the lock of module ``key`` in ``folder`` if this process holds it."""
+    path = lock_path(folder, key)
+    try:
+        if int(json.loads(path.read_text())["pid"]) == os.getpid():
+            path.unlink()
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+
+
+def start_background_build(key: str | None = None, say=None) -> int | None:
+    """Start ``semmap compile --background`` as a process of its own, unless a
+    module exists, another process compiles it, the last compile failed, or no
+    folder can be written. Says :data:`STARTED` on stderr (or through ``say``);
+    returns the compiling process's id, or None.
+
+    The compile runs detached (its own session: Ctrl-C or the end of this
+    process leave it alone), at the lowest priority, with its output in
+    :func:`log_path`; it writes the module atomically and drops the lock.
+
+    Examples
+    --------
+    >>> import os
+    >>> os.environ["SEMMAP_AUTO_COMPILE"] = "0"  # turned off (as the test suite does): nothing starts
+    >>> start_background_build() is None
+    True
+    """
+    if not auto_compile_wanted() or disabled():
+        return None
+    key = key or module_key()
+    if module_path(key) is not None:
+        return None
+    folder = writable_folder()
+    if folder is None or failure_path(folder, key).exists() or not claim(folder, key):
+        return None
+    import subprocess
+
+    # the child must import this very semmap, wherever this process found it
+    env = dict(os.environ, **{ENV_AUTO: "0"})
+    env["PYTHONPATH"] = os.pathsep.join([str(PACKAGE_ROOT.parent)] + [p for p in env.get("PYTHONPATH", "").split(
+        os.pathsep) if p])
+    kwargs = {"start_new_session": True} if os.name == "posix" else {
+        "creationflags": getattr(subprocess, "DETACHED_PROCESS", 0) | getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)}
+    try:
+        with open(log_path(folder, key), "wb") as log:
+            proc = subprocess.Popen([sys.executable, "-m", "semmap.cli", "compile", "--background",
+                                     "--folder", str(folder)], stdin=subprocess.DEVNULL, stdout=log,
+                                    stderr=subprocess.STDOUT, env=env, close_fds=True, **kwargs)
+    except OSError:
+        release(folder, key)
+        return None
+    hand_over(folder, key, proc.pid)
+    (say or (lambda text: print(text, file=sys.stderr, flush=True)))(STARTED)
+    return proc.pid

@@ -133,7 +133,8 @@ class _LazyKernel:
             if aot is None:
                 from . import compiled
 
-                aot = self._aot = compiled.load().get(self.key, ())
+                # no module yet: the first call starts compiling one for the processes to come
+                aot = self._aot = compiled.load(compile_missing=True).get(self.key, ())
             for matches, machine_code in aot:
                 if matches(args):
                     return machine_code(*args)

@@ -5,6 +5,9 @@
 :func:`build` has ``numba.pycc`` compile each kernel for those types, with the
 options of the JIT (no fastmath, no reference-counting runtime, this machine's
 CPU), and writes the module where :mod:`semmap.kernels.compiled` finds it.
+:func:`background` is the same, started by the first process that finds no
+module (:func:`semmap.kernels.compiled.start_background_build`), and
+:func:`wait` waits for such a compile.
 """
 from __future__ import annotations
 
@@ -15,11 +18,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..kernels import jit
+from ..kernels import compiled, jit
 from ..kernels.compiled import PREFIX, cache_folders, extension_suffix, manifest_path, module_key
 from ..kernels.sources import KERNEL_MODULES
 
-__all__ = ["build", "exercise"]
+__all__ = ["build", "exercise", "background", "wait"]
 
 
 def spec_of(t):
@@ -126,13 +129,14 @@ def kernels() -> list:
     return jit.all_kernels()
 
 
-def build(progress=None) -> Path:
+def build(progress=None, folder=None) -> Path:
     """Compile every kernel ahead of time into this machine's kernel module.
 
     Needs numba (with its ``numba.pycc``) and a C compiler; takes a minute or two.
-    Returns the module's path; writes into the first folder of ``$SEMMAP_KERNEL_CACHE``,
-    semmap's ``__pycache__`` and the user cache that can be written, replacing
-    other versions there (a module appears complete or not at all).
+    Returns the module's path; writes into ``folder``, else the first folder of
+    ``$SEMMAP_KERNEL_CACHE``, semmap's ``__pycache__`` and the user cache that can
+    be written, replacing other versions there (a module appears complete or not
+    at all).
 
     Examples
     --------
@@ -183,7 +187,7 @@ def build(progress=None) -> Path:
     if not n:
         raise InputError("no kernel was called while exercising them; nothing to compile")
     errors = []
-    for folder in cache_folders():
+    for folder in [Path(folder)] if folder is not None else cache_folders():
         try:
             folder.mkdir(parents=True, exist_ok=True)
             tmp = Path(tempfile.mkdtemp(prefix=".semmap-compile-", dir=folder))
@@ -211,3 +215,63 @@ def build(progress=None) -> Path:
         say(f"wrote {target} ({time.perf_counter() - t0:.0f} s)")
         return target
     raise InputError("no folder to write the compiled kernels into: " + "; ".join(errors))
+
+
+def background(folder) -> int:
+    """``semmap compile --background``: what the first process without compiled
+    kernels starts (:func:`semmap.kernels.compiled.start_background_build`).
+
+    Runs at the lowest priority, holds the folder's lock (claimed for it by the
+    process that started it, or claimed here), and on failure leaves the error
+    in the folder's note so that processes do not start it again (``semmap
+    compile`` in the foreground retries). Returns the exit status.
+
+    Examples
+    --------
+    >>> background("/tmp/kernels")  # doctest: +SKIP
+    0
+    """
+    folder = Path(folder)
+    key = module_key()
+    if hasattr(os, "nice"):
+        try:
+            os.nice(19)  # the user's own processes first: this one only saves later ones time
+        except OSError:
+            pass
+    if compiled.holder(folder, key) != os.getpid() and not compiled.claim(folder, key):
+        return 0  # another process compiles them
+    try:
+        if compiled.module_path(key) is None:
+            build(progress=lambda text: print(text, flush=True), folder=folder)
+        return 0
+    except BaseException as exc:
+        try:
+            compiled.failure_path(folder, key).write_text(f"{type(exc).__name__}: {exc}\n")
+        except OSError:
+            pass
+        print(f"compiling the kernels failed: {exc}", flush=True)
+        return 1
+    finally:
+        compiled.release(folder, key)
+
+
+def wait(progress=None, poll: float = 1.0, timeout: float | None = None) -> int | None:
+    """Wait while another process compiles the kernels for these sources;
+    returns its process id (None: none was compiling).
+
+    Examples
+    --------
+    >>> wait(timeout=0) is None  # nothing compiles here: it returns at once
+    True
+    """
+    key = module_key()
+    waited = None
+    t0 = time.monotonic()
+    while True:
+        pid = next((p for p in (compiled.holder(f, key) for f in cache_folders()) if p), None)
+        if pid is None or pid == os.getpid() or (timeout is not None and time.monotonic() - t0 > timeout):
+            return waited
+        if waited is None and progress is not None:
+            progress(f"the kernels are being compiled by process {pid}; waiting for it")
+        waited = pid
+        time.sleep(poll)
