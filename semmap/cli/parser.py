@@ -145,9 +145,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="LHS samples per method when tuning (default 100)")
     b.add_argument("--tune-repetitions", type=at_least_one, default=5, metavar="R",
                    help="repetitions per sample when tuning (default 5)")
-    b.add_argument("--workers", type=at_least_one, default=None, metavar="W",
-                   help="local worker processes (default: CPU count)")
-    b.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster at ADDRESS")
+    p.add_argument("--workers", type=at_least_one, default=None, metavar="W",
+                   help="local worker processes of the baselines and the categorizer research (default: CPU "
+                        "count; 1: this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the baselines and the categorizer research on a Dask distributed cluster at ADDRESS")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("map", help="build or continue a semantic map from a bag, images + poses, or vectors")

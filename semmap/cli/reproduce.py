@@ -52,7 +52,7 @@ def cmd_reproduce(args) -> int:
         figures = {}
         results = {"semmap_version": __version__, "seed": args.seed, "config": cfg.to_dict(),
                    "data": {"checksums": protocol.data_checksums(data_dir)}}
-        _reproduce(args, wanted, cache, cfg, cmp_cfg, out, results, figures)
+        _reproduce(args, wanted, cache, cfg, cmp_cfg, out, results, figures, data_dir)
         figures.update(maps.finish())
     finally:
         maps.close()  # stops it if this command failed or was interrupted
@@ -64,7 +64,7 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
-def _reproduce(args, wanted, cache, cfg, cmp_cfg, out: Path, results: dict, figures: dict) -> None:
+def _reproduce(args, wanted, cache, cfg, cmp_cfg, out: Path, results: dict, figures: dict, data_dir) -> None:
     """The experiments of `semmap reproduce`, each printed as it ends, into ``results``."""
     from ..experiments import paper as ex
     from ..experiments import protocol
@@ -128,20 +128,26 @@ def _reproduce(args, wanted, cache, cfg, cmp_cfg, out: Path, results: dict, figu
         from ..experiments import research
         from ..reporting import research_tables
 
-        if args.screen:  # the screening alone: every idea on the training conditions
-            with tqdm(total=research.screen_steps(), desc="screening", unit="step", disable=None,
-                      file=sys.stderr) as bar:
-                results["categorizer_screen"] = research.screen(cache, cfg, args.repetitions, args.seed, bar)
-            echo(f"Categorizer screening (config {cfg.name}, {args.repetitions} repetitions, training "
-                   "conditions only)")
-            echo(research_tables.screening_tables(results["categorizer_screen"]))
-        else:
-            steps = research.screen_steps() + len(protocol.ALL_DATA_CONDITIONS)  # tune() adds its grid's
-            with tqdm(total=steps, desc="categorizer", unit="step", disable=None, file=sys.stderr) as bar:
-                results["categorizer"] = research.categorizer_experiment(cache, cfg, repetitions=args.repetitions,
-                                                                         seed=args.seed, progress=bar)
-            echo(f"Categorizer (config {cfg.name}, {args.repetitions} repetitions)")
-            echo(research_tables.categorizer_tables(results["categorizer"]))
+        # local worker processes (or Dask) for the repetitions; the same numbers as in one process
+        with research.Runner(cache, cfg, args.seed, workers=args.workers, scheduler=args.scheduler,
+                             data_dir=data_dir) as runner:
+            if args.screen:  # the screening alone: every idea on the training conditions
+                with tqdm(total=research.screen_steps(), desc="screening", unit="step", disable=None,
+                          file=sys.stderr) as bar:
+                    results["categorizer_screen"] = research.screen(cache, cfg, args.repetitions, args.seed, bar,
+                                                                    runner=runner)
+                echo(f"Categorizer screening (config {cfg.name}, {args.repetitions} repetitions, training "
+                       "conditions only)")
+                echo(research_tables.screening_tables(results["categorizer_screen"]))
+            else:
+                # the screening's steps, then per condition the paper, the candidate and the baselines;
+                # tune() adds its grid's
+                steps = research.screen_steps() + 3 * len(protocol.ALL_DATA_CONDITIONS)
+                with tqdm(total=steps, desc="categorizer", unit="step", disable=None, file=sys.stderr) as bar:
+                    results["categorizer"] = research.categorizer_experiment(cache, cfg, repetitions=args.repetitions,
+                                                                             seed=args.seed, progress=bar, runner=runner)
+                echo(f"Categorizer (config {cfg.name}, {args.repetitions} repetitions)")
+                echo(research_tables.categorizer_tables(results["categorizer"]))
         echo()
 
 

@@ -43,7 +43,7 @@ import numpy as np
 from ..exceptions import InputError
 
 __all__ = ["CATEGORIZERS", "DEFAULT_CATEGORIZER", "MapContext", "get_categorizer", "smooth_path",
-           "neighbour_vote", "map_vote", "zero_vectors", "blend_neighbours", "nearest_named_place", "PLACE_NAMING",
+           "neighbour_vote", "map_rings", "map_vote", "zero_vectors", "blend_neighbours", "nearest_named_place", "PLACE_NAMING",
            "categorizer_to_json", "categorizer_from_json"]
 
 DEFAULT_CATEGORIZER = "olarfdssom"
@@ -174,9 +174,39 @@ def smooth_path(emitted: np.ndarray, alpha: float, previous: np.ndarray | None =
     return out
 
 
+def map_rings(edges: np.ndarray, n: int, hops: int) -> list:
+    """The rings of a map of ``n`` nodes: for h = 1..``hops``, the (n x n, sparse)
+    matrix whose row i marks the nodes first reached from node i at h edges
+    (fewer when the map ends sooner). What :func:`neighbour_vote` votes over; a
+    caller that votes often over one map passes them in (``rings``).
+
+    Examples
+    --------
+    >>> chain = np.array([[0, 1], [1, 2]])
+    >>> [ring.toarray().tolist() for ring in map_rings(chain, 3, hops=2)]
+    [[[0.0, 1.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]]
+    """
+    from scipy import sparse
+
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    adjacency = sparse.csr_matrix((np.ones(2 * edges.shape[0]), (np.r_[edges[:, 0], edges[:, 1]],
+                                                                  np.r_[edges[:, 1], edges[:, 0]])), shape=(n, n))
+    adjacency.data[:] = 1.0  # an edge stored twice counts once
+    reached = sparse.identity(n, format="csr", dtype=bool)
+    ring = reached
+    out = []
+    for _ in range(int(hops)):  # ring h: the nodes first reached at h edges
+        ring = ((ring.astype(np.float64) @ adjacency) > 0) > reached
+        if ring.nnz == 0:
+            break
+        out.append(ring.astype(np.float64))
+        reached = reached + ring
+    return out
+
+
 def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float, hops: int = 1,
                    decay: float = 1.0, own: np.ndarray | None = None,
-                   pair_weights: np.ndarray | None = None) -> np.ndarray:
+                   pair_weights: np.ndarray | None = None, rings: list | None = None) -> np.ndarray:
     """Each node's category by a weighted vote of itself (``self_weight`` > 0) and
     the nodes within ``hops`` edges (weight ``decay ** (h - 1)`` at ``h`` edges).
 
@@ -184,7 +214,8 @@ def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float, hops
     0 for a node with no object evidence, whose neighbours then decide; a node
     left with no vote at all (own weight 0, no neighbour) keeps its category.
     ``pair_weights`` (n x n) multiplies the vote of node j at node i (e.g. the
-    similarity of their object vectors).
+    similarity of their object vectors). ``rings``: :func:`map_rings` of these
+    edges for at least ``hops``, when the caller has them.
 
     Examples
     --------
@@ -194,8 +225,6 @@ def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float, hops
     >>> neighbour_vote(np.array([3, 3, 7, 3, 3]), chain, self_weight=0.5).tolist()
     [3, 3, 3, 3, 3]
     """
-    from scipy import sparse
-
     if not self_weight > 0:
         raise InputError(f"self_weight: expected a number > 0, got {self_weight!r}")
     pred = np.asarray(pred)
@@ -203,24 +232,18 @@ def neighbour_vote(pred: np.ndarray, edges: np.ndarray, self_weight: float, hops
     if n == 0:
         return pred.copy()
     ids, index = np.unique(pred, return_inverse=True)
-    onehot = sparse.csr_matrix((np.ones(n), (np.arange(n), index)), shape=(n, ids.shape[0]))
-    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    adjacency = sparse.csr_matrix((np.ones(2 * edges.shape[0]), (np.r_[edges[:, 0], edges[:, 1]],
-                                                                  np.r_[edges[:, 1], edges[:, 0]])), shape=(n, n))
-    adjacency.data[:] = 1.0  # an edge stored twice counts once
+    onehot = np.zeros((n, ids.shape[0]))
+    onehot[np.arange(n), index] = 1.0
     weight = np.full(n, float(self_weight)) if own is None else np.asarray(own, dtype=np.float64)
-    votes = weight[:, None] * onehot.toarray()
-    reached = sparse.identity(n, format="csr", dtype=bool)
-    ring = reached
-    for h in range(1, int(hops) + 1):  # ring h: the nodes first reached at h edges
-        ring = ((ring.astype(np.float64) @ adjacency) > 0) > reached
-        if ring.nnz == 0:
-            break
-        members = ring.astype(np.float64)
+    votes = weight[:, None] * onehot
+    if rings is None:
+        rings = map_rings(edges, n, hops)
+    for h, members in enumerate(rings[:int(hops)], start=1):
         if pair_weights is not None:
             members = members.multiply(pair_weights).tocsr()
-        votes += decay ** (h - 1) * (members @ onehot).toarray()
-        reached = reached + ring
+        # a sparse ring times the dense one-hot matrix: each vote summed row by row in the
+        # ring's order, as a sparse product would (the dense operand only adds exact zeros)
+        votes += decay ** (h - 1) * (members @ onehot)
     voted = ids[np.argmax(votes, axis=1)]
     silent = votes.max(axis=1) <= 0
     voted[silent] = pred[silent]

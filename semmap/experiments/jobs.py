@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..exceptions import InputError
 
-__all__ = ["run_jobs", "execute", "cold_cache"]
+__all__ = ["run_jobs", "execute", "Workers", "cold_cache"]
 
 _WORKER_CACHE: dict = {}
 
@@ -116,9 +116,11 @@ def run_jobs(out: Path, meta: dict, jobs: list[tuple], fn, workers=None, schedul
     return done
 
 
-def execute(jobs, workers, scheduler, fn):
+def execute(jobs, workers, scheduler, fn, pool: "Workers | None" = None):
     """Yield finished records of ``fn(*job)``, in completion order (one process when
-    ``workers`` is 1, else a pool of ``workers`` processes, or the Dask cluster at ``scheduler``).
+    ``workers`` is 1, else a pool of ``workers`` processes, or the Dask cluster at
+    ``scheduler``). ``pool``: :class:`Workers` kept across calls (their processes,
+    and what each has cached, serve every call) instead of new ones for this call.
 
     Examples
     --------
@@ -127,30 +129,78 @@ def execute(jobs, workers, scheduler, fn):
     """
     if not jobs:
         return
-    if scheduler:
-        try:
-            from distributed import Client
+    if pool is not None:
+        yield from pool.execute(jobs, fn)
+        return
+    with Workers(workers, scheduler) as once:
+        yield from once.execute(jobs, fn)
+
+
+class Workers:
+    """Local worker processes, or a client of the Dask cluster at ``scheduler``,
+    started on first use and kept until :meth:`close`: a study that runs its jobs
+    in several rounds (each depending on the last) keeps its workers, and the
+    maps and models they hold, from one round to the next.
+
+    Examples
+    --------
+    >>> with Workers(1) as pool:  # one worker: the jobs run in this process
+    ...     [r["x"] for r in pool.execute([(0, 2)], lambda index, x: {"index": index, "x": x + 1})]
+    [3]
+    """
+
+    def __init__(self, workers=None, scheduler=None):
+        self.workers = workers or os.cpu_count() or 1
+        self.scheduler = scheduler
+        self._pool = self._client = None
+
+    def execute(self, jobs, fn):
+        """Yield finished records of ``fn(*job)`` for ``jobs``, in completion order."""
+        if not jobs:
+            return
+        if self.scheduler:
+            if self._client is None:
+                try:
+                    from distributed import Client
+                except ImportError:
+                    raise InputError("--scheduler needs the distributed extra: pip install 'semmap[distributed]'") from None
+                self._client = Client(self.scheduler)
             from distributed import as_completed as dask_completed
-        except ImportError:
-            raise InputError("--scheduler needs the distributed extra: pip install 'semmap[distributed]'") from None
-        with Client(scheduler) as client:
-            futures = [client.submit(fn, *job, pure=False) for job in jobs]
+
+            futures = [self._client.submit(fn, *job, pure=False) for job in jobs]
             for fut in dask_completed(futures):
                 yield fut.result()
-        return
-    workers = workers or os.cpu_count() or 1
-    if workers <= 1:
-        for job in jobs:
-            yield fn(*job)
-        return
-    with ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts) as pool:
-        futures = [pool.submit(fn, *job) for job in jobs]
+            return
+        if self.workers <= 1:
+            for job in jobs:
+                yield fn(*job)
+            return
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_ignore_interrupts)
+        futures = [self._pool.submit(fn, *job) for job in jobs]
         try:
             for fut in as_completed(futures):
                 yield fut.result()
         except BaseException:  # Ctrl-C or an error: drop the samples not started
-            pool.shutdown(wait=True, cancel_futures=True)
+            for fut in futures:
+                fut.cancel()
+            self.close()
             raise
+
+    def close(self) -> None:
+        """Stop the worker processes (or close the Dask client)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def _ignore_interrupts() -> None:

@@ -41,10 +41,10 @@ from .candidates import (CLUSTER_NAMING, DEFAULT_NAMING, Candidate, NamingRule, 
                          train_candidate, winning_activation)
 from .experiment import ACCURACY_MARGIN, baseline_runs, best_baseline, categorizer_experiment, targets
 from .naming_rules import NamingContext, name_places, nearest_label
-from .repetitions import NAMING_K, draw_labels, run_condition, runs
+from .repetitions import NAMING_K, Runner, draw_labels, run_condition, run_many, runs
 from .screening import SCREEN_ADDED, SCREEN_ALONE, SCREEN_NAMING, geometry_check, roc_auc, screen, screen_steps
 from .tuning import GRID, tune
 
 __all__ = ["TUNING_CONDITIONS", "GRID", "NAMING_K", "Candidate", "NamingRule", "training_order", "draw_labels",
-           "run_condition", "name_places", "elongation", "roc_auc", "screen", "screen_steps", "geometry_check",
+           "run_condition", "run_many", "Runner", "name_places", "elongation", "roc_auc", "screen", "screen_steps", "geometry_check",
            "tune", "categorizer_experiment", "nearest_label"]

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...core.categorizers import MapContext, blend_neighbours, neighbour_vote, smooth_path, zero_vectors
+from ...core.categorizers import MapContext, blend_neighbours, map_rings, neighbour_vote, smooth_path, zero_vectors
 from ...core.config import Config
 from ...core.place_clustering import OLARFDSSOM
 from ...exceptions import InputError
@@ -144,6 +144,21 @@ def train_candidate(cache: MapCache, cfg: Config, order, context) -> OLARFDSSOM:
     return som
 
 
+_RINGS: dict = {}
+
+
+def rings_of(built, hops: int) -> list:
+    """:func:`~semmap.core.categorizers.map_rings` of a built map, made once per
+    process: the research loop votes over the same few maps thousands of times."""
+    key = (built.name, built.node_objects.shape[0], built.edges.tobytes())
+    have = _RINGS.get(key)
+    if have is None or have[0] < hops:
+        if len(_RINGS) > 4096:  # many maps (a parameter search over SEMMAP): start afresh
+            _RINGS.clear()
+        have = _RINGS[key] = (int(hops), map_rings(built.edges, built.node_objects.shape[0], hops))
+    return have[1]
+
+
 def categorize(som: OLARFDSSOM, built, context) -> np.ndarray:
     cand = as_candidate(context)
     X = scale_vectors(built.node_objects, cand.scaling)
@@ -169,7 +184,8 @@ def categorize(som: OLARFDSSOM, built, context) -> np.ndarray:
             pair = (np.ones((n, n)) if pair is None else pair) * np.where(zero_vectors(built.node_objects),
                                                                           cand.quiet, 1.0)[None, :]
         for _ in range(cand.rounds):
-            pred = neighbour_vote(pred, built.edges, ctx.self_weight, ctx.hops, ctx.decay, own=own, pair_weights=pair)
+            pred = neighbour_vote(pred, built.edges, ctx.self_weight, ctx.hops, ctx.decay, own=own, pair_weights=pair,
+                                  rings=rings_of(built, ctx.hops))
     return pred
 
 

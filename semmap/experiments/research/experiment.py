@@ -12,7 +12,7 @@ from ...io.cold import sequence_names
 from ..protocol import ALL_DATA_CONDITIONS, TUNING_CONDITIONS, MapCache, train_categories
 from ..statistics import stat_tests, summarize
 from .candidates import Candidate, NamingRule
-from .repetitions import NAMING_K, draw_labels, runs
+from .repetitions import NAMING_K, Runner, draw_labels
 from .screening import screen
 from .tuning import tune
 
@@ -55,28 +55,41 @@ def baseline_runs(cache: MapCache, cfg: Config, method: str, params: dict, condi
     return baseline_model_runs(cache, method, params, condition, repetitions, seed, timed=False, each=naming)
 
 
-def best_baseline(cache: MapCache, cfg: Config, condition: int, repetitions: int, seed: int, tuned: dict | None):
+def best_baseline(cache: MapCache, cfg: Config, condition: int, repetitions: int, seed: int, tuned: dict | None,
+                  runner: Runner | None = None):
     """The tuned on-line baseline of :mod:`semmap.experiments.baselines` with the best mean
     accuracy on ``condition`` (each with the parameters tuned for its test site),
     or None without tuned parameters. Returns (summary, runs)."""
+    return best_baselines(cache, cfg, [condition], repetitions, seed, tuned, runner)[0]
+
+
+def best_baselines(cache: MapCache, cfg: Config, conditions, repetitions: int, seed: int, tuned: dict | None,
+                   runner: Runner | None = None) -> list:
+    """:func:`best_baseline` of each of ``conditions``, every (method, condition) one job of ``runner``."""
     if tuned is None:
-        return None, None
+        return [(None, None) for _ in conditions]
     from ..baselines.methods import BASELINES
 
-    test = ALL_DATA_CONDITIONS[condition][1]
-    best = None
-    for method in BASELINES:
-        done = baseline_runs(cache, cfg, method, tuned["methods"][method][test]["params"], condition,
-                             repetitions, seed)
-        summary = {"method": method, **summarize(done, ("accuracy", "clusters", "naming_k1"))}
-        if best is None or summary["accuracy_mean"] > best[0]["accuracy_mean"]:
-            best = (summary, done)
-    return best
+    runner = runner or Runner(cache, cfg, seed)
+    asked = [(cfg, method, tuned["methods"][method][ALL_DATA_CONDITIONS[ci][1]]["params"], ci, repetitions, seed)
+             for ci in conditions for method in BASELINES]
+    done = iter(runner.map(baseline_runs, asked, steps=[1 / len(BASELINES)] * len(asked)))
+    out = []
+    for ci in conditions:
+        best = None
+        for method in BASELINES:
+            runs_done = next(done)
+            summary = {"method": method, **summarize(runs_done, ("accuracy", "clusters", "naming_k1"))}
+            if best is None or summary["accuracy_mean"] > best[0]["accuracy_mean"]:
+                best = (summary, runs_done)
+        out.append(best)
+    return out
 
 
 def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext", repetitions: int = 30,
                            seed: int = 0, tune_repetitions: int = 10, progress=None, tuned="shipped",
-                           screen_repetitions: int = 30, screening: dict | None = None) -> dict:
+                           screen_repetitions: int = 30, screening: dict | None = None,
+                           runner: Runner | None = None) -> dict:
     """``results.json["categorizer"]``: per condition the paper's method, the best
     tuned baseline, the nearest-named rule and the candidate, with Mann-Whitney
     tests of the candidate against each.
@@ -86,7 +99,10 @@ def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext
     and the naming rule), then :func:`tune` on the screening's grid for that
     site. ``screening``: a result of :func:`screen` to reuse (default: run it).
     ``tuned``: the baselines' tuned parameters (default: those shipped with
-    :mod:`semmap.experiments.baselines`; None: no baseline).
+    :mod:`semmap.experiments.baselines`; None: no baseline). ``runner``: where the
+    repetitions run (:class:`~semmap.experiments.research.repetitions.Runner`:
+    local worker processes or Dask; default: in this process); the results are
+    the same wherever they run.
 
     Examples
     --------
@@ -100,24 +116,32 @@ def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext
     ('mapcontext', ['best_baseline', 'nearest_named', 'paper', 'semmap'])
     """
     tuned = _load_tuned() if tuned == "shipped" else tuned
+    runner = runner or Runner(cache, cfg, seed)
+    runner.progress = progress if progress is not None else runner.progress
     if screening is None:
-        screening = screen(cache, cfg, screen_repetitions, seed, progress)
+        screening = screen(cache, cfg, screen_repetitions, seed, runner=runner)
     grids = {site: screening["picked"][site]["grid"] for site in TUNING_CONDITIONS}
-    tuning = tune(cache, cfg, tune_repetitions, seed, progress, grids=grids)
+    tuning = tune(cache, cfg, tune_repetitions, seed, grids=grids, runner=runner)
+    # every condition's runs at once: the paper's and the candidate's of one repetition share a job
+    contexts, rules = [], []
+    for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
+        contexts.append(MapContext(**{k: tuning["chosen"][test][k] for k in ("alpha", "self_weight", "hops", "decay",
+                                                                             "zero_weight")}))
+        rules.append(NamingRule(**screening["picked"][test]["naming_rule"]))
+    asked = [request for ci in range(len(ALL_DATA_CONDITIONS))
+             for request in ((ci, None, NAMING_K, repetitions),
+                             (ci, Candidate(contexts[ci], naming=rules[ci]), NAMING_K, repetitions))]
+    done = iter(runner.runs(asked))
+    baselines = best_baselines(cache, cfg, range(len(ALL_DATA_CONDITIONS)), repetitions, seed, tuned, runner)
     conditions, tests = {}, {}
     keys = ["accuracy", "ce", "ce_all_dims", "clusters", *[f"{rule}_k{k}" for k in NAMING_K for rule in
                                              ("naming", "cluster_naming", "nearest_in_cluster", "unnamed")]]
     for ci, (train, test) in enumerate(ALL_DATA_CONDITIONS):
         key = f"{train}/{test}"
-        ctx = MapContext(**{k: tuning["chosen"][test][k] for k in ("alpha", "self_weight", "hops", "decay",
-                                                                   "zero_weight")})
-        rule = NamingRule(**screening["picked"][test]["naming_rule"])
-        paper = runs(cache, cfg, ci, repetitions, seed, None)
-        ours = runs(cache, cfg, ci, repetitions, seed, Candidate(ctx, naming=rule))
-        if progress is not None:
-            progress.update(1)
+        ctx, rule = contexts[ci], rules[ci]
+        paper, ours = next(done), next(done)
         nearest = [{f"naming_k{k}": r[f"nearest_k{k}"] for k in NAMING_K} for r in paper]
-        baseline, baseline_done = best_baseline(cache, cfg, ci, repetitions, seed, tuned)
+        baseline, baseline_done = baselines[ci]
         entry = {
             "paper": summarize(paper, keys),
             "best_baseline": baseline,

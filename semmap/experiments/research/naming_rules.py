@@ -6,7 +6,7 @@ import numpy as np
 from ...core.categorizers import blend_neighbours, nearest_named_place, neighbour_vote, zero_vectors
 from ...core.naming import vote
 from ...exceptions import InputError
-from .candidates import NamingRule
+from .candidates import NamingRule, rings_of
 
 
 class NamingContext:
@@ -171,10 +171,10 @@ def _names_over_map(rule: NamingRule, ctx: NamingContext, names: np.ndarray, zer
         edges = ctx.built(name).edges
         if rule.zero == "map":
             own = np.where(zero[part], 0.0, 1.0)
-            voted = neighbour_vote(names[part], edges, 1.0, 3, 0.75, own=own)
+            voted = neighbour_vote(names[part], edges, 1.0, 3, 0.75, own=own, rings=rings_of(ctx.built(name), 3))
             names[part] = np.where(zero[part], voted, names[part])
         if rule.name_vote:
-            names[part] = neighbour_vote(names[part], edges, 0.5)
+            names[part] = neighbour_vote(names[part], edges, 0.5, rings=rings_of(ctx.built(name), 1))
     return names
 
 

@@ -11,7 +11,7 @@ from ...io.cold import sequence_names
 from ..protocol import ALL_DATA_CONDITIONS, TUNING_CONDITIONS, MapCache, condition_key, train_categories
 from ..statistics import summarize
 from .candidates import CLUSTER_NAMING, DEFAULT_NAMING, Candidate, NamingRule, elongation
-from .repetitions import runs
+from .repetitions import Runner
 
 
 def _vote(w, h=1, d=1.0, **kw) -> MapContext:
@@ -148,9 +148,8 @@ SCREEN_NAMING = (
 )
 
 
-def _score(cache, cfg, condition, repetitions, seed, cand, ks=()) -> dict:
-    keys = ("accuracy", "clusters", *[f"naming_k{k}" for k in ks])
-    return summarize(runs(cache, cfg, condition, repetitions, seed, cand, ks=ks), keys)
+def _summary(done, ks=()) -> dict:
+    return summarize(done, ("accuracy", "clusters", *[f"naming_k{k}" for k in ks]))
 
 
 def _best(rows: list[dict], cats: int) -> dict:
@@ -159,7 +158,8 @@ def _best(rows: list[dict], cats: int) -> dict:
     return max(ok, key=lambda r: round(r["accuracy_mean"], 12))  # ties: the first
 
 
-def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None) -> dict:
+def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, progress=None,
+           runner: Runner | None = None) -> dict:
     """Every idea of docs/categorizer.md at fixed parameters, on training data only.
 
     For each test site, the screening runs on its tuning condition
@@ -176,7 +176,10 @@ def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
 
     What goes on to the tuning grid of a site (:func:`tune`): the map votes
     better than the paper's method, and the path context and zero-vector
-    weights better than the vote without them.
+    weights better than the vote without them. ``runner``: where the
+    repetitions run (:class:`~semmap.experiments.research.repetitions.Runner`;
+    default: in this process); each stage's ideas of one repetition share their
+    place models.
 
     Examples
     --------
@@ -189,36 +192,52 @@ def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
     >>> sorted(res["picked"]["Freiburg"])  # doctest: +SKIP
     ['carried', 'categorizer', 'grid', 'naming', 'vote']
     """
-    rows, picked = [], {}
-    for site, condition in TUNING_CONDITIONS.items():
-        cats = train_categories(cache, condition)
-        tick = (lambda: progress.update(1)) if progress is not None else (lambda: None)
-        paper = {"stage": "A", "family": "paper", "idea": "the paper's OLARFDSSOM", "candidate": Candidate(),
-                 **_score(cache, cfg, condition, repetitions, seed, Candidate(), ks=(1,))}
-        tick()
-        stage_a = []
-        for family, idea, cand in SCREEN_ALONE:
-            stage_a.append({"stage": "A", "family": family, "idea": idea, "candidate": cand,
-                            **_score(cache, cfg, condition, repetitions, seed, cand)})
-            tick()
-        votes = [r for r in stage_a if r["family"] == "vote"]
-        best_vote = _best(votes, cats)
-        stage_b = []
-        for family, idea, change in SCREEN_ADDED:
-            cand = _with(best_vote["candidate"], **change)
-            stage_b.append({"stage": "B", "family": family, "idea": idea, "candidate": cand, "change": change,
-                            **_score(cache, cfg, condition, repetitions, seed, cand)})
-            tick()
-        chosen = _best([best_vote, *stage_b], cats)  # the categorizer stage C names with
-        stage_c = []
-        for on, idea, rule in SCREEN_NAMING:
-            base = Candidate() if on == "paper" else chosen["candidate"]
-            import dataclasses
+    import dataclasses
 
-            cand = dataclasses.replace(base, naming=rule)
-            stage_c.append({"stage": "C", "family": on, "idea": idea, "candidate": cand, "rule": rule,
-                            **_score(cache, cfg, condition, repetitions, seed, cand, ks=(1,))})
-            tick()
+    runner = runner or Runner(cache, cfg, seed)
+    runner.progress = progress if progress is not None else runner.progress
+    sites = list(TUNING_CONDITIONS.items())
+    # stage A, both sites at once: the paper's method and every idea on its own
+    asked = [(condition, cand, ks, repetitions) for _, condition in sites
+             for cand, ks in [(Candidate(), (1,))] + [(cand, ()) for _, _, cand in SCREEN_ALONE]]
+    done = iter(runner.runs(asked))
+    papers, stages_a, best_votes = {}, {}, {}
+    for site, condition in sites:
+        cats = train_categories(cache, condition)
+        papers[site] = {"stage": "A", "family": "paper", "idea": "the paper's OLARFDSSOM", "candidate": Candidate(),
+                        **_summary(next(done), (1,))}
+        stages_a[site] = [{"stage": "A", "family": family, "idea": idea, "candidate": cand,
+                           **_summary(next(done))} for family, idea, cand in SCREEN_ALONE]
+        best_votes[site] = _best([r for r in stages_a[site] if r["family"] == "vote"], cats)
+    # stage B: ideas added to each site's best vote
+    asked = [(condition, _with(best_votes[site]["candidate"], **change), (), repetitions)
+             for site, condition in sites for _, _, change in SCREEN_ADDED]
+    done = iter(runner.runs(asked))
+    stages_b, chosen = {}, {}
+    for site, condition in sites:
+        stages_b[site] = []
+        for family, idea, change in SCREEN_ADDED:
+            cand = _with(best_votes[site]["candidate"], **change)
+            stages_b[site].append({"stage": "B", "family": family, "idea": idea, "candidate": cand, "change": change,
+                                   **_summary(next(done))})
+        # the categorizer stage C names with
+        chosen[site] = _best([best_votes[site], *stages_b[site]], train_categories(cache, condition))
+    # stage C: the naming rules on the paper's clusters and on each site's categorizer
+    named = {site: [(on, idea, rule, dataclasses.replace(Candidate() if on == "paper" else chosen[site]["candidate"],
+                                                         naming=rule)) for on, idea, rule in SCREEN_NAMING]
+             for site, _ in sites}
+    done = iter(runner.runs([(condition, cand, (1,), repetitions) for site, condition in sites
+                             for _, _, _, cand in named[site]]))
+    stages_c = {site: [{"stage": "C", "family": on, "idea": idea, "candidate": cand, "rule": rule,
+                        **_summary(next(done), (1,))} for on, idea, rule, cand in named[site]]
+                for site, _ in sites}
+    rows, picked = [], {}
+    for site, condition in sites:
+        cats = train_categories(cache, condition)
+        paper, stage_a, stage_b, stage_c = papers[site], stages_a[site], stages_b[site], stages_c[site]
+        votes = [r for r in stage_a if r["family"] == "vote"]
+        best_vote = best_votes[site]
+        chosen_row = chosen[site]
         naming = max((r for r in stage_c if r["family"] == "picked"), key=lambda r: round(r["naming_k1_mean"], 12))
         for r in stage_a:
             r["better"] = r["accuracy_mean"] > paper["accuracy_mean"]
@@ -227,7 +246,7 @@ def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
         for r in stage_a + stage_b + stage_c + [paper]:
             r["verdict"] = "" if r["stage"] == "C" or r is paper else "better" if r["better"] else "worse"
         best_vote["verdict"] += ", best vote"
-        chosen["verdict"] += ", picked"
+        chosen_row["verdict"] += ", picked"
         naming["verdict"] = "picked"
         carried_votes = [r["candidate"].context for r in votes if r["better"]] or [best_vote["candidate"].context]
         alphas = sorted({0.0} | {r["candidate"].context.alpha for r in stage_b
@@ -241,7 +260,7 @@ def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
         # winners MapContext cannot carry (they would need code before they could ship)
         research_only = [r["idea"] for r in stage_b if r["better"] and r["clusters_mean"] <= cats
                          and not set(r["change"]) <= {"alpha", "zero_weight"}]
-        picked[site] = {"vote": best_vote["idea"], "categorizer": chosen["idea"], "naming": naming["idea"],
+        picked[site] = {"vote": best_vote["idea"], "categorizer": chosen_row["idea"], "naming": naming["idea"],
                         "naming_rule": asdict(naming["rule"]), "carried": [r["idea"] for r in stage_a + stage_b
                                                                           if r["better"]],
                         "research_only_winners": research_only, "grid": [asdict(g) for g in grid]}

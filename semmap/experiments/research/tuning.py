@@ -10,7 +10,7 @@ from ...core.categorizers import MapContext
 from ...core.config import Config
 from ..protocol import TUNING_CONDITIONS, MapCache, condition_key, train_categories
 from ..statistics import summarize
-from .repetitions import runs
+from .repetitions import Runner
 
 #: a fixed tuning grid of the ``mapcontext`` categorizer, used by :func:`tune` when no
 #: screening gives the grids: path context ``alpha`` x map vote (``self_weight``,
@@ -28,7 +28,7 @@ def _grid() -> list[MapContext]:
 
 
 def tune(cache: MapCache, cfg: Config, repetitions: int = 5, seed: int = 0, progress=None,
-         grids: dict | None = None) -> dict:
+         grids: dict | None = None, runner: Runner | None = None) -> dict:
     """Every grid point on each tuning condition; per test site the point of its
     own grid with the best mean accuracy among those with no more clusters
     (mean) than the condition's categories (ties: the better 1 - CE, then grid order).
@@ -37,7 +37,9 @@ def tune(cache: MapCache, cfg: Config, repetitions: int = 5, seed: int = 0, prog
     default: :data:`GRID` for both. The union of the grids is run on both
     tuning conditions, so that the parameters shipped as
     ``CATEGORIZERS["mapcontext"]`` (for environments of neither site) can be
-    the point with the best mean accuracy over both.
+    the point with the best mean accuracy over both. ``runner``: where the
+    repetitions run (default: in this process); the grid points of one
+    repetition share their place models (one per path context).
 
     Examples
     --------
@@ -53,16 +55,17 @@ def tune(cache: MapCache, cfg: Config, repetitions: int = 5, seed: int = 0, prog
         grids = {site: _grid() for site in TUNING_CONDITIONS}
     grids = {site: [g if isinstance(g, MapContext) else MapContext(**g) for g in grid] for site, grid in grids.items()}
     union = list(dict.fromkeys(g for site in TUNING_CONDITIONS for g in grids[site]))
-    if progress is not None and getattr(progress, "total", None) is not None:
-        progress.total += len(union) * len(TUNING_CONDITIONS)  # the grid is known only now
+    runner = runner or Runner(cache, cfg, seed)
+    runner.progress = progress if progress is not None else runner.progress
+    if runner.progress is not None and getattr(runner.progress, "total", None) is not None:
+        runner.progress.total += len(union) * len(TUNING_CONDITIONS)  # the grid is known only now
     rows = {site: [] for site in TUNING_CONDITIONS}
+    asked = [(condition, ctx, (), repetitions) for ctx in union for condition in TUNING_CONDITIONS.values()]
+    done = iter(runner.runs(asked))
     for i, ctx in enumerate(union):
         for site, condition in TUNING_CONDITIONS.items():
-            done = runs(cache, cfg, condition, repetitions, seed, ctx, ks=())
             rows[site].append({"index": i, **asdict(ctx), "in_grid": ctx in grids[site],
-                               **summarize(done, ("accuracy", "ce", "clusters"))})
-            if progress is not None:
-                progress.update(1)
+                               **summarize(next(done), ("accuracy", "ce", "clusters"))})
     chosen = {}
     keys = ("alpha", "self_weight", "hops", "decay", "zero_weight")
     for site, condition in TUNING_CONDITIONS.items():
