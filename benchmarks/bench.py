@@ -22,6 +22,11 @@ Figures (targets in the README's Performance section):
   report and figure included), with the kernels compiled ahead of time when
   ``semmap compile`` has run (``compiled_kernels`` says where), and the same
   with numba's JIT in ``*_jit``; processor seconds (user + system) in ``*_cpu``;
+* ``reproduce`` -- each ``semmap reproduce`` command's wall and processor seconds,
+  once, as a fresh process (target: 60 s each on this project's 2 cores);
+* ``scaling`` -- how cost grows: per-sample cost with 10^2 vs 10^5 map nodes and
+  with 1 vs 10^3 environments in one model, memory per environment, save + load
+  of models of each size, as ratios measured in one run (see :func:`scaling`);
 * ``perception`` -- the recognizer's images/s per runtime, ``semmap map``'s
   frames/s on a bag of 640x480 frames, their ratio and the command's fixed start-up
   (see benchmarks/perception.py; skipped without torch);
@@ -111,6 +116,101 @@ def walk(n: int, rng, extent: float, step: float = 0.1) -> np.ndarray:
     return np.where(p > extent, 2 * extent - p, p)
 
 
+def lattice_walk(k: int, spacing: float = 2.0) -> np.ndarray:
+    """``k`` positions on a square lattice, row by row and back (a snake): every
+    position a new SEMMAP node, each next to the last one."""
+    side = int(np.ceil(np.sqrt(k)))
+    rows = []
+    for i in range(side):
+        xs = np.arange(side) if i % 2 == 0 else np.arange(side)[::-1]
+        rows.append(np.column_stack([xs, np.full(side, i)]))
+    return np.concatenate(rows)[:k].astype(float) * spacing
+
+
+def scaling(cfg, repeats: int, rng, nodes=(100, 100_000), environments=(1, 1000)) -> dict:
+    """How the cost grows with the model, each ratio of figures measured one after
+    the other in this process (``sizes`` says which; ``make bench``: 10^2 and 10^5
+    map nodes, 1 and 10^3 environments):
+
+    * ``observe_nodes_ratio``: per-sample cost of ``observe_many`` on a map of
+      the larger size over the smaller (the same kind of 20 000-sample walk inside
+      each map: the map hardly grows);
+    * ``observe_environments_ratio``: per-sample cost of one 400-sample stream in
+      a new environment of a model holding the larger number of environments over
+      the smaller; ``memory_per_environment_ratio``: traced memory per environment;
+    * ``save_load_nodes_ratio``, ``save_load_environments_ratio``: ``save`` +
+      ``load`` seconds of the larger model over the smaller (linear: the sizes' ratio).
+    """
+    import tempfile
+
+    n = 18
+    small, large = nodes
+    few, many = environments
+    out = {"sizes": {"nodes": list(nodes), "environments": list(environments)}}
+
+    def mapper_with_nodes(k: int) -> SemanticMapper:
+        P = lattice_walk(k)
+        R = np.zeros((k, n))
+        R[rng.random(k) < 0.2, 3] = 0.5
+        m = SemanticMapper(cfg)
+        m.new_environment("big")
+        m.observe_many(P, R)
+        return m
+
+    per_sample, sized = {}, {}
+    for k in nodes:
+        m = sized[k] = mapper_with_nodes(k)
+        side = int(np.ceil(np.sqrt(k)))
+        P = walk(20_000, rng, extent=(side - 1) * 2.0)
+        R = np.zeros((P.shape[0], n))
+        R[rng.random(P.shape[0]) < 0.1, 3] = 0.5
+        per_sample[str(k)] = median_time(lambda: m.observe_many(P, R), max(3, repeats // 3)) / P.shape[0] * 1e9
+    out["map_nodes"] = {str(k): v.maps_["big"].n_nodes for k, v in sized.items()}
+    out["observe_ns_by_map_nodes"] = per_sample
+    out["observe_nodes_ratio"] = per_sample[str(large)] / per_sample[str(small)]
+
+    P = walk(400, rng, extent=20.0, step=0.3)
+    R = (rng.random((400, n)) < 0.2) * rng.random((400, n))
+    per_env, memory, models = {}, {}, {}
+    for envs in environments:
+        gc.collect()
+        tracemalloc.start()
+        base = tracemalloc.get_traced_memory()[0]
+        m = SemanticMapper(cfg)
+        for i in range(envs):
+            m.new_environment(f"e{i}")
+            m.observe_many(P, R)
+        memory[str(envs)] = (tracemalloc.get_traced_memory()[0] - base) / envs / 1024
+        tracemalloc.stop()
+        models[envs] = m
+        probes = iter(range(10**6))
+
+        def one_more(m=m):  # a new environment each time: the stream always starts a map afresh
+            m.new_environment(f"probe{next(probes)}")
+            m.observe_many(P, R)
+        per_env[str(envs)] = median_time(one_more, max(3, repeats // 3)) / P.shape[0] * 1e9
+    out["observe_ns_by_environments"] = per_env
+    out["observe_environments_ratio"] = per_env[str(many)] / per_env[str(few)]
+    out["traced_kb_per_environment"] = memory
+    out["memory_per_environment_ratio"] = memory[str(many)] / memory[str(few)]
+
+    saved = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, m in ((f"{small}_nodes", sized[small]), (f"{large}_nodes", sized[large]),
+                         (f"{few}_environments", models[few]), (f"{many}_environments", models[many])):
+            path = Path(tmp) / f"{label}.semmap"
+            save = median_time(lambda: m.save(path), 3)
+            load = median_time(lambda: SemanticMapper.load(path), 3)
+            saved[label] = {"save_seconds": save, "load_seconds": load, "bytes": path.stat().st_size}
+    out["save_load"] = saved
+
+    def both(label):
+        return saved[label]["save_seconds"] + saved[label]["load_seconds"]
+    out["save_load_nodes_ratio"] = both(f"{large}_nodes") / both(f"{small}_nodes")
+    out["save_load_environments_ratio"] = both(f"{many}_environments") / both(f"{few}_environments")
+    return out
+
+
 def compile_seconds(data) -> float:
     """Time to compile the pipeline kernels from scratch: a fresh process with an
     empty numba cache runs one short sequence (the import itself is not counted)."""
@@ -141,13 +241,14 @@ assert sum(len(c) for c in categories) == 695
 """
 
 
-def process_seconds(argv, runs: int, env=None) -> dict:
+def process_seconds(argv, runs: int, env=None, warmup: bool = True) -> dict:
     """Median wall time and processor time (user + system, of the process and its
     children) of ``argv`` as a fresh process, after one untimed run (which fills the
-    disk cache and numba's cache, as any earlier use on the machine has)."""
+    disk cache and numba's cache, as any earlier use on the machine has; ``warmup``
+    False: none)."""
     env = dict(os.environ if env is None else env, PYTHONPATH=str(REPO))
     walls, cpus = [], []
-    for i in range(runs + 1):
+    for i in range(int(not warmup), runs + 1):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -183,6 +284,29 @@ def whole_process(data: str, runs: int) -> dict:
                 t = process_seconds(argv, runs, env)
                 out[key + suffix] = t["wall"]
                 out[key + suffix + "_cpu"] = t["cpu"]
+    return out
+
+
+#: every `semmap reproduce` command, in the order timed (the longest last)
+REPRODUCE = ("topology", "comparison", "all-data", "over-time", "naming", "all", "baselines", "categorizer")
+REPRODUCE_TARGET_SECONDS = 60.0
+
+
+def reproduce_seconds(data: str, commands=REPRODUCE) -> dict:
+    """Wall and processor seconds of each ``semmap reproduce COMMAND`` as a fresh
+    process, once each (after the whole-process figures, whose runs warmed the
+    disk cache), with the machine's cores as its workers; ``baselines`` needs the
+    sklearn and river extras and is left out without them."""
+    import tempfile
+
+    out = {}
+    for command in commands:
+        if command == "baselines" and not (importlib.util.find_spec("river") and importlib.util.find_spec("sklearn")):
+            continue
+        with tempfile.TemporaryDirectory() as folder:
+            t = process_seconds([sys.executable, "-m", "semmap.cli", "reproduce", command, "--data", data,
+                                 "--out", folder], runs=1, warmup=False)
+        out[command] = {"seconds": t["wall"], "cpu_seconds": t["cpu"]}
     return out
 
 
@@ -242,6 +366,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--quick", action="store_true", help="fewer repeats and a shorter stream (smoke run)")
     ap.add_argument("--skip-compile", action="store_true",
                     help="do not measure the compile time (a fresh process with an empty numba cache)")
+    ap.add_argument("--skip-reproduce", action="store_true",
+                    help="do not time the `semmap reproduce` commands (baselines and categorizer take minutes)")
     ap.add_argument("--skip-perception", action="store_true",
                     help="do not measure the recognizer and semmap map on images (minutes; needs torch)")
     args = ap.parse_args(argv)
@@ -258,6 +384,8 @@ def main(argv=None) -> dict:
 
     out["numba_compile_seconds"] = compile_seconds(data) if JIT_ENABLED and not args.skip_compile else None
     out.update(whole_process(str(cold_data_dir(data)), 3 if args.quick else 7))
+    out["reproduce"] = None if args.skip_reproduce else reproduce_seconds(
+        str(cold_data_dir(data)), ("topology",) if args.quick else REPRODUCE)
     t0 = time.perf_counter()
     mapper = pipeline(seqs, cfg)  # first call: numba loads its on-disk cache
     out["warmup_seconds"] = time.perf_counter() - t0
@@ -319,6 +447,8 @@ def main(argv=None) -> dict:
         sem_steps[str(k)] = median_time(lambda: tmap.learn_many(P, R), repeats) / P.shape[0] * 1e9
     out["semmap_step_ns"] = sem_steps
     out["semmap_step_ratio_1e5_vs_100"] = sem_steps["100000"] / sem_steps["100"]
+    out["scaling"] = (scaling(cfg, repeats, rng, nodes=(100, 10_000), environments=(1, 100)) if args.quick
+                      else scaling(cfg, repeats, rng))
 
     # a 10^6-sample stream with node limits: memory must stay flat
     n_stream = 200_000 if args.quick else 1_000_000
@@ -368,11 +498,26 @@ def targets(out: dict) -> dict:
         "olarfdssom marginal ns per node x dim, max/min over dimensions <= 2": (spread, spread <= 2.0),
         "stream memory end / first chunk <= 1.5": (growth, growth <= 1.5),
     }
+    # how cost grows, in ratios measured in one run: per sample flat (within 3x for the map's size,
+    # whose grid search is not free, 1.5x for environments), memory per environment flat, and
+    # save/load at most linear in the model's size (the sizes' ratio)
+    sc = out.get("scaling")
+    if sc:
+        (small, large), (few, many) = sc["sizes"]["nodes"], sc["sizes"]["environments"]
+        for key, what, limit in (("observe_nodes_ratio", f"{large} vs {small} map nodes", 3.0),
+                                 ("observe_environments_ratio", f"{many} vs {few} environments", 1.5),
+                                 ("memory_per_environment_ratio", f"{many} vs {few} environments", 1.5),
+                                 ("save_load_nodes_ratio", f"{large} vs {small} map nodes", large / small),
+                                 ("save_load_environments_ratio", f"{many} vs {few} environments", many / few)):
+            rows[f"{key}, {what} <= {limit:g}"] = (sc[key], sc[key] <= limit)
     # whole processes (Performance II); Java's figures: cold pass 0.38 s, reproduce all-data 2.6 s;
     # judged with the kernels compiled ahead of time when `semmap compile` has run
     for key, limit in (("import_seconds", 0.3), ("cold_pass_seconds", 0.5), ("reproduce_all_data_seconds", 1.3)):
         if out.get(key) is not None:
             rows[f"{key} <= {limit}"] = (out[key], out[key] <= limit)
+    for command, t in (out.get("reproduce") or {}).items():
+        rows[f"reproduce {command} seconds <= {REPRODUCE_TARGET_SECONDS:g}"] = (
+            t["seconds"], t["seconds"] <= REPRODUCE_TARGET_SECONDS)
     seen = out.get("perception")
     if seen:
         rows["map_vs_recognizer >= 0.95"] = (seen["map_vs_recognizer"], seen["map_vs_recognizer"] >= 0.95)

@@ -269,15 +269,15 @@ def _small_screen(monkeypatch, rs_module):
 
 def test_screening_sees_only_the_tuning_conditions_and_decides_per_site(cache, small_screen, monkeypatch):
     seen = []
-    run = rs.run_condition
+    run = rs.run_many
 
-    def recording(cache, cfg, condition, *args, **kwargs):
-        seen.append(condition)
-        return run(cache, cfg, condition, *args, **kwargs)
+    def recording(cache, cfg, condition, repetition, seed, items):
+        seen.extend([condition] * len(items))  # one run per idea and repetition
+        return run(cache, cfg, condition, repetition, seed, items)
 
     from semmap.experiments.research import repetitions as research_runs
 
-    monkeypatch.setattr(research_runs, "run_condition", recording)
+    monkeypatch.setattr(research_runs, "run_many", recording)
     res = rs.screen(cache, CFG, repetitions=2)
     assert set(seen) == set(rs.TUNING_CONDITIONS.values())
     assert len(seen) == 2 * rs.screen_steps()
@@ -313,6 +313,26 @@ def test_screening_sees_only_the_tuning_conditions_and_decides_per_site(cache, s
 
     text = screening_tables(res)
     assert "Stage A" in text and "Stage C" in text and "Saarbrucken/Saarbrucken (for Freiburg tests)" in text
+
+
+def test_runs_of_many_ideas_at_once_equal_each_run_alone(cache):
+    """One repetition's ideas share their place models and namings (run_many),
+    and give what each gives alone."""
+    items = [(None, (1,)), (rs.Candidate(MapContext(self_weight=0.5, hops=2, decay=0.5)), ()),
+             (rs.Candidate(MapContext(alpha=0.5)), (1, 2)),
+             (rs.Candidate(MapContext(), naming=rs.NamingRule("propagation")), (1,)),
+             (rs.Candidate(MapContext(), naming=rs.NamingRule("nearest", context=1.0)), (1,))]
+    together = rs.run_many(cache, CFG, 4, 1, 0, items)
+    assert together == [rs.run_condition(cache, CFG, 4, 1, 0, ctx, ks) for ctx, ks in items]
+
+
+def test_the_screening_gives_the_same_numbers_in_worker_processes(cache, small_screen, cold_dir):
+    """The research loop's jobs are pure functions of their arguments, gathered in
+    a fixed order: two local workers give what one process gives."""
+    alone = rs.screen(cache, CFG, repetitions=2)
+    with rs.Runner(cache, CFG, 0, workers=2, data_dir=cold_dir) as runner:
+        workers = rs.screen(cache, CFG, repetitions=2, runner=runner)
+    assert json.dumps(workers, sort_keys=True, default=str) == json.dumps(alone, sort_keys=True, default=str)
 
 
 def test_categorizer_experiment_writes_the_results_form(cache, small_screen):

@@ -777,11 +777,17 @@ class SemanticMapper(Lockable):
         sm = cls(**params)
         try:
             sm._ensure_state()
-            sm.model_.set_state({k[len("model/"):]: v for k, v in arrays.items() if k.startswith("model/")})
+            # the arrays by their first path part, in one pass: looking each environment's up
+            # among all keys took time quadratic in the environments (6 s of 22 at 1000)
+            parts: dict = {}
+            for k, v in arrays.items():
+                head, slash, rest = k.partition("/")
+                if slash:
+                    parts.setdefault(head, {})[rest] = v
+            sm.model_.set_state(parts.get("model", {}))
             for i, name in enumerate(meta["environments"]):
-                prefix = f"env{i}/"
                 m = sm._new_map()
-                m.set_state({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)})
+                m.set_state(parts.get(f"env{i}", {}))
                 sm.maps_[name] = m
                 if f"context{i}/previous" in arrays:
                     sm._path_previous[name] = (np.array(arrays[f"context{i}/previous"], dtype=np.float64),

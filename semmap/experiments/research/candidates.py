@@ -150,12 +150,13 @@ _RINGS: dict = {}
 def rings_of(built, hops: int) -> list:
     """:func:`~semmap.core.categorizers.map_rings` of a built map, made once per
     process: the research loop votes over the same few maps thousands of times."""
-    key = (built.name, built.node_objects.shape[0], built.edges.tobytes())
+    edges = np.asarray(built.edges, dtype=np.int64)
+    key = (built.node_objects.shape[0], edges.tobytes())  # all the rings depend on
     have = _RINGS.get(key)
     if have is None or have[0] < hops:
         if len(_RINGS) > 4096:  # many maps (a parameter search over SEMMAP): start afresh
             _RINGS.clear()
-        have = _RINGS[key] = (int(hops), map_rings(built.edges, built.node_objects.shape[0], hops))
+        have = _RINGS[key] = (int(hops), map_rings(edges, built.node_objects.shape[0], hops))
     return have[1]
 
 
