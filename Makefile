@@ -29,12 +29,17 @@ $(DOCS): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[docs]'
 	touch $(DOCS)
 
+# The demo's first kernel call starts compiling the kernels ahead of time in the
+# background (the demo itself runs on numba's JIT meanwhile); the demo over, make
+# waits for that compile, so that every command after it starts without numba.
 demo: $(STAMP)
 	$(BIN)/semmap demo
+	@$(BIN)/semmap compile --wait || true
 
 # The kernels compiled ahead of time (`semmap compile`): every process then starts
-# without numba. About a minute, once per version of the kernels' sources; nothing
-# when they are up to date.
+# without numba. A few minutes, once per version of the kernels' sources (the first
+# process without them starts the same compile in the background); nothing when
+# they are up to date, and a wait when a compile started in the background runs.
 kernels: $(STAMP)
 	$(BIN)/semmap compile
 

@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -193,3 +194,103 @@ def test_status_says_where_the_kernels_are(kernel_folder, tmp_path):
     res = subprocess.run([sys.executable, "-m", "semmap.cli", "compile", "--status"], env=env,
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and "none for these sources" in res.stdout
+
+
+# -- compiled without a step to remember -------------------------------------------------
+
+def _auto_env(folder: Path, **extra) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("SEMMAP_DISABLE_JIT", "NUMBA_DISABLE_JIT",
+                                                            _aot.ENV_DISABLE)}
+    env.update({_aot.ENV_DIR: str(folder), _aot.ENV_AUTO: "1", "PYTHONPATH": str(REPO)}, **extra)
+    return env
+
+
+CLAIM = """
+import sys, time
+from pathlib import Path
+from semmap.kernels import compiled
+start = float(sys.argv[2])
+while time.time() < start:
+    pass
+print(compiled.claim(Path(sys.argv[1]), "k" * 20))
+"""
+
+
+def test_one_of_several_processes_claiming_at_once_gets_the_lock(tmp_path):
+    start = str(time.time() + 2.0)
+    procs = [subprocess.Popen([sys.executable, "-c", CLAIM, str(tmp_path), start], env=_auto_env(tmp_path),
+                              stdout=subprocess.PIPE, text=True) for _ in range(5)]
+    said = [p.communicate(timeout=60)[0].strip() for p in procs]
+    assert sorted(said) == ["False"] * 4 + ["True"]
+
+
+def test_a_lock_whose_process_ended_is_taken_over(tmp_path):
+    key = "k" * 20
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    _aot.lock_path(tmp_path, key).write_text(json.dumps({"pid": dead.pid, "time": time.time()}))
+    assert _aot.holder(tmp_path, key) is None and _aot.claim(tmp_path, key)
+    assert _aot.holder(tmp_path, key) == os.getpid()
+    assert not _aot.claim(tmp_path, key)  # held by a live process (this one)
+    _aot.release(tmp_path, key)
+    assert not _aot.lock_path(tmp_path, key).exists()
+
+
+def test_a_folder_that_cannot_be_written_leaves_the_user_cache(tmp_path, monkeypatch):
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    monkeypatch.setattr(_aot, "cache_folders", lambda: [blocked / "kernels", tmp_path / "user"])
+    assert _aot.writable_folder() == tmp_path / "user"
+
+
+def test_nothing_starts_when_turned_off_or_after_a_failure(tmp_path, monkeypatch):
+    monkeypatch.setenv(_aot.ENV_DIR, str(tmp_path))
+    monkeypatch.setenv(_aot.ENV_AUTO, "0")
+    assert _aot.start_background_build() is None
+    monkeypatch.setenv(_aot.ENV_AUTO, "1")
+    _aot.failure_path(tmp_path, _aot.module_key()).write_text("CompileError: no C compiler\n")
+    assert _aot.start_background_build() is None and not _aot.lock_path(tmp_path, _aot.module_key()).exists()
+    st = _aot.status()
+    assert st["state"] == "failed" and "no C compiler" in st["error"]
+
+
+FIRST_CALL = """
+import sys, time, numpy as np
+from semmap import OLARFDSSOM
+start = float(sys.argv[1])
+while time.time() < start:
+    pass
+OLARFDSSOM(a_t=0.9, lp=0.1, beta=0.1, maxcomp=100, e_b=0.1, e_n=0.01, s=0.05, c=0.1).partial_fit(np.eye(3))
+"""
+
+
+def test_the_first_processes_without_kernels_start_one_compile_and_say_it_once(tmp_path):
+    """Three processes make their first kernel call at once in a folder without
+    compiled kernels: one starts the compile in the background and says so in one
+    line, the others keep the JIT silently; while it runs, `compile --status` says
+    so; stopped half-way, it leaves no module, and its lock no longer counts."""
+    pytest.importorskip("numba")
+    start = str(time.time() + 3.0)
+    env = _auto_env(tmp_path)
+    procs = [subprocess.Popen([sys.executable, "-c", FIRST_CALL, start], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(3)]
+    errs = [p.communicate(timeout=300)[1] for p in procs]
+    assert all(p.returncode == 0 for p in procs), errs
+    said = [e for e in errs if e]
+    assert said == [_aot.STARTED + "\n"], errs
+    key = _aot.module_key()
+    pid = json.loads(_aot.lock_path(tmp_path, key).read_text())["pid"]
+    try:
+        res = subprocess.run([sys.executable, "-m", "semmap.cli", "compile", "--status"], env=env,
+                             capture_output=True, text=True, timeout=60)
+        assert f"being compiled in the background (process {pid})" in res.stdout
+    finally:
+        os.killpg(pid, 9)  # the compile this test started (its own session)
+    deadline = time.time() + 30
+    while _aot.holder(tmp_path, key) is not None and time.time() < deadline:
+        time.sleep(0.1)
+    assert _aot.holder(tmp_path, key) is None
+    assert not list(tmp_path.glob(_aot.PREFIX + "*"))  # nothing half-written where modules are looked for
+    res = subprocess.run([sys.executable, "-m", "semmap.cli", "compile", "--status"], env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert "none for these sources" in res.stdout
