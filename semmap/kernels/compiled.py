@@ -401,6 +401,59 @@ def release(folder: Path, key: str) -> None:
         pass
 
 
+# The compiling program: `semmap compile --background` of this very semmap, wherever this
+# process found it (-P: not whatever `semmap` the working folder holds; the folder above
+# the package is added only where it is not on the path already, as for an editable install).
+# Its first act: the idle scheduling class (Linux; it runs only on a processor nothing else
+# wants), else the lowest priority; then it lets the process that started it finish first,
+# for up to START_DELAY seconds (a short command is not slowed even by its imports).
+START_DELAY = 10.0
+_CHILD = """import os, sys, time
+try:
+    os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+except (AttributeError, OSError):
+    try:
+        os.nice(19)
+    except (AttributeError, OSError):
+        pass
+root, folder, starter, delay = sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4])
+end = time.monotonic() + delay
+while time.monotonic() < end:
+    try:
+        os.kill(starter, 0)
+    except ProcessLookupError:
+        break
+    except OSError:
+        pass
+    time.sleep(0.1)
+if root not in sys.path:
+    sys.path.insert(0, root)
+from semmap.cli import main
+sys.exit(main(["compile", "--background", "--folder", folder]))
+"""
+
+
+def _spawn(argv, env, log: Path) -> int:
+    """Start ``argv`` detached (a session of its own), its output into ``log``;
+    returns its process id. ``posix_spawn`` where there is one: this process's
+    memory is not copied to start it."""
+    if hasattr(os, "posix_spawn") and hasattr(os, "POSIX_SPAWN_OPEN"):
+        actions = [(os.POSIX_SPAWN_OPEN, 0, os.devnull, os.O_RDONLY, 0),
+                   (os.POSIX_SPAWN_OPEN, 1, str(log), os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644),
+                   (os.POSIX_SPAWN_DUP2, 1, 2)]
+        try:
+            return os.posix_spawn(argv[0], argv, env, file_actions=actions, setsid=True)
+        except (OSError, TypeError, ValueError, NotImplementedError):
+            pass  # as elsewhere
+    import subprocess
+
+    kwargs = {"start_new_session": True} if os.name == "posix" else {
+        "creationflags": getattr(subprocess, "DETACHED_PROCESS", 0) | getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)}
+    with open(log, "wb") as out:
+        return subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT, env=env,
+                                close_fds=True, **kwargs).pid
+
+
 def start_background_build(key: str | None = None, say=None) -> int | None:
     """Start ``semmap compile --background`` as a process of its own, unless a
     module exists, another process compiles it, the last compile failed, or no
@@ -408,8 +461,11 @@ def start_background_build(key: str | None = None, say=None) -> int | None:
     returns the compiling process's id, or None.
 
     The compile runs detached (its own session: Ctrl-C or the end of this
-    process leave it alone), at the lowest priority, with its output in
-    :func:`log_path`; it writes the module atomically and drops the lock.
+    process leave it alone), at the lowest priority (:func:`_spawn`), with its
+    output in :func:`log_path`; it writes the module atomically and drops the lock.
+    (A compile that is killed leaves its lock to a process id that no longer runs,
+    so the next process takes it over; only while the process that started it still
+    runs, its unreaped id counts as running, for at most :data:`LOCK_STALE_SECONDS`.)
 
     Examples
     --------
@@ -426,22 +482,14 @@ def start_background_build(key: str | None = None, say=None) -> int | None:
     folder = writable_folder()
     if folder is None or failure_path(folder, key).exists() or not claim(folder, key):
         return None
-    import subprocess
-
-    # the child must import this very semmap, wherever this process found it
     env = dict(os.environ, **{ENV_AUTO: "0"})
-    env["PYTHONPATH"] = os.pathsep.join([str(PACKAGE_ROOT.parent)] + [p for p in env.get("PYTHONPATH", "").split(
-        os.pathsep) if p])
-    kwargs = {"start_new_session": True} if os.name == "posix" else {
-        "creationflags": getattr(subprocess, "DETACHED_PROCESS", 0) | getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)}
+    argv = [sys.executable, "-P", "-c", _CHILD, str(PACKAGE_ROOT.parent), str(folder), str(os.getpid()),
+            str(START_DELAY)]
     try:
-        with open(log_path(folder, key), "wb") as log:
-            proc = subprocess.Popen([sys.executable, "-m", "semmap.cli", "compile", "--background",
-                                     "--folder", str(folder)], stdin=subprocess.DEVNULL, stdout=log,
-                                    stderr=subprocess.STDOUT, env=env, close_fds=True, **kwargs)
+        pid = _spawn(argv, env, log_path(folder, key))
     except OSError:
         release(folder, key)
         return None
-    hand_over(folder, key, proc.pid)
+    hand_over(folder, key, pid)
     (say or (lambda text: print(text, file=sys.stderr, flush=True)))(STARTED)
-    return proc.pid
+    return pid

@@ -221,7 +221,7 @@ def background(folder) -> int:
     """``semmap compile --background``: what the first process without compiled
     kernels starts (:func:`semmap.kernels.compiled.start_background_build`).
 
-    Runs at the lowest priority, holds the folder's lock (claimed for it by the
+    Runs at the idle priority its starter gave it, holds the folder's lock (claimed for it by the
     process that started it, or claimed here), and on failure leaves the error
     in the folder's note so that processes do not start it again (``semmap
     compile`` in the foreground retries). Returns the exit status.
@@ -233,16 +233,12 @@ def background(folder) -> int:
     """
     folder = Path(folder)
     key = module_key()
-    if hasattr(os, "nice"):
-        try:
-            os.nice(19)  # the user's own processes first: this one only saves later ones time
-        except OSError:
-            pass
     if compiled.holder(folder, key) != os.getpid() and not compiled.claim(folder, key):
         return 0  # another process compiles them
     try:
         if compiled.module_path(key) is None:
             build(progress=lambda text: print(text, flush=True), folder=folder)
+        compiled.log_path(folder, key).unlink(missing_ok=True)  # done: nothing to tell
         return 0
     except BaseException as exc:
         try:
