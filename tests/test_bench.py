@@ -36,7 +36,16 @@ def test_bench_quick_run_reports_all_figures(cold_dir):
     live = out["live_page"]
     assert live["samples_per_s_with_page"] > 0 and live["samples_per_s_without_page"] > 0
     assert live["events_per_s"] > 0 and live["pairs"] == 2
-    assert len(out["targets"]) == 9 and "live page slowdown <= 10%" in out["targets"]
+    sc = out["scaling"]  # --quick: 10^4 map nodes and 10^2 environments
+    assert sc["sizes"] == {"nodes": [100, 10_000], "environments": [1, 100]}
+    for key in ("observe_nodes_ratio", "observe_environments_ratio", "memory_per_environment_ratio",
+                "save_load_nodes_ratio", "save_load_environments_ratio"):
+        assert sc[key] > 0, key
+    assert set(sc["save_load"]) == {"100_nodes", "10000_nodes", "1_environments", "100_environments"}
+    assert set(out["reproduce"]) == {"topology"} and 0 < out["reproduce"]["topology"]["seconds"] < 120
+    assert "reproduce topology seconds <= 60" in out["targets"]
+    assert sum(k.startswith(("observe_", "memory_", "save_load_")) for k in out["targets"]) == 5
+    assert len(out["targets"]) == 15 and "live page slowdown <= 10%" in out["targets"]
     assert all(isinstance(t["met"], bool) and t["value"] >= 0 for t in out["targets"].values())
 
 
