@@ -191,9 +191,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="LHS samples per method when tuning (default 100)")
     b.add_argument("--tune-repetitions", type=at_least_one, default=5, metavar="R",
                    help="repetitions per sample when tuning (default 5)")
-    b.add_argument("--workers", type=at_least_one, default=None, metavar="W",
-                   help="local worker processes (baselines and naming; default: CPU count)")
-    b.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask distributed cluster at ADDRESS")
+    p.add_argument("--workers", type=at_least_one, default=None, metavar="W",
+                   help="local worker processes of the baselines, the categorizer research and the naming "
+                        "experiment (default: CPU count; 1: this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the baselines, the categorizer research and the naming experiment on a Dask "
+                        "distributed cluster at ADDRESS")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("map", help="build or continue a semantic map from a bag, images + poses, or vectors")
@@ -349,8 +352,14 @@ def build_parser() -> argparse.ArgumentParser:
                                    "Processes then run them without importing numba, which saves about half "
                                    "a second of every command; results are bit-identical. Without it (or "
                                    "with SEMMAP_DISABLE_AOT=1), numba compiles them on first use as before. "
-                                   "Run it again after updating semmap.")
-    p.add_argument("--status", action="store_true", help="only say whether compiled kernels exist and where")
+                                   "The first process that finds no compiled kernels starts this compile in "
+                                   "the background by itself (SEMMAP_AUTO_COMPILE=0: not).")
+    p.add_argument("--status", action="store_true",
+                   help="only say where the compiled kernels are and whether they are current")
     p.add_argument("--force", action="store_true", help="compile again even when up-to-date kernels exist")
+    p.add_argument("--wait", action="store_true",
+                   help="wait for a compile running in the background; exit status 1 if no kernels result")
+    p.add_argument("--background", action="store_true", help=argparse.SUPPRESS)  # what a process starts by itself
+    p.add_argument("--folder", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_compile)
     return parser
