@@ -20,10 +20,6 @@ httpx = pytest.importorskip("httpx", reason="the tests of semmap serve need http
 from semmap import SemanticMapper  # noqa: E402
 from semmap.views.app.server import LiveServer  # noqa: E402
 
-#: The names API (label, labels, names, clusters, path, ... on SemanticMapper).
-HAS_NAMES_API = all(hasattr(SemanticMapper, m) for m in ("clusters", "labels", "names", "path", "label_place", "unlabel"))
-needs_names_api = pytest.mark.skipif(not HAS_NAMES_API, reason="needs the names API of SemanticMapper (branch names)")
-
 #: COLD sequences of the served model: two environments of one site.
 COLD_NAMES = ("freiburg_1_cloudy_1", "freiburg_2_cloudy_1")
 

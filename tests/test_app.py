@@ -15,14 +15,13 @@ import numpy as np
 import pytest
 
 from app_support import (  # noqa: F401  (fixtures)
-    COLD_NAMES, cold_model, cold_model_file, distance_along, needs_names_api, serving,
+    COLD_NAMES, cold_model, cold_model_file, distance_along, serving,
 )
 from semmap import SemanticMapper, sim
 from semmap.views.app.server import MAX_BODY_BYTES, MAX_LABEL_LENGTH, is_loopback, resolve_token
 from semmap.core.palette import cluster_colors
 
 REPO = Path(__file__).resolve().parents[1]
-pytestmark = needs_names_api
 
 
 def test_state_describes_the_model(cold_model):

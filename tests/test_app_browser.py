@@ -9,12 +9,11 @@ import time
 import pytest
 
 from app_support import (  # noqa: F401  (fixtures)
-    COLD_NAMES, browser, cold_model, cold_model_file, console_errors, needs_names_api, screenshot, serving,
+    COLD_NAMES, browser, cold_model, cold_model_file, console_errors, screenshot, serving,
     set_viewport,
 )
 from semmap import SemanticMapper
 
-pytestmark = needs_names_api
 pytest.importorskip("selenium", reason="the browser tests need selenium (semmap[dev])")
 from selenium.common.exceptions import StaleElementReferenceException  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402

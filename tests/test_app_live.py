@@ -18,13 +18,12 @@ from pathlib import Path
 
 import pytest
 
-from app_support import check_snapshot, needs_names_api, read_events
+from app_support import check_snapshot, read_events
 from semmap import SemanticMapper, sim
 from semmap.views.app.server import LiveServer
 from semmap.views.live import close_all, feed
 
 REPO = Path(__file__).resolve().parents[1]
-pytestmark = needs_names_api
 CLIENTS = 20
 
 

@@ -369,11 +369,8 @@ def test_bad_labels_in_meta(saved, tmp_path, labels):
 def test_current_environment_not_saved(saved, tmp_path):
     _, path = saved
     edit_meta(path, tmp_path / "env.semmap", lambda m: m.update(current_environment="ghost"))
-    try:
-        sm = SemanticMapper.load(tmp_path / "env.semmap")
-    except ModelFileError:
-        return  # refused at load: fine
-    sm.observe([0.0, 0.0], [0.1, 0.2, 0.3])  # or at least a working mapper
+    with pytest.raises(ModelFileError, match="current environment 'ghost' is not among the saved ones"):
+        SemanticMapper.load(tmp_path / "env.semmap")
 
 
 def test_load_keyword_errors_do_not_blame_the_file(saved):

@@ -14,7 +14,8 @@ while training goes on". Promises proved here (docs/reliability.md):
 * another process loading the model file while this one keeps saving always
   gets a complete file.
 
-Tests marked ``xfail(strict=True, reason="BUG: ...")`` document defects.
+The defects found while writing this suite are fixed; each keeps the test
+that found it.
 """
 from __future__ import annotations
 

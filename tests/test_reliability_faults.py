@@ -13,8 +13,8 @@ Promises proved here (see docs/reliability.md):
   equal the model at that moment; a model reloaded after a crash continues
   exactly as if it had never stopped.
 
-Tests marked ``xfail(strict=True, reason="BUG: ...")`` document defects found
-while writing this suite; they turn into failures (XPASS) once fixed.
+The defects found while writing this suite are fixed; each keeps the test
+that found it.
 """
 from __future__ import annotations
 
@@ -366,15 +366,11 @@ def test_bit_flips_are_rejected_or_harmless(small_model_file, tmp_path):
     data = path.read_bytes()
     rng = np.random.default_rng(7)
     positions = sorted(_zip_structure(data) | set(rng.choice(len(data), size=1500, replace=False).tolist()))
-    outcomes = {"loaded": 0, "rejected": 0, "other": 0}
+    outcomes = {"loaded": 0, "rejected": 0}
     for i in positions:
         b = bytearray(data)
         b[i] ^= 1 << (i % 8)
-        try:
-            kind, got = _load_outcome(bytes(b), tmp_path / "flip.semmap")
-        except (NotImplementedError, RuntimeError):  # see test_zip_header_flips_raise_model_file_error
-            outcomes["other"] += 1
-            continue
+        kind, got = _load_outcome(bytes(b), tmp_path / "flip.semmap")  # any other exception fails the test
         outcomes[kind] += 1
         if kind == "loaded":
             assert got == digest, f"bit flip at byte {i} loaded a different model"

@@ -222,13 +222,13 @@ def matrices(draw, dim=None, unit=False, walk=False, max_rows=120, rows=None):
 
 # --------------------------------------------------------------------------- the oracle
 
-VALID, INVALID, EITHER = "valid", "invalid", "either"
+VALID, INVALID = "valid", "invalid"
 
 
 @_quiet
 def expect_array(obj, ndim, dim=None, unit=False, allow_empty=False):
     """The documented contract of semmap.core.validation: real numbers (int, uint or
-    float dtype; bool may go either way), the right number of dimensions and
+    float dtype; bool is refused), the right number of dimensions (a scalar is not a 1-vector) and
     columns, not empty, finite, magnitude <= MAX_ABS_VALUE, certainties in
     [0, 1]. Returns (verdict, clean float64 array or None)."""
     try:
@@ -236,14 +236,9 @@ def expect_array(obj, ndim, dim=None, unit=False, allow_empty=False):
     except Exception:
         return INVALID, None
     verdict = VALID
-    if arr.dtype.kind == "b":
-        verdict = EITHER
-    elif arr.dtype.kind not in "fiu":
+    if arr.dtype.kind not in "fiu":
         return INVALID, None
     a = np.array(arr, dtype=np.float64)
-    if a.ndim == 0 and ndim == 1:
-        # a scalar is read as a 1-vector: see test_scalar_is_not_a_vector (a bug); either outcome here
-        verdict, a = EITHER, a.reshape(1)
     if a.ndim != ndim or (a.shape[0] == 0 and not allow_empty) or (ndim == 2 and a.shape[1] == 0):
         return INVALID, None
     if dim is not None and a.shape[-1] != dim:
@@ -256,9 +251,7 @@ def expect_array(obj, ndim, dim=None, unit=False, allow_empty=False):
 
 
 def combine(*verdicts):
-    if INVALID in verdicts:
-        return INVALID
-    return EITHER if EITHER in verdicts else VALID
+    return INVALID if INVALID in verdicts else VALID
 
 
 def attempt(target, verdict, call):
@@ -503,8 +496,7 @@ def mapper_ops(draw, dim):
             ops.append((kind, draw(st.one_of(pick, pick, pick, st.integers(-1, 60), st.booleans(), st.floats(0, 3),
                                              st.none())), draw(st.one_of(st.just("kitchen"), texts))))
         elif kind == "switch_environment":
-            # None is left out: see test_switch_environment_none_keeps_the_current_environment (a bug)
-            ops.append((kind, draw(names.filter(lambda n: n is not None))))
+            ops.append((kind, draw(names)))  # None included: refused with InputError
         else:
             ops.append((kind, draw(names)))
     return ops
@@ -639,10 +631,8 @@ def test_name_of_rejects_bad_ids_with_input_error():
 def test_switch_environment_none_keeps_the_current_environment():
     sm = SemanticMapper("A")
     sm.observe([0.0, 0.0], [0.5, 0.0])
-    try:
+    with pytest.raises(InputError, match="environment name: expected a string, got None"):
         sm.switch_environment(None)
-    except InputError:
-        pass
     assert sm.environment_ == "default"
     sm.observe([5.0, 0.0], [0.0, 0.5])
     assert list(sm.maps_) == ["default"] and sm.maps_["default"].n_nodes == 2
@@ -655,14 +645,11 @@ def test_new_environment_without_name_never_collides():
 
 
 @pytest.mark.parametrize("s_t", [0.5, 1e-17])
-def test_summation_limit_below_one_is_rejected_or_kept_in_range(s_t):
-    try:
-        m = TopologicalMap(a_t=0.5, e=0.1, s_t=s_t)
-        for p in ([0.0, 0.0], [0.1, 0.0], [5.0, 0.0]):
-            m.learn_one(p, [0.9, 0.1])
-    except InputError:
-        return
-    assert m.objects_.max() <= 1.0 and m.accumulators_.max() <= s_t
+def test_summation_limit_below_one_is_rejected(s_t):
+    m = TopologicalMap(a_t=0.5, e=0.1, s_t=s_t)  # checked with the other parameters, at the first sample
+    with pytest.raises(InputError, match=r"s_t: must be >= 1.0"):
+        m.learn_one([0.0, 0.0], [0.9, 0.1])
+    assert m.n_nodes == 0
 
 
 # --------------------------------------------------------------------------- object-vector files
@@ -739,13 +726,10 @@ def expected_table(columns, rows, ragged=None, arff=False):
     verdict = VALID
     if len(set(lowered)) != len(lowered):
         if not arff or len({n.strip() for _, n in columns}) != len(columns):
-            return INVALID, None  # duplicate columns (ARFF: only exact duplicates are refused)
-        verdict = EITHER  # 'desk' and 'Desk': distinct to scipy's ARFF reader
-    if ragged == "missing" or (ragged == "extra" and not arff):
+            return INVALID, None  # duplicate columns (ARFF: only exact duplicates are refused;
+            # 'desk' and 'Desk' are two columns to scipy's ARFF reader and to semmap)
+    if ragged is not None:  # a row with a field missing or one too many: see test_arff_row_with_extra_fields_is_rejected
         return INVALID, None
-    if ragged == "extra":
-        verdict = EITHER  # see test_arff_row_with_extra_fields_is_rejected
-        rows = [r[:len(columns)] for r in rows]
     kinds = [k for k, _ in columns]
     if kinds.count("coord") < 2 or "object" not in kinds or not rows:
         return INVALID, None

@@ -12,7 +12,8 @@ resident set size. Promises proved here (docs/reliability.md):
   OLARFDSSOM's n_max, and the final model saves and reloads identically;
 * exploration -- a robot that keeps entering new ground with a bounded map: the
   node counts sit at their limits, edges stay within n_max (n_max - 1) / 2 and
-  the state stays finite. Its memory is *not* flat yet (see the xfail).
+  the state stays finite, and the traced memory grows only with the edges the
+  map keeps.
 
 Each scenario stops at 10^6 samples or after TIME_LIMIT seconds, whichever
 comes first (at least 2 x 10^5 samples are required), so a slow CI machine
