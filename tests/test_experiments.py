@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from documented import documented_all_data, within_spread
 from semmap import SemanticMapper, get_config
 from semmap.experiments import paper as ex
 from semmap.experiments.protocol import repetition_rng
@@ -65,11 +66,13 @@ def test_all_data_is_deterministic_and_plausible(cache):
     assert a == b
     c = ex.all_data(cache, cfg, repetitions=3, seed=8)
     assert c != a
-    for key in ("Both/Freiburg", "Freiburg/Freiburg", "Saarbrucken/Freiburg",
-                "Both/Saarbrucken", "Saarbrucken/Saarbrucken", "Freiburg/Saarbrucken"):
+    # 3 repetitions of another seed lie within the spread of the documented 30
+    # (tests/documented.py: Z = 4 standard errors of the difference of the means)
+    for key, doc in documented_all_data().items():
         v = a[key]
-        assert 0.0 < v["ce_mean"] <= 1.0 and 0.0 < v["accuracy_mean"] <= 1.0
-        assert v["repetitions"] == 3 and v["clusters_mean"] >= 1
+        assert v["repetitions"] == 3 and v["categories"] == doc["categories"]
+        for what in ("ce", "accuracy", "clusters"):
+            assert within_spread(v[f"{what}_mean"], doc[what], 3), (key, what, v, doc)
     assert a["Both/Freiburg"]["categories"] == 11
     # unsupervised place categories are far better than one cluster for everything
     majority = max(np.bincount(np.concatenate([cache.sequences[n].node_categories
@@ -86,11 +89,30 @@ def test_repetitions_do_not_depend_on_order_of_execution(cache):
 
 
 def test_over_time_scores_every_sequence_twice(cache):
-    res = ex.over_time(cache, get_config("A"), seed=0)
-    assert sorted(res["order"]) == sorted(sequence_names("Both"))
-    assert [r["name"] for r in res["sequences"]] == res["order"]
-    assert 0.0 <= res["ce_similar_or_better"] <= 1.0
-    assert res["sequences"][-1]["ce_after_own"] == res["sequences"][-1]["ce_after_all"]
+    """Each sequence is scored by the model trained on the order up to it ("after
+    own") and by the model trained on all 18 ("after all"), recomputed here with
+    the protocol's own training; the shares count the rows."""
+    from semmap.experiments.protocol import public, score, train
+
+    cfg = get_config("A")
+    res = ex.over_time(cache, cfg, seed=0)
+    order = res["order"]
+    assert sorted(order) == sorted(sequence_names("Both")) and order != list(sequence_names("Both"))
+    assert [r["name"] for r in res["sequences"]] == order
+    final = train(cache, cfg, order)
+    for i in (0, 7, 17):
+        own = public(score(train(cache, cfg, order[:i + 1]), cache, cfg, [order[i]]))
+        end = public(score(final, cache, cfg, [order[i]]))
+        row = res["sequences"][i]
+        assert (row["ce_after_own"], row["accuracy_after_own"]) == (own["ce"], own["accuracy"])
+        assert (row["ce_after_all"], row["accuracy_after_all"]) == (end["ce"], end["accuracy"])
+    rows = res["sequences"]
+    for k in ("ce", "accuracy"):
+        similar = sum(r[f"{k}_after_all"] >= r[f"{k}_after_own"] - ex.SIMILAR_TOLERANCE for r in rows)
+        better = sum(r[f"{k}_after_all"] >= r[f"{k}_after_own"] for r in rows)
+        assert res[f"{k}_similar_or_better"] == similar / 18 and res[f"{k}_better_or_equal"] == better / 18
+    # the first sequence was scored by a model of one sequence, the others by more: they differ
+    assert any(r["ce_after_own"] != r["ce_after_all"] for r in rows[:-1])
 
 
 def test_reproduce_command_writes_results_and_report(cold_dir, tmp_path, capsys):
@@ -132,10 +154,16 @@ def test_naming_names_with_the_vote_of_labelled_places(cache):
     run = ex.naming_run(cache, cfg, 1, 0, 5)   # Freiburg / Freiburg
     assert run == ex.naming_run(cache, cfg, 1, 0, 5)  # same seed, same result
     assert run["accuracy"] == ex.all_data_run(cache, cfg, 1, 0, 5)["accuracy"]
+    train_true = np.concatenate([cache.sequences[n].node_categories for n in sequence_names("Freiburg")])
+    counts = np.bincount(train_true)
     for k in ex.NAMING_K:
         r = run[f"k={k}"]
-        assert 0.0 <= r["rate"] <= 1.0 and 0.0 <= r["baseline_rate"] <= 1.0
-        assert 0 <= r["unnamed"] <= run["test_nodes"] and r["named_clusters"] >= 1
+        assert r["labels"] == int(np.minimum(counts[counts > 0], k).sum())  # k places per category, or all it has
+        assert 1 <= r["named_clusters"] <= min(r["labels"], run["clusters"] if "clusters" in run else r["labels"])
+        assert r["rate"] <= 1.0 - r["unnamed"] / run["test_nodes"]  # an unnamed node is never named right
+    # more labels name more clusters and leave fewer test nodes unnamed
+    assert run["k=1"]["named_clusters"] <= run["k=5"]["named_clusters"]
+    assert run["k=1"]["unnamed"] >= run["k=5"]["unnamed"]
     # the labels of a person through the mapper: categories 0.. of freiburg_1_cloudy_1, one place each
     som = ex.train_condition(cache, cfg, 1, 0, 5)
     sm = SemanticMapper("A")

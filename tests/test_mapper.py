@@ -303,7 +303,14 @@ def test_cold_pipeline_config_a(cold_sequences):
     acc = majority_accuracy(true, pred)
     majority_rate = Counter(true.tolist()).most_common(1)[0][1] / len(true)
     assert acc > majority_rate, (acc, majority_rate)
-    assert 0.45 < acc < 0.95
+    # one training order of all 18 sequences: its accuracy on each site's nodes lies within
+    # the spread of the documented Both/<site> condition (tests/documented.py, 1 repetition)
+    from documented import documented_all_data, within_spread
+    doc = documented_all_data()
+    for site in ("Freiburg", "Saarbrucken"):
+        mine = np.array([s.name.startswith(site.lower()) for s in cold_sequences for _ in range(s.n_nodes)])
+        site_acc = majority_accuracy(true[mine], pred[mine])
+        assert within_spread(site_acc, doc[f"Both/{site}"]["accuracy"], 1), (site, site_acc)
     assert 2 <= len(set(pred.tolist())) <= sm.model_.n_clusters_
     # cross-check with semmap.core.metrics
     from semmap.core.metrics import accuracy

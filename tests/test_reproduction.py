@@ -20,67 +20,13 @@ Two kinds of check, with their tolerances said where they are used:
 """
 from __future__ import annotations
 
-import math
 import re
-from pathlib import Path
 
 import pytest
 
+from documented import FIDELITY, REPETITIONS, documented_all_data, documented_comparison, half_unit, within_spread
 from semmap import get_config
 from semmap.experiments import paper as ex
-
-FIDELITY = Path(__file__).resolve().parents[1] / "docs" / "fidelity.md"
-REPETITIONS = 30
-#: standard errors of the difference of two 30-repetition means allowed (see the module docstring)
-Z = 4.0
-
-
-def _table(title_start: str) -> list[list[str]]:
-    """The rows (cells stripped) of the first Markdown table after the paragraph starting ``title_start``."""
-    text = FIDELITY.read_text(encoding="utf-8")
-    start = text.index(title_start)
-    rows = []
-    for line in text[start:].splitlines()[1:]:
-        if line.startswith("|"):
-            rows.append([c.strip() for c in line.strip().strip("|").split("|")])
-        elif rows:
-            break
-    assert len(rows) > 2, f"no table after {title_start!r} in {FIDELITY}"
-    return rows[2:]  # without the header and the |---| line
-
-
-def _mean_std(cell: str) -> tuple[float, float, int]:
-    """``"0.603 (0.028)"`` -> (0.603, 0.028, 3 decimals)."""
-    m = re.fullmatch(r"(\d+\.(\d+)) \((\d+\.\d+)\)", cell)
-    assert m, cell
-    return float(m.group(1)), float(m.group(3)), len(m.group(2))
-
-
-def _key(cell: str) -> str:
-    return cell.replace("Saarbrücken", "Saarbrucken").replace(" / ", "/")
-
-
-def documented_all_data() -> dict:
-    rows = _table("All data, configuration A, 30 repetitions")
-    out = {}
-    for key, ce, acc, clusters, categories in rows:
-        out[_key(key)] = {"ce": _mean_std(ce), "accuracy": _mean_std(acc), "clusters": _mean_std(clusters),
-                          "categories": int(categories)}
-    assert list(out) == [f"{a}/{b}" for a, b in ex.ALL_DATA_CONDITIONS]
-    return out
-
-
-def documented_comparison() -> dict:
-    rows = _table("Comparison with Constante et al. (2013), configuration B")
-    out = {_key(r[0]): {"accuracy": r[1], "ce": r[2], "clusters": int(r[3]), "SPMK": float(r[4]),
-                        "SPACT": float(r[5]), "SPMK+SPACT": float(r[6])} for r in rows}
-    assert list(out) == list(ex.COMPARISON_PAIRS)
-    return out
-
-
-def half_unit(printed: str) -> float:
-    """Half a unit of the last digit of a printed number: the rounding it went through."""
-    return 0.5 * 10.0 ** -len(printed.split(".")[1])
 
 
 @pytest.fixture(scope="module")
@@ -113,9 +59,7 @@ def test_the_all_data_means_hold_for_another_seed(cache):
     other = ex.all_data(cache, get_config("A"), repetitions=REPETITIONS, seed=1)
     for key, doc in documented_all_data().items():
         for what in ("ce", "accuracy", "clusters"):
-            mean, std, decimals = doc[what]
-            tol = Z * std * math.sqrt(2.0 / REPETITIONS) + 0.5 * 10.0 ** -decimals
-            assert abs(other[key][f"{what}_mean"] - mean) <= tol, (key, what, other[key][f"{what}_mean"], mean, tol)
+            assert within_spread(other[key][f"{what}_mean"], doc[what], REPETITIONS), (key, what, other[key], doc)
 
 
 def test_the_documented_comparison_is_what_the_library_computes(cache):
