@@ -35,7 +35,7 @@ def describe(mapper, environment: str | None = None) -> dict:
     for r in labels:
         r["given_to_gone"] = r["given_to"] is not None and r["given_to"] not in current
     return {"environments": envs, "categories": categories, "labels": labels,
-            "n_transitions": snap.n_transitions,
+            "n_transitions": snap.n_transitions, "n_environments": len(snap.environments),
             "object_names": list(snap.object_names) if snap.named_objects else None, "scope": environment}
 
 
@@ -144,7 +144,8 @@ def format_text(summary: dict, source: str = "model") -> str:
     """
     envs, cats, labels = summary["environments"], summary["categories"], summary["labels"]
     names = {c["id"]: c["name"] for c in cats if c["name"] is not None}
-    lines = [f"{source}: {len(envs)} environment{'s' * (len(envs) != 1)}, {len(cats)} place "
+    n_envs = summary.get("n_environments", len(envs))  # the model's, also when one environment is shown
+    lines = [f"{source}: {n_envs} environment{'s' * (n_envs != 1)}, {len(cats)} place "
              f"categor{'ies' if len(cats) != 1 else 'y'}, {len(labels)} label{'s' * (len(labels) != 1)}, "
              f"{summary['n_transitions']} transitions learned"]
     lines.append("environments:")
@@ -167,5 +168,5 @@ def format_text(summary: dict, source: str = "model") -> str:
     if labels:
         lines += ["  " + format_label(r, names)[len("label "):] for r in labels]
     else:
-        lines.append("  none (name a category: semmap label MODEL --cluster ID TEXT)")
+        lines.append("  none (name a place: semmap label MODEL --place ENV:NODE TEXT; semmap ask MODEL says which)")
     return "\n".join(lines)
