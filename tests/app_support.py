@@ -68,7 +68,7 @@ def check_snapshot(event: dict) -> None:
     """The consistency rules of one live snapshot (never a torn state)."""
     ids = {c["id"] for c in event["clusters"]}
     assert len(ids) == len(event["clusters"])
-    names = {c["id"]: c["name"] for c in event["clusters"]}
+    texts = {label["text"] for label in event["labels"]}  # a place is called what some label says, or nothing
     m = event["map"]
     if m is None:
         assert event["current_environment"] is None
@@ -81,7 +81,7 @@ def check_snapshot(event: dict) -> None:
     for node in m["nodes"]:
         if ids:
             assert node["cluster"] in ids, "a node's category is not in the cluster list"
-            assert node["name"] == names[node["cluster"]]
+            assert node["name"] is None or node["name"] in texts, "a place is called what no label says"
         else:
             assert node["cluster"] is None and node["name"] is None
     if ids:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -515,9 +516,12 @@ def test_place_queries_and_names_follow_the_categorizer(cold_sequences):
     assert found[nodes[-1]] == found[0]
 
 
-def test_place_names_of_the_mapper_follow_the_research_loops_rule(cache, cold_sequences):
+def test_place_names_of_the_mapper_follow_the_research_loops_rule(cache, cold_sequences, monkeypatch):
+    # The research loop's nearest-labelled-place rule has no reach; the shipped rule's
+    # reach is held against the naming experiment in tests/test_naming_experiment.py.
     from semmap.core.naming import PLACE_NAMING
 
+    monkeypatch.setitem(PLACE_NAMING, "reach", math.inf)
     names = rs.training_order(1, 0, 0)[:3]  # Freiburg sequences
     sm = _stream(SemanticMapper("A", categorizer="mapcontext"), cold_sequences, names)
     assert sm.place_names(names[0]) == [None] * cache.get(names[0], CFG.semmap).node_objects.shape[0]

@@ -182,7 +182,10 @@ def test_the_page_walks_a_person_through_the_questions(browser, cold_model, tmp_
 
     sm = SemanticMapper.load(cold_model)
     with serving(cold_model) as (server, client):
-        first, second = sm.suggest(n=2)
+        first = sm.suggest(n=5)[0]  # the page asks for 5 questions, chosen together
+        # answered, the page asks again and pins the first new question
+        sm.label_place(first["environment"], first["node"], "kitchen")
+        second = next(q for q in sm.suggest(n=5) if (q["environment"], q["node"]) != (first["environment"], first["node"]))
         set_viewport(browser, 1280, 800)
         browser.get(server.url)
         _wait(browser, lambda d: d.find_element(By.ID, "ask-start").is_displayed())

@@ -25,6 +25,7 @@ import io
 import json
 import math
 import os
+import unicodedata
 import warnings
 from collections import Counter, defaultdict
 from pathlib import Path
@@ -467,6 +468,16 @@ names = st.one_of(st.none(), st.just("default"), st.sampled_from(["lab", "hall",
 query_envs = st.one_of(st.none(), st.none(), st.just("default"), names)
 node_ids = st.one_of(st.integers(-3, 40), st.booleans(), st.floats(0, 5), st.just(np.int64(0)), st.none(),
                      st.just("0"), st.integers(2 ** 63, 2 ** 64))
+
+
+def _a_label_text(text) -> bool:
+    """The label rule, written out here: a string, not empty once stripped, at most 60
+    characters, and none of them a control, format, separator or surrogate character."""
+    if not isinstance(text, str) or not text.strip() or len(text.strip()) > 60:
+        return False
+    return all(unicodedata.category(ch) not in ("Cc", "Cf", "Zl", "Zp", "Cs") for ch in text.strip())
+
+
 texts = st.one_of(st.sampled_from(["kitchen", "  office ", "", "   ", "\n"]), st.none(), st.integers(0, 3),
                   st.text(max_size=8))
 
@@ -577,7 +588,7 @@ def test_semantic_mapper_observe_and_queries(case):
             ids = set(b.model_.cluster_ids_.tolist()) if b.model_.n_clusters_ else set()
             if isinstance(cid, tuple):
                 cid = sorted(ids)[cid[1] % len(ids)] if ids else cid[1]
-            good = (isinstance(text, str) and text.strip() and not isinstance(cid, bool)
+            good = (_a_label_text(text) and not isinstance(cid, bool)
                     and isinstance(cid, int) and cid in ids)
             ok, _ = attempt(target, VALID if good else INVALID, lambda: a.label(cid, text))
             if ok:

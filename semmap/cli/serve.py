@@ -19,7 +19,7 @@ def cmd_serve(args) -> int:
         mapper = SemanticMapper.load(model_path)
         server = start_page(mapper, model_path, host, port, token, echo, allowed_hosts=args.allowed_host)
         # where another command that finds the file locked sends the person (never the token)
-        note_on_lock(model_path, url=server.url.split("?", 1)[0])
+        note_on_lock(model_path, url=server.address)  # the address only: the token is written nowhere
         try:
             echo(f"serving {model_path}: {len(mapper.maps_)} environments, "
                    f"{mapper.model_.n_clusters_} place categories; every label is saved to it")
