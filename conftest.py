@@ -1,22 +1,34 @@
 """Root pytest configuration: applies to the doctests of semmap/ and to tests/.
 
-A docstring example marked ``+SKIP`` on every line (one that needs the COLD data,
-a network or a server) is shown to readers but not run here: the tutorials under
-docs/tutorials/ run those calls. Such doctests are deselected rather than
-reported as skipped, so that a skip in the test summary always means something
-is missing on the machine (as the GPU test does)."""
+Every docstring example runs; none is skipped. Each doctest runs in a fresh
+temporary folder (what an example writes, ``out/...`` or a model file, lands
+there), which holds ``cold-like/``: a small simulated stand-in for the COLD-semCTG
+data (:func:`semmap.sim.cold_like`, written by :func:`semmap.io.cold.write_cold`,
+made once per session), so that the examples of the experiments run on data of
+the published form without the data set. The examples say
+``load_cold("cold-like")`` where a reader would give their own data folder.
+"""
 from __future__ import annotations
 
-import doctest
+import pytest
+
+COLD_LIKE = "cold-like"
 
 
-def pytest_collection_modifyitems(config, items):
-    shown_only = []
-    for item in items:
-        test = getattr(item, "dtest", None)
-        if test is not None and test.examples and all(
-                ex.options.get(doctest.SKIP, False) for ex in test.examples):
-            shown_only.append(item)
-    if shown_only:
-        config.hook.pytest_deselected(items=shown_only)
-        items[:] = [item for item in items if item not in shown_only]
+@pytest.fixture(scope="session")
+def _cold_like_folder(tmp_path_factory):
+    from semmap import sim
+    from semmap.io.cold import sequence_names, write_cold
+
+    return write_cold(tmp_path_factory.mktemp("doctest-data") / COLD_LIKE, sim.cold_like(sequence_names()))
+
+
+@pytest.fixture(autouse=True)
+def _doctests_in_a_folder_of_their_own(request, tmp_path, monkeypatch):
+    if not isinstance(request.node, pytest.DoctestItem):
+        yield
+        return
+    folder = request.getfixturevalue("_cold_like_folder")
+    (tmp_path / COLD_LIKE).symlink_to(folder, target_is_directory=True)
+    monkeypatch.chdir(tmp_path)
+    yield

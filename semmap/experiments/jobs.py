@@ -29,7 +29,7 @@ def cold_cache(data_dir: str, origin: str | None = None):
 
     Examples
     --------
-    >>> cold_cache("cold-semctg") is cold_cache("cold-semctg")  # doctest: +SKIP
+    >>> cold_cache("cold-like") is cold_cache("cold-like")
     True
     """
     from ..io.cold import load_cold

@@ -60,14 +60,17 @@ def topology(cache: MapCache, cfg: Config) -> dict:
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/reproduce.py`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = topology(cache, get_config("A"))  # doctest: +SKIP
-    >>> res["nodes"], res["edges"], res["outlier_edges"]  # doctest: +SKIP
-    (695, 710, 0)
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> res = topology(cache, get_config("A"))
+    >>> res["nodes"], res["edges"], res["outlier_edges"]
+    (1425, 1488, 0)
+
+    On the COLD-semCTG data: ``(695, 710, 0)``, the published maps (docs/fidelity.md).
     """
     per = {}
     for name in cache.sequences:
@@ -91,14 +94,17 @@ def comparison(cache: MapCache, cfg: Config) -> dict:
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/reproduce.py`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = comparison(cache, get_config("B"))  # doctest: +SKIP
-    >>> round(res["Freiburg1/Freiburg2"]["accuracy"], 4), res["Freiburg1/Freiburg2"]["published"]["SPMK"]  # doctest: +SKIP
-    (0.6977, 0.781)
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> res = comparison(cache, get_config("B"))
+    >>> round(res["Freiburg1/Freiburg2"]["accuracy"], 4), res["Freiburg1/Freiburg2"]["published"]["SPMK"]
+    (0.7432, 0.781)
+
+    On the COLD-semCTG data: ``(0.6977, 0.781)`` (docs/fidelity.md, tests/test_reproduction.py).
     """
     out = {}
     for key, (first, second) in COMPARISON_PAIRS.items():
@@ -116,12 +122,13 @@ def all_data_run(cache: MapCache, cfg: Config, condition: int, repetition: int, 
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/reproduce.py`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> sorted(all_data_run(cache, get_config("A"), 0, 0, seed=0))  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> sorted(all_data_run(cache, get_config("A"), 0, 0, seed=0))
     ['accuracy', 'ce', 'ce_all_dims', 'clusters']
     """
     som = train_condition(cache, cfg, condition, repetition, seed, model)
@@ -133,14 +140,17 @@ def all_data(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0,
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/reproduce.py`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = all_data(cache, get_config("A"), repetitions=30, seed=0)  # doctest: +SKIP
-    >>> round(res["Both/Freiburg"]["ce_mean"], 3), res["Both/Freiburg"]["categories"]  # doctest: +SKIP
-    (0.603, 11)
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> res = all_data(cache, get_config("A"), repetitions=30, seed=0)
+    >>> round(res["Both/Freiburg"]["ce_mean"], 3), res["Both/Freiburg"]["categories"]
+    (0.544, 8)
+
+    On the COLD-semCTG data: ``(0.603, 11)`` (docs/fidelity.md, tests/test_reproduction.py).
     """
     out = {}
     raw = {}
@@ -177,13 +187,14 @@ def naming_run(cache: MapCache, cfg: Config, condition: int, repetition: int, se
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> run = naming_run(cache, get_config("A"), 0, 0, seed=0, ks=(1,))  # doctest: +SKIP
-    >>> 0.0 <= run["k=1"]["rate"] <= 1.0  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> run = naming_run(cache, get_config("A"), 0, 0, seed=0, ks=(1,))
+    >>> 0.0 <= run["k=1"]["rate"] <= 1.0
     True
     """
     from ..core.naming import vote
@@ -219,13 +230,14 @@ def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, k
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = naming(cache, get_config("A"), repetitions=2, ks=(1,))  # doctest: +SKIP
-    >>> sorted(res) == [f"{train}/{test}" for train, test in ALL_DATA_CONDITIONS]  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> res = naming(cache, get_config("A"), repetitions=2, ks=(1,))
+    >>> list(res) == [f"{train}/{test}" for train, test in ALL_DATA_CONDITIONS]
     True
     """
     out = {}
@@ -253,14 +265,17 @@ def over_time(cache: MapCache, cfg: Config, seed: int = 0) -> dict:
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/reproduce.py`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = over_time(cache, get_config("A"), seed=0)  # doctest: +SKIP
-    >>> len(res["sequences"]), round(res["ce_similar_or_better"], 2)  # doctest: +SKIP
-    (18, 0.94)
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> res = over_time(cache, get_config("A"), seed=0)
+    >>> len(res["sequences"]), round(res["ce_similar_or_better"], 2)
+    (18, 0.83)
+
+    On the COLD-semCTG data: ``(18, 0.94)`` (docs/fidelity.md, tests/test_reproduction.py).
     """
     names = list(sequence_names("Both"))
     order = [names[i] for i in repetition_rng(seed, 99).permutation(len(names))]

@@ -110,14 +110,17 @@ class BuiltMap:
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/reproduce.py`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> built = cache.get("freiburg_1_cloudy_1", get_config("A").semmap)  # doctest: +SKIP
-    >>> built.node_objects.shape, built.emitted.shape[0] >= built.centers.shape[0] - 1  # doctest: +SKIP
-    ((33, 18), True)
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> built = cache.get("freiburg_1_cloudy_1", get_config("A").semmap)
+    >>> built.node_objects.shape, built.emitted.shape[0] >= built.centers.shape[0] - 1
+    ((81, 18), True)
+
+    On the COLD-semCTG data, ``((33, 18), True)``: the 33 nodes of the published map.
     """
 
     name: str
@@ -178,13 +181,14 @@ def score(som: OLARFDSSOM, cache: MapCache, cfg: Config, names: Seq[str], thresh
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/reproduce.py`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> som = train_condition(cache, get_config("A"), 0, 0, seed=0)  # doctest: +SKIP
-    >>> sorted(score(som, cache, get_config("A"), ["freiburg_1_cloudy_1"]))  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> som = train_condition(cache, get_config("A"), 0, 0, seed=0)
+    >>> sorted(score(som, cache, get_config("A"), ["freiburg_1_cloudy_1"]))
     ['accuracy', 'ce', 'ce_all_dims', 'clusters', 'pred', 'true']
     """
     X = np.concatenate([cache.get(n, cfg.semmap).node_objects for n in names])
@@ -220,15 +224,16 @@ def train_condition(cache: MapCache, cfg: Config, condition: int, repetition: in
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/reproduce.py`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/reproduce.py`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
     >>> ALL_DATA_CONDITIONS[0]
     ('Both', 'Freiburg')
-    >>> som = train_condition(cache, get_config("A"), 0, 0, seed=0)  # doctest: +SKIP
-    >>> som.n_clusters_ > 1  # doctest: +SKIP
+    >>> som = train_condition(cache, get_config("A"), 0, 0, seed=0)
+    >>> som.n_clusters_ > 1
     True
     """
     return train(cache, cfg, training_order(condition, repetition, seed), model)

@@ -58,12 +58,15 @@ def score_config(cfg: Config, repetitions: int, seed: int, data_dir: str) -> dic
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/dask_search.py`` runs a search):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/dask_search.py`` runs a search:
 
     >>> from semmap import get_config
-    >>> result = score_config(get_config("A"), repetitions=30, seed=0, data_dir="cold-semctg")  # doctest: +SKIP
-    >>> round(result["score"], 3), sorted(result["conditions"])[:2]  # doctest: +SKIP
-    (0.517, ['Both/Freiburg', 'Both/Saarbrucken'])
+    >>> result = score_config(get_config("A"), repetitions=30, seed=0, data_dir="cold-like")
+    >>> round(result["score"], 3), sorted(result["conditions"])[:2]
+    (0.543, ['Both/Freiburg', 'Both/Saarbrucken'])
+
+    On the COLD-semCTG data: ``0.517``.
     """
     from .paper import all_data
 
@@ -117,10 +120,11 @@ def run_search(out, samples: int = 100, repetitions: int = 5, seed: int = 0, dat
 
     Examples
     --------
-    With the COLD-semCTG data (``docs/tutorials/dask_search.py`` runs a search):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``docs/tutorials/dask_search.py`` runs a search:
 
-    >>> records = run_search("out/search", samples=4, repetitions=1, workers=1)  # doctest: +SKIP
-    >>> len(records), records[0]["score"] >= records[-1]["score"]  # doctest: +SKIP
+    >>> records = run_search("out/search", samples=4, repetitions=1, data_dir="cold-like", workers=1)
+    >>> len(records), records[0]["score"] >= records[-1]["score"]
     (4, True)
     """
     from ..io.cold import cold_data_dir

@@ -62,6 +62,7 @@ __all__ = [
     "load_sequence",
     "load_cold",
     "load_subset",
+    "write_cold",
     "download_cold",
     "COLD_INFERRED_NAMES",
     "category_names",
@@ -136,10 +137,14 @@ class DownloadError(DataError, OSError):
     --------
     >>> issubclass(DownloadError, DataError), issubclass(DownloadError, OSError)
     (True, True)
-    >>> download_cold(dest="cold", base_url="http://127.0.0.1:9/nothing-here")  # doctest: +SKIP
-    Traceback (most recent call last):
-    ...
-    semmap.io.cold.DownloadError: ...
+
+    Nothing listens on port 9 of this machine (no network is needed to see the error):
+
+    >>> try:
+    ...     download_cold(dest="cold", base_url="http://127.0.0.1:9/nothing-here")
+    ... except DownloadError as error:
+    ...     print(str(error)[:56])
+    could not download http://127.0.0.1:9/nothing-here/ARFF/
     """
 
 
@@ -213,13 +218,16 @@ class Sequence:
 
     Examples
     --------
-    With the COLD-semCTG data:
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`,
+    written by :func:`write_cold`; give your data folder instead):
 
-    >>> seq = load_sequence("freiburg_1_cloudy_1")  # doctest: +SKIP
-    >>> seq.site, seq.path, seq.weather, seq.run, seq.n_nodes  # doctest: +SKIP
-    ('freiburg', 1, 'cloudy', 1, 33)
-    >>> seq.positions.shape[1], seq.objects.shape[1]  # doctest: +SKIP
+    >>> seq = load_sequence("freiburg_1_cloudy_1", "cold-like")
+    >>> seq.site, seq.path, seq.weather, seq.run, seq.n_nodes
+    ('freiburg', 1, 'cloudy', 1, 81)
+    >>> seq.positions.shape[1], seq.objects.shape[1]
     (2, 18)
+
+    On the COLD-semCTG data the sequence has the 33 nodes of the published map.
     """
 
     name: str
@@ -272,10 +280,14 @@ def characteristic_objects(sequences, category: int, top: int = 3) -> list[tuple
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce`` shows these in its report):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), whose category 4 is a bathroom as in COLD
+    (``semmap reproduce`` shows these in its report):
 
-    >>> characteristic_objects(load_cold(), 4)[0][0]  # doctest: +SKIP
-    'toilet_seat'
+    >>> [name for name, _ in characteristic_objects(load_cold("cold-like"), 4)]
+    ['washbasin', 'toilet_seat', 'soap_dispenser']
+
+    On the COLD-semCTG data the first is ``'toilet_seat'``.
     """
     vectors = np.concatenate([s.node_objects[s.node_categories == category] for s in sequences])
     if not len(vectors):
@@ -564,10 +576,81 @@ def load_subset(subset: str, data_dir=None) -> list[Sequence]:
     --------
     >>> sequence_names("Freiburg")[:2]
     ('freiburg_1_cloudy_1', 'freiburg_1_night_1')
-    >>> [s.name for s in load_subset("Freiburg")][:2]  # doctest: +SKIP
+    >>> [s.name for s in load_subset("Freiburg", "cold-like")][:2]  # the simulated stand-in of write_cold
     ['freiburg_1_cloudy_1', 'freiburg_1_night_1']
     """
     return load_cold(data_dir, sequence_names(subset))
+
+
+def _arff_number(value: float) -> str:
+    return repr(float(value))  # the shortest text that reads back as the same float
+
+
+def _write_arff(file: Path, relation: str, columns: tuple[str, ...], values: np.ndarray, categories) -> None:
+    declared = ",".join(str(c) for c in sorted(set(categories.tolist())))
+    lines = [f"@relation {relation}"] + [f"@attribute {c} real " for c in columns]
+    lines += [f"@attribute category {{{declared}}}", "@data"]
+    lines += [",".join(map(_arff_number, row)) + f",{int(c)}" for row, c in zip(values, categories)]
+    file.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def write_cold(dest, sequences) -> Path:
+    """Write sequences in the published form of COLD-semCTG, for :func:`load_cold` to read.
+
+    ``dest`` gets ``paths/`` (the frames) and ``vertices/`` (the node vectors and their
+    ground truth, as ``.arff`` and ``.true``) under the data set's file names. Each
+    sequence needs ``name`` (one of :func:`sequence_names`), ``positions`` (T, 2),
+    ``objects`` (T, 18), ``frame_categories`` (T,), ``node_objects`` (K, 18) and
+    ``node_categories`` (K,, global ids 0..10): a :class:`Sequence`, or the
+    simulated stand-ins of :func:`semmap.sim.cold_like`. Files of other sequences
+    already in ``dest`` are left alone; the registry's checksums are not written nor
+    checked (they are those of the real files).
+
+    Returns
+    -------
+    Path
+        ``dest``.
+
+    Examples
+    --------
+    A small simulated stand-in for the data set (what the examples of the
+    experiments run on):
+
+    >>> from semmap import sim
+    >>> data = write_cold("simulated-cold", sim.cold_like(sequence_names()))
+    >>> sorted(p.name for p in data.iterdir()), len(list((data / "vertices").iterdir()))
+    (['paths', 'vertices'], 36)
+    >>> seq = load_sequence("freiburg_1_cloudy_1", data)
+    >>> seq.site, seq.path, seq.weather, seq.run, seq.objects.shape[1]
+    ('freiburg', 1, 'cloudy', 1, 18)
+    """
+    root = Path(dest).expanduser()
+    items = list(sequences)
+    for seq in items:
+        _check_name(seq.name)
+        positions, objects = np.asarray(seq.positions, dtype=np.float64), np.asarray(seq.objects, dtype=np.float64)
+        node_objects = np.asarray(seq.node_objects, dtype=np.float64)
+        frame_categories = np.asarray(seq.frame_categories, dtype=np.int64)
+        node_categories = np.asarray(seq.node_categories, dtype=np.int64)
+        n, k = len(OBJECT_NAMES), node_objects.shape[0]
+        if positions.shape != (objects.shape[0], 2) or objects.shape[1:] != (n,) or node_objects.shape[1:] != (n,) \
+                or frame_categories.shape != (positions.shape[0],) or node_categories.shape != (k,):
+            raise InputError(f"sequence {seq.name!r}: expected positions (T, 2), objects (T, {n}), "
+                             f"frame_categories (T,), node_objects (K, {n}) and node_categories (K,)")
+        if k and (node_categories.min() < 0 or node_categories.max() >= N_CATEGORIES):
+            raise InputError(f"sequence {seq.name!r}: node categories must be global ids 0..{N_CATEGORIES - 1}")
+        path_name, vertex_name, true_name = _files_of(seq.name)
+        for sub in ("paths", "vertices"):
+            (root / sub).mkdir(parents=True, exist_ok=True)
+        _write_arff(root / path_name, Path(path_name).stem, ("x", "y") + OBJECT_NAMES,
+                    np.column_stack([positions, objects]), frame_categories)
+        _write_arff(root / vertex_name, Path(vertex_name).stem, OBJECT_NAMES, node_objects, node_categories)
+        lines = [f"DIM={n};FILE={Path(vertex_name).stem}.csv"]
+        for category in dict.fromkeys(node_categories.tolist()):  # in order of first appearance
+            members = np.flatnonzero(node_categories == category).tolist()
+            lines.append(" ".join(["1"] * n + [str(len(members))] + [str(m) for m in members]))
+        (root / true_name).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return root
 
 
 # ------------------------------------------------------------------------ download
@@ -634,9 +717,9 @@ def download_cold(dest=None, base_url: str | None = None, progress: bool = False
 
     Examples
     --------
-    >>> path = download_cold(progress=True)  # doctest: +SKIP
-    >>> sorted(p.name for p in path.iterdir())  # doctest: +SKIP
-    ['paths', 'vertices']
+    ``semmap data download`` calls ``download_cold(progress=True)`` (it needs the network;
+    the folder it returns holds ``paths/`` and ``vertices/``). Without a server to
+    answer, the error says which file could not be fetched (see :class:`DownloadError`).
     """
     import pooch
     import requests

@@ -52,14 +52,15 @@ def screening_tables(screening: dict) -> str:
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce categorizer --screen`` prints these tables):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce categorizer --screen`` prints these tables:
 
     >>> from semmap import get_config
     >>> from semmap.experiments.protocol import MapCache
     >>> from semmap.experiments.research import screen
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> print(screening_tables(screen(cache, get_config("A"))))  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> print(screening_tables(screen(cache, get_config("A"), repetitions=1)))
     Stage A: each idea alone, against the paper's method
     ...
     """

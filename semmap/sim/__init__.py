@@ -13,7 +13,9 @@ scored without the COLD data.
 * :mod:`~semmap.sim.detector` - field of view, range, occlusion by walls,
   misses and false positives;
 * :mod:`~semmap.sim.recording` - :func:`simulate_run` puts them together;
-* :mod:`~semmap.sim.evaluation` - :func:`edge_validity`, :func:`node_categories`.
+* :mod:`~semmap.sim.evaluation` - :func:`edge_validity`, :func:`node_categories`;
+* :mod:`~semmap.sim.cold_like` - :func:`cold_like`, a small simulated stand-in for
+  COLD-semCTG (its 18 sequence names, written by :func:`semmap.io.cold.write_cold`).
 
 The defaults aim at what makes COLD categorizable: most frames see nothing
 (about three in four), corridors are nearly empty, every category has a few
@@ -36,6 +38,7 @@ True
 True
 """
 from .building import LAYOUTS, Building, Door, Room, as_rng, default_buildings, make_building
+from .cold_like import COLD_LIKE_CATEGORY_IDS, ColdLikeSequence, cold_like
 from .catalogue import CORRIDOR, DEFAULT_CATEGORIES, DEFAULT_OBJECTS, DEFAULT_SALIENCE, PlaceCategory
 from .detector import DetectorModel, detect, visible_objects
 from .evaluation import edge_validity, invalid_edges, node_categories
@@ -51,4 +54,5 @@ __all__ = [
     "crosses_walls", "segments_cross", "walls_from_rooms",
     "Recording", "default_recordings", "simulate_run",
     "Motion", "RobotModel", "drive", "plan_route",
+    "COLD_LIKE_CATEGORY_IDS", "ColdLikeSequence", "cold_like",
 ]

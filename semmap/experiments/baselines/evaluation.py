@@ -80,10 +80,16 @@ def evaluate(tuned: dict, repetitions: int = 30, seed: int = 0, data_dir=None, w
 
     Examples
     --------
-    With the COLD-semCTG data (what ``semmap reproduce baselines`` runs):
+    ``semmap reproduce baselines`` runs ``evaluate(load_tuned(), repetitions=30)``:
+    one :func:`evaluate_job` per method and condition (8 x 6), each of them like this
+    one, on ``cold-like``, a small simulated stand-in for the COLD-semCTG data
+    (:func:`semmap.sim.cold_like`; give your data folder instead):
 
-    >>> results = evaluate(load_tuned(), repetitions=30)  # doctest: +SKIP
-    >>> sorted(results)                                   # doctest: +SKIP
+    >>> from semmap.experiments.baselines.tuning import load_tuned
+    >>> params = load_tuned()["methods"]["Birch"]["Freiburg"]["params"]
+    >>> job = evaluate_job(0, "Birch", params, 1, repetitions=2, seed=0, data_dir="cold-like")
+    >>> job["label"], ALL_DATA_CONDITIONS[job["condition"]], len(job["runs"])
+    ('Birch', ('Freiburg', 'Freiburg'), 2)
     """
     from ...io.cold import cold_data_dir
 

@@ -27,9 +27,12 @@ def tuning_sample(index: int, method: str, params: dict, repetitions: int, seed:
 
     Examples
     --------
-    With the COLD-semCTG data (one job of :func:`tune`):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as one job of :func:`tune`:
 
-    >>> tuning_sample(0, "Birch", {"threshold": 0.5}, repetitions=2, seed=0, data_dir="cold-semctg")  # doctest: +SKIP
+    >>> rec = tuning_sample(0, "Birch", {"threshold": 0.5}, repetitions=2, seed=0, data_dir="cold-like")
+    >>> rec["method"], sorted(rec["sites"]), rec["sites"]["Freiburg"]["condition"]
+    ('Birch', ['Freiburg', 'Saarbrucken'], 'Saarbrucken/Saarbrucken')
     """
     cache = cold_cache(str(data_dir))
     rec = {"index": index, "method": method, "params": params, "sites": {}}
@@ -56,9 +59,14 @@ def tune(out, methods=None, samples: int = BUDGET["samples"], repetitions: int =
 
     Examples
     --------
-    With the COLD-semCTG data (what ``semmap reproduce baselines --tune`` runs):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as what ``semmap reproduce baselines --tune`` runs:
 
-    >>> tuned = tune("out/tuning", methods=["DBSTREAM"], samples=20, repetitions=2)  # doctest: +SKIP
+    >>> tuned = tune("out/tuning", methods=["DBSTREAM"], samples=2, repetitions=1, data_dir="cold-like")
+    >>> sorted(tuned["methods"]), sorted(tuned["methods"]["DBSTREAM"]), tuned["budget"]
+    (['DBSTREAM'], ['Freiburg', 'Saarbrucken'], {'samples': 2, 'repetitions': 1})
+    >>> sorted(p.name for p in Path("out/tuning").iterdir())
+    ['tuned.json', 'tuning']
     """
     from ...io.cold import cold_data_dir
 
@@ -95,8 +103,8 @@ def load_tuned(path=None) -> dict:
     --------
     After ``semmap reproduce baselines --tune`` has written them:
 
-    >>> tuned = load_tuned()                                  # doctest: +SKIP
-    >>> "OLARFDSSOM" in tuned["methods"]                      # doctest: +SKIP
+    >>> tuned = load_tuned()
+    >>> "OLARFDSSOM" in tuned["methods"]
     True
     """
     path = Path(path) if path else TUNED_PATH

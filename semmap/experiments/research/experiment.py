@@ -90,14 +90,16 @@ def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce categorizer`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = categorizer_experiment(cache, get_config("A"), repetitions=2, tune_repetitions=1)  # doctest: +SKIP
-    >>> res["name"], sorted(res["conditions"]["Both/Freiburg"])  # doctest: +SKIP
-    ('mapcontext', ['best_baseline', 'nearest_named', 'paper', 'semmap'])
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> res = categorizer_experiment(cache, get_config("A"), repetitions=2, tune_repetitions=1, screen_repetitions=1,
+    ...                              tuned=None)
+    >>> res["name"], sorted(res["conditions"]["Both/Freiburg"])
+    ('mapcontext', ['best_baseline', 'categories', 'dataset_categories', 'nearest_named', 'paper', 'semmap'])
     """
     tuned = _load_tuned() if tuned == "shipped" else tuned
     if screening is None:

@@ -84,13 +84,17 @@ def name_places(rule: NamingRule, ctx: NamingContext) -> np.ndarray:
 
     Examples
     --------
-    With the COLD-semCTG data, as :func:`run_condition` calls it:
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as :func:`run_condition` calls it:
 
     >>> from semmap import get_config
+    >>> from semmap.experiments.protocol import MapCache
+    >>> from semmap.core.categorizers import MapContext
+    >>> from semmap.experiments.research import Candidate, run_condition
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
     >>> run_condition(cache, get_config("A"), 1, 0, 0, Candidate(MapContext(), naming=NamingRule("nearest")),
-    ...               ks=(1,))["naming_k1"] <= 1  # doctest: +SKIP
+    ...               ks=(1,))["naming_k1"] <= 1
     True
     """
     zero = zero_vectors(ctx.X)  # what the place itself saw, whatever the distances compare

@@ -26,13 +26,14 @@ def draw_labels(cache: MapCache, cfg: Config, condition: int, repetition: int, s
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce categorizer`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> places, categories = draw_labels(cache, get_config("A"), 0, 0, seed=0, k=1)  # doctest: +SKIP
-    >>> len(places) == len(set(categories.tolist()))  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> places, categories = draw_labels(cache, get_config("A"), 0, 0, seed=0, k=1)
+    >>> len(places) == len(set(categories.tolist()))
     True
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), condition, repetition, _LABEL_STREAM, k]))
@@ -58,14 +59,15 @@ def run_condition(cache: MapCache, cfg: Config, condition: int, repetition: int,
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce categorizer`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.core.categorizers import get_categorizer
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> run = run_condition(cache, get_config("A"), 0, 0, 0, get_categorizer("mapcontext"))  # doctest: +SKIP
-    >>> 0 <= run["accuracy"] <= 1 and 0 <= run["naming_k1"] <= 1  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> run = run_condition(cache, get_config("A"), 0, 0, 0, get_categorizer("mapcontext"))
+    >>> 0 <= run["accuracy"] <= 1 and 0 <= run["naming_k1"] <= 1
     True
     """
     cand = as_candidate(context)

@@ -180,14 +180,15 @@ def screen(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce categorizer --screen`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce categorizer --screen`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = screen(cache, get_config("A"), repetitions=1)  # doctest: +SKIP
-    >>> sorted(res["picked"]["Freiburg"])  # doctest: +SKIP
-    ['carried', 'categorizer', 'grid', 'naming', 'vote']
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> res = screen(cache, get_config("A"), repetitions=1)
+    >>> sorted(res["picked"]["Freiburg"])
+    ['carried', 'categorizer', 'grid', 'naming', 'naming_rule', 'research_only_winners', 'vote']
     """
     rows, picked = [], {}
     for site, condition in TUNING_CONDITIONS.items():
@@ -294,12 +295,13 @@ def geometry_check(cache: MapCache, cfg: Config) -> dict:
 
     Examples
     --------
-    With the COLD-semCTG data (:func:`screen` reports these numbers):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as :func:`screen` reports these numbers:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> sorted(geometry_check(cache, get_config("A")))  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> sorted(geometry_check(cache, get_config("A")))
     ['Freiburg/Freiburg', 'Saarbrucken/Saarbrucken']
     """
     out = {}

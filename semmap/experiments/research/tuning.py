@@ -41,12 +41,13 @@ def tune(cache: MapCache, cfg: Config, repetitions: int = 5, seed: int = 0, prog
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce categorizer`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> sorted(tune(cache, get_config("A"), repetitions=1)["chosen"])  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> sorted(tune(cache, get_config("A"), repetitions=1)["chosen"])
     ['Freiburg', 'Saarbrucken']
     """
     if grids is None:
