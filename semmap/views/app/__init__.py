@@ -73,12 +73,16 @@ def start_page(mapper, model_path, host: str, port: int, token: str | None, echo
 
     Examples
     --------
-    What ``semmap serve`` and ``--serve`` do:
+    What ``semmap serve`` and ``--serve`` do (then :func:`wait_for_interrupt`); port 0
+    here: any free port:
 
     >>> import semmap
     >>> mapper = semmap.SemanticMapper("A")
-    >>> server = start_page(mapper, None, "127.0.0.1", 8765, None, print)  # doctest: +SKIP
-    >>> wait_for_interrupt(print)                                          # doctest: +SKIP
+    >>> server = start_page(mapper, None, "127.0.0.1", 0, None, print)  # doctest: +ELLIPSIS
+    semantic map page: http://127.0.0.1:.../
+    >>> server.url == f"http://127.0.0.1:{server.port}/"
+    True
+    >>> server.close()
     """
     require_app()
     from .server import LiveServer
@@ -93,9 +97,8 @@ def start_page(mapper, model_path, host: str, port: int, token: str | None, echo
 def wait_for_interrupt(echo) -> None:
     """Keep serving until Ctrl-C.
 
-    Examples
-    --------
-    >>> wait_for_interrupt(print)   # returns when the person presses Ctrl-C  # doctest: +SKIP
+    It returns when the person presses Ctrl-C (``semmap serve`` calls it after
+    :func:`start_page`), so it has no example that runs on its own.
     """
     import threading
 

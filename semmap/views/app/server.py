@@ -481,11 +481,10 @@ class LiveServer:
     >>> _ = mapper.new_environment("lab")
     >>> x = np.arange(0.0, 8.0, 0.1)
     >>> _ = mapper.observe_many(np.column_stack([x, 0 * x]), np.column_stack([x < 4, x >= 4]) * 0.8)
-    >>> server = LiveServer(mapper, port=0)          # port 0: any free port  # doctest: +SKIP
-    >>> server.start()                                  # doctest: +SKIP
-    >>> server.url                                      # doctest: +SKIP
-    'http://127.0.0.1:41873/'
-    >>> server.close()                                  # doctest: +SKIP
+    >>> server = LiveServer(mapper, port=0)          # port 0: any free port
+    >>> server.url == f"http://127.0.0.1:{server.port}/", server.port > 0
+    (True, True)
+    >>> server.close()
     """
 
     def __init__(self, mapper, model_path=None, host: str = "127.0.0.1", port: int = 8765,

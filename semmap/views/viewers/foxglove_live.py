@@ -35,11 +35,14 @@ class FoxgloveServer:
 
     Examples
     --------
-    What ``semmap map ... --foxglove`` starts (a WebSocket server on 127.0.0.1):
+    What ``semmap map ... --foxglove`` starts (a WebSocket server on 127.0.0.1;
+    port 0 here: any free port):
 
-    >>> server = FoxgloveServer(port=8765)      # doctest: +SKIP
+    >>> server = FoxgloveServer(port=0)
+    >>> server.port > 0, server.url == f"ws://127.0.0.1:{server.port}"
+    (True, True)
     >>> # ... semmap.views.live.feed(mapper, positions, objects, [server]) ...
-    >>> server.close()                          # doctest: +SKIP
+    >>> server.close()
     """
 
     def __init__(self, port: int = DEFAULT_PORT, *, environment: str | None = None, rate: float = 5.0):
