@@ -2,7 +2,7 @@
 
 Every docstring example runs; none is skipped. Each doctest runs in a fresh
 temporary folder (what an example writes, ``out/...`` or a model file, lands
-there), which holds ``cold-like/``: a small simulated stand-in for the COLD-semCTG
+there, as do exported ONNX models), which holds ``cold-like/``: a small simulated stand-in for the COLD-semCTG
 data (:func:`semmap.sim.cold_like`, written by :func:`semmap.io.cold.write_cold`,
 made once per session), so that the examples of the experiments run on data of
 the published form without the data set. The examples say
@@ -31,4 +31,5 @@ def _doctests_in_a_folder_of_their_own(request, tmp_path, monkeypatch):
     folder = request.getfixturevalue("_cold_like_folder")
     (tmp_path / COLD_LIKE).symlink_to(folder, target_is_directory=True)
     monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("SEMMAP_MODEL_CACHE", str(tmp_path / "models"))  # exported ONNX models land there too
     yield

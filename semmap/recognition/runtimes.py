@@ -95,9 +95,10 @@ def exported_model(model_name: str, network, class_indices, input_size) -> Path:
     What :class:`~semmap.recognition.ImageNetRecognizer` does with ``runtime="onnxruntime"``:
 
     >>> import torchvision
-    >>> network = torchvision.models.shufflenet_v2_x0_5(weights=None).eval()       # doctest: +SKIP
-    >>> exported_model("shufflenet_v2_x0_5", network, [859, 526], 224).suffix     # doctest: +SKIP
-    '.onnx'
+    >>> network = torchvision.models.shufflenet_v2_x0_5(weights=None).eval()   # untrained: nothing downloaded
+    >>> path = exported_model("shufflenet_v2_x0_5", network, [859, 526], (224, 224))
+    >>> path.suffix, path.parent == model_cache_dir()
+    ('.onnx', True)
     """
     import torch
 
@@ -160,9 +161,9 @@ def open_runtime(runtime: str, model_name: str, network, class_indices, input_si
     Examples
     --------
     >>> import numpy as np, torchvision
-    >>> network = torchvision.models.shufflenet_v2_x0_5(weights=None).eval()       # doctest: +SKIP
-    >>> run = open_runtime("onnxruntime", "shufflenet_v2_x0_5", network, [859, 526], 224)  # doctest: +SKIP
-    >>> run(np.zeros((1, 3, 224, 224), np.float32)).shape                        # doctest: +SKIP
+    >>> network = torchvision.models.shufflenet_v2_x0_5(weights=None).eval()   # untrained: nothing downloaded
+    >>> run = open_runtime("onnxruntime", "shufflenet_v2_x0_5", network, [859, 526], (224, 224))
+    >>> run(np.zeros((1, 3, 224, 224), np.float32)).shape
     (1, 2)
     """
     if runtime not in RUNTIMES or runtime == "torch":

@@ -49,12 +49,15 @@ def exercise() -> None:
     grid search of large maps, the clustering error), so that :func:`build`
     learns the argument types each kernel gets in use.
 
+    :func:`build` runs it through ``jit.record_calls(exercise)``, which needs a
+    process whose kernels have not been compiled yet (so not this one, whose
+    other examples have run kernels already); on its own it is a plain run of the
+    public API:
+
     Examples
     --------
-    >>> from semmap.kernels import jit
-    >>> calls = jit.record_calls(exercise)  # doctest: +SKIP
-    >>> sorted(kernel.key for kernel in calls)[:1]  # doctest: +SKIP
-    ['semmap.core.mapper.observe_run']
+    >>> exercise() is None
+    True
     """
     import numpy as np
 
@@ -134,11 +137,9 @@ def build(progress=None) -> Path:
     semmap's ``__pycache__`` and the user cache that can be written, replacing
     other versions there (a module appears complete or not at all).
 
-    Examples
-    --------
-    >>> path = build(progress=print)  # doctest: +SKIP
-    running every kernel once, as Python, to learn the argument types semmap's calls give them
-    ...
+    ``python -m semmap.tools.compile_kernels`` calls ``build(progress=print)``; it has
+    no example here, since it replaces the kernel module the other examples use
+    and takes minutes.
     """
     from ..exceptions import InputError
 

@@ -137,12 +137,16 @@ class RosbagSource(Source):
 
     Examples
     --------
-    With a bag of your robot (``tests/test_sources.py`` and the tutorial
-    ``docs/tutorials/bag.py`` write small ones with rosbags):
+    With a bag of your robot, ``for frame in RosbagSource("tour.bag")`` gives
+    ``frame.timestamp``, ``frame.position`` and ``frame.image`` (``tests/test_sources.py``
+    and the tutorial ``docs/tutorials/bag.py`` write small bags with rosbags and
+    read them). A bag that is not there is said at construction:
 
-    >>> source = RosbagSource("tour.bag", image_topic="/camera/image/compressed")  # doctest: +SKIP
-    >>> for frame in source:  # doctest: +SKIP
-    ...     print(frame.timestamp, frame.position, frame.image.shape)
+    >>> try:
+    ...     RosbagSource("tour.bag", image_topic="/camera/image/compressed")
+    ... except InputError as error:
+    ...     print(error)
+    tour.bag: bag file not found
     """
 
     kind = "images"
