@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from conftest import REPO, cold_data_dir
+from straight_walk import node_spacing, node_xs
 
 DOCS = REPO / "docs"
 TUTORIALS = DOCS / "tutorials"
@@ -141,12 +142,31 @@ def _python_blocks(page: Path) -> list[str]:
 
 @pytest.mark.parametrize("page", ["index.md", "quickstart.md"])
 def test_python_examples_of_the_pages_run(page, tmp_path):
+    """Both pages walk 12 m in steps of 0.1 m (x = 0 .. 11.9), object 0 seen for
+    x < 6 m and object 2 after: a node per metre (``node_spacing``, from
+    configuration A), so 12 nodes, the first 6 of one category and the last 6 of
+    another. The quickstart then observes one sample at x = 12 m, 1 m past the last
+    node: a 13th node, the one whose category it prints."""
     blocks = _python_blocks(DOCS / page)
-    assert blocks
-    for code in blocks:
-        done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True,
-                              text=True, timeout=600)
-        assert done.returncode == 0, done.stderr
+    assert len(blocks) == 1
+    done = subprocess.run([sys.executable, "-c", blocks[0]], cwd=tmp_path, env=_env(), capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    printed = done.stdout.splitlines()
+    xs = node_xs(0.0, 11.9, 0.1)
+    assert len(xs) == 12
+    categories = [int(c) for c in printed[0].strip("[]").split()]
+    walk = categories[:len(xs)]
+    first, second = walk[:6], walk[6:]
+    assert [x < 6.0 for x in xs] == [True] * 6 + [False] * 6
+    assert len(set(first)) == 1 and len(set(second)) == 1 and first[0] != second[0]
+    if page == "index.md":
+        assert len(printed) == 1 and len(categories) == 12
+    else:
+        assert 12.0 - xs[-1] >= node_spacing(0.1)  # far enough from node 11 for a node of its own
+        assert len(printed) == 2 and len(categories) == 13
+        assert int(printed[1]) == categories[12]  # category_of the node observe() returned: the 13th
+        assert (tmp_path / "robot.semmap").is_file()
 
 
 def test_every_tutorial_script_is_shown_on_its_page():
