@@ -212,10 +212,22 @@ def test_tutorial_bag(tmp_path):
 
 
 def test_tutorial_names(tmp_path):
+    """The tutorial's corridor: 12 m walked in steps of 0.1 m (x = 0 .. 11.9), a
+    kitchen for x < 4, an office to 8, a bathroom to 12. A node per metre
+    (``node_spacing``, from configuration A) puts nodes 0..11 at x = 0..11; the
+    path from the last node (in the bathroom) to the nearest kitchen node runs back
+    along the corridor, node by node, to the kitchen's last node."""
     out = _run_tutorial("names.py", cwd=tmp_path)
+    xs = node_xs(0.0, 11.9, 0.1)
+    room = ["kitchen" if x < 4.0 else "office" if x < 8.0 else "bathroom" for x in xs]
+    assert len(xs) == 12 and room.count("kitchen") == room.count("office") == room.count("bathroom") == 4
+    kitchen = max(i for i, r in enumerate(room) if r == "kitchen")
+    last = len(xs) - 1
+    path, metres = list(range(last, kitchen - 1, -1)), xs[last] - xs[kitchen]
+    assert path == [11, 10, 9, 8, 7, 6, 5, 4, 3] and metres == pytest.approx(8.0)
     assert "names: {0: 'kitchen', 3: 'office', 2: 'bathroom'}" in out
-    assert "name of node 5 of floor-2: office" in out
-    assert "path from the bathroom to the kitchen: nodes [11, 10, 9, 8, 7, 6, 5, 4, 3], 8.0 m" in out
+    assert f"name of node 5 of floor-2: {room[5]}" in out
+    assert f"path from the bathroom to the kitchen: nodes {path}, {metres:.1f} m" in out
     assert "after loading: {0: 'kitchen', 3: 'office', 2: 'bathroom'}" in out
     assert "error: no category is named 'garage'" in out
 
