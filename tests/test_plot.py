@@ -3,7 +3,11 @@ the given centres, one segment per edge and wall, a tint per room, the series
 plotted), and the PNG written shows the known colours of what it draws."""
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -219,5 +223,12 @@ def test_bad_arguments_raise_input_error(tmp_path):
 
 
 def test_category_colors_are_stable():
+    """Known names keep their colours; another name gets the same colour in every
+    process, whatever the string hash seed (the colour of a name is not hash())."""
     assert category_color("kitchen") != category_color("bathroom")
-    assert category_color("unheard-of place") == category_color("unheard-of place")
+    code = "from semmap.core.palette import category_color; print(category_color('unheard-of place'))"
+    repo = str(Path(__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([repo, os.environ.get("PYTHONPATH", "")])}
+    seen = {subprocess.run([sys.executable, "-c", code], env={**env, "PYTHONHASHSEED": seed}, capture_output=True,
+                           text=True, check=True, timeout=120).stdout.strip() for seed in ("1", "2")}
+    assert seen == {category_color("unheard-of place")}

@@ -40,12 +40,16 @@ def test_the_readme_has_runnable_blocks():
 
 
 @pytest.mark.parametrize("document", DOCUMENTS, ids=lambda p: p.relative_to(REPO).as_posix())
-def test_every_python_block_runs(document, tmp_path, monkeypatch):
+def test_every_python_block_runs(document, tmp_path, monkeypatch, capsys):
+    """Each block runs without error, and a block that prints prints something."""
     monkeypatch.chdir(tmp_path)
     namespace = {"__name__": "__readme__"}
     for line, code in python_blocks(document.read_text(encoding="utf-8")):
         name = f"{document.relative_to(REPO).as_posix()}, block at line {line}"
+        capsys.readouterr()
         exec(compile(code, name, "exec"), namespace)
+        if re.search(r"^\s*print\(", code, flags=re.M):
+            assert capsys.readouterr().out.strip(), f"{name}: prints nothing"
 
 
 def test_the_readme_example_prints_what_its_geometry_gives(tmp_path, monkeypatch, capsys):
