@@ -50,14 +50,9 @@ def exercise() -> None:
     learns the argument types each kernel gets in use.
 
     :func:`build` runs it through ``jit.record_calls(exercise)``, which needs a
-    process whose kernels have not been compiled yet (so not this one, whose
-    other examples have run kernels already); on its own it is a plain run of the
-    public API:
-
-    Examples
-    --------
-    >>> exercise() is None
-    True
+    process whose kernels have not been compiled yet; it has no example here (in
+    the doctests' process the kernels have been compiled by other examples, and
+    the whole run takes from a second to a minute depending on what is compiled).
     """
     import numpy as np
 
