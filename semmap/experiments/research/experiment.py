@@ -96,8 +96,14 @@ def categorizer_experiment(cache: MapCache, cfg: Config, name: str = "mapcontext
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
     >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
-    >>> res = categorizer_experiment(cache, get_config("A"), repetitions=2, tune_repetitions=1, screen_repetitions=1,
-    ...                              tuned=None)
+    >>> from dataclasses import asdict
+    >>> from semmap.core.categorizers import MapContext
+    >>> from semmap.experiments.research.candidates import DEFAULT_NAMING
+    >>> # one candidate per site in place of what screen() picks (its own example runs it)
+    >>> picked = {"grid": [asdict(MapContext())], "naming_rule": asdict(DEFAULT_NAMING)}
+    >>> screening = {"picked": {"Freiburg": picked, "Saarbrucken": picked}}
+    >>> res = categorizer_experiment(cache, get_config("A"), repetitions=2, tune_repetitions=1, tuned=None,
+    ...                              screening=screening)
     >>> res["name"], sorted(res["conditions"]["Both/Freiburg"])
     ('mapcontext', ['best_baseline', 'categories', 'dataset_categories', 'nearest_named', 'paper', 'semmap'])
     """
