@@ -20,8 +20,13 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 TESTS = REPO / "tests"
 
-#: test -> where its assertion is (none for now: every test asserts where this check sees it).
-ASSERTS_ELSEWHERE: dict[str, str] = {}
+#: test -> where its assertion is.
+ASSERTS_ELSEWHERE: dict[str, str] = {
+    "test_sklearn_estimator_checks": "each check of scikit-learn's suite asserts (and raises) inside scikit-learn",
+    "test_river_check_estimator": "river's check_estimator runs river's checks, which assert inside river",
+    "test_river_dataset_checks": "river's dataset checks assert inside river, except the two disappearing-features "
+                                 "checks, which fail only when learn_one or predict_one raises",
+}
 
 #: (file, test) -> why an ``except`` in that test may let the call go on: not the test's verdict.
 SWALLOW_ALLOWED = {
