@@ -52,12 +52,10 @@ def exercise() -> None:
     grid search of large maps, the clustering error), so that :func:`build`
     learns the argument types each kernel gets in use.
 
-    Examples
-    --------
-    >>> from semmap.kernels import jit
-    >>> calls = jit.record_calls(exercise)  # doctest: +SKIP
-    >>> sorted(kernel.key for kernel in calls)[:1]  # doctest: +SKIP
-    ['semmap.core.mapper.observe_run']
+    :func:`build` runs it through ``jit.record_calls(exercise)``, which needs a
+    process whose kernels have not been compiled yet; it has no example here (in
+    the doctests' process the kernels have been compiled by other examples, and
+    the whole run takes from a second to a minute depending on what is compiled).
     """
     import numpy as np
 
@@ -138,11 +136,9 @@ def build(progress=None, folder=None) -> Path:
     be written, replacing other versions there (a module appears complete or not
     at all).
 
-    Examples
-    --------
-    >>> path = build(progress=print)  # doctest: +SKIP
-    running every kernel once, as Python, to learn the argument types semmap's calls give them
-    ...
+    ``python -m semmap.tools.compile_kernels`` calls ``build(progress=print)``; it has
+    no example here, since it replaces the kernel module the other examples use
+    and takes minutes.
     """
     from ..exceptions import InputError
 

@@ -27,14 +27,15 @@ def run_condition(cache: MapCache, cfg: Config, condition: int, repetition: int,
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce categorizer`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce categorizer`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.core.categorizers import get_categorizer
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> run = run_condition(cache, get_config("A"), 0, 0, 0, get_categorizer("mapcontext"))  # doctest: +SKIP
-    >>> 0 <= run["accuracy"] <= 1 and 0 <= run["naming_k1"] <= 1  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> run = run_condition(cache, get_config("A"), 0, 0, 0, get_categorizer("mapcontext"))
+    >>> 0 <= run["accuracy"] <= 1 and 0 <= run["naming_k1"] <= 1
     True
     """
     return run_many(cache, cfg, condition, repetition, seed, [(context, ks)])[0]
