@@ -250,14 +250,20 @@ def draw_labels(cache: MapCache, cfg: Config, condition: int, repetition: int, s
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce categorizer`` and ``semmap reproduce naming`` run these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce categorizer`` and ``semmap reproduce naming``
+    run these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> places, categories = draw_labels(cache, get_config("A"), 0, 0, seed=0, k=1)  # doctest: +SKIP
-    >>> len(places) == len(set(categories.tolist()))  # doctest: +SKIP
-    True
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> places, categories = draw_labels(cache, get_config("A"), 0, 0, seed=0, k=1)
+    >>> len(places), categories.tolist()
+    (8, [4, 3, 1, 7, 6, 0, 5, 2])
+    >>> places[0]
+    ('saarbrucken_4_cloudy_3', 43)
+
+    On the COLD-semCTG data: 11 places, one per true category of the training environments.
     """
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), condition, repetition, _LABEL_STREAM, k]))
     places, cats = [], []
