@@ -35,8 +35,8 @@ def run_condition(cache: MapCache, cfg: Config, condition: int, repetition: int,
     >>> from semmap.io.cold import load_cold
     >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
     >>> run = run_condition(cache, get_config("A"), 0, 0, 0, get_categorizer("mapcontext"))
-    >>> 0 <= run["accuracy"] <= 1 and 0 <= run["naming_k1"] <= 1
-    True
+    >>> round(run["accuracy"], 3), round(run["naming_k1"], 3), run["clusters"]
+    (0.691, 0.666, 10)
     """
     return run_many(cache, cfg, condition, repetition, seed, [(context, ks)])[0]
 
@@ -55,13 +55,16 @@ def run_many(cache: MapCache, cfg: Config, condition: int, repetition: int, seed
 
     Examples
     --------
-    With the COLD-semCTG data (the screening runs every idea of a stage this way):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as the screening runs every idea of a stage:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> a, b = run_many(cache, get_config("A"), 0, 0, 0, [(None, (1,)), (MapContext(), ())])  # doctest: +SKIP
-    >>> a == run_condition(cache, get_config("A"), 0, 0, 0, None, ks=(1,))  # doctest: +SKIP
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> a, b = run_many(cache, get_config("A"), 0, 0, 0, [(None, (1,)), (MapContext(), ())])
+    >>> round(a["accuracy"], 4), round(a["naming_k1"], 4), round(b["accuracy"], 4), sorted(b)
+    (0.7295, 0.5727, 0.7205, ['accuracy', 'ce', 'ce_all_dims', 'clusters'])
+    >>> a == run_condition(cache, get_config("A"), 0, 0, 0, None, ks=(1,))
     True
     """
     train_names, test = (list(sequence_names(side)) for side in ALL_DATA_CONDITIONS[condition])
@@ -137,14 +140,15 @@ class Runner:
 
     Examples
     --------
-    With the COLD-semCTG data:
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), three repetitions of condition 4 in this process:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> [paper] = Runner(cache, get_config("A"), seed=0).runs([(4, None, (1,), 3)])  # doctest: +SKIP
-    >>> len(paper)  # doctest: +SKIP
-    3
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> [paper] = Runner(cache, get_config("A"), seed=0).runs([(4, None, (1,), 3)])
+    >>> [round(run["accuracy"], 3) for run in paper]
+    [0.725, 0.707, 0.716]
     """
 
     def __init__(self, cache: MapCache, cfg: Config, seed: int = 0, workers: int | None = 1, scheduler=None,
