@@ -222,10 +222,22 @@ def background(folder) -> int:
     in the folder's note so that processes do not start it again (``semmap
     compile`` in the foreground retries). Returns the exit status.
 
+    A compile takes a minute or more; tests/test_aot.py starts this one as the first
+    process without kernels does
+    (``test_the_first_processes_without_kernels_start_one_compile_and_say_it_once``).
+    The example shows the case that returns at once: another process (here this
+    one's parent) holds the folder's lock, so this one leaves the compile to it.
+
     Examples
     --------
-    >>> background("/tmp/kernels")  # doctest: +SKIP
+    >>> folder = Path("kernels")
+    >>> folder.mkdir()
+    >>> compiled.claim(folder, module_key(), pid=os.getppid())
+    True
+    >>> background(folder)
     0
+    >>> compiled.holder(folder, module_key()) == os.getppid()
+    True
     """
     folder = Path(folder)
     key = module_key()
