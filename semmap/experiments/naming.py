@@ -125,13 +125,16 @@ class NamingData:
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
-    >>> data.blended("freiburg_1_cloudy_1", 2.0).shape  # doctest: +SKIP
-    (33, 18)
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold("cold-like")}), get_config("A"))
+    >>> data.blended("freiburg_1_cloudy_1", 2.0).shape
+    (81, 18)
+
+    On the COLD-semCTG data: ``(33, 18)``.
     """
 
     def __init__(self, cache: MapCache, cfg: Config):
@@ -191,13 +194,15 @@ def choose(data: NamingData, chooser: str, condition: int, repetition: int, seed
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
-    >>> len(choose(data, "semmap", 1, 0, 0, 8))  # doctest: +SKIP
-    8
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold("cold-like")}), get_config("A"))
+    >>> places = choose(data, "semmap", 1, 0, 0, 8)
+    >>> len(places), places[:2]
+    (8, [('freiburg_2_cloudy_1', 49), ('freiburg_2_cloudy_1', 60)])
     """
     if chooser == "random":
         pool = data.places(condition)
@@ -225,18 +230,19 @@ def product_names(data: NamingData, categories: dict, test: Seq[str], places: Se
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls;
-    tests/test_naming_experiment.py checks them against ``SemanticMapper.place_names``):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls
+    (tests/test_naming_experiment.py checks them against ``SemanticMapper.place_names``):
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
-    >>> som = train_condition(data.cache, data.cfg, 1, 0, 0)  # doctest: +SKIP
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold("cold-like")}), get_config("A"))
+    >>> som = train_condition(data.cache, data.cfg, 1, 0, 0)
     >>> test = list(sequence_names("Freiburg"))
-    >>> categories = {n: som.predict(data.built(n).node_objects) for n in test}  # doctest: +SKIP
-    >>> names = product_names(data, categories, test, [(test[0], 0)], ["corridor"])  # doctest: +SKIP
-    >>> names[0]  # doctest: +SKIP
-    'corridor'
+    >>> categories = {n: som.predict(data.built(n).node_objects) for n in test}
+    >>> names = product_names(data, categories, test, [(test[0], 0)], ["corridor"])
+    >>> names[:3], len(names), names.count("corridor")
+    (['corridor', None, None], 440, 25)
     """
     p = dict(PLACE_NAMING if params is None else params)
     context = float(p["context"])
@@ -281,16 +287,20 @@ def name_with(rule: str, data: NamingData, categories: dict, test: Seq[str], pla
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
-    >>> som = train_condition(data.cache, data.cfg, 1, 0, 0)  # doctest: +SKIP
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold("cold-like")}), get_config("A"))
+    >>> som = train_condition(data.cache, data.cfg, 1, 0, 0)
     >>> test = list(sequence_names("Freiburg"))
-    >>> categories = {n: som.predict(data.built(n).node_objects) for n in test}  # doctest: +SKIP
-    >>> len(name_with("paper", data, categories, test, [(test[0], 0)], ["corridor"]))  # doctest: +SKIP
-    231
+    >>> categories = {n: som.predict(data.built(n).node_objects) for n in test}
+    >>> names = name_with("paper", data, categories, test, [(test[0], 0)], ["corridor"])
+    >>> len(names), names.count("corridor"), names.count(None)
+    (440, 23, 417)
+
+    On the COLD-semCTG data, the Freiburg sequences have 231 places.
     """
     if rule == "semmap":
         return product_names(data, categories, test, places, texts, params)
@@ -355,14 +365,17 @@ def naming_run(data: NamingData, condition: int, repetition: int, seed: int, nam
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls:
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
-    >>> run = naming_run(data, 1, 0, seed=0)  # doctest: +SKIP
-    >>> sorted(run["shares"]["semmap"]), sorted(run["shares"]["semmap"]["semmap"])  # doctest: +SKIP
-    (['per_category', 'random', 'semmap'], ['B=16', 'B=4', 'B=8'])
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold("cold-like")}), get_config("A"))
+    >>> run = naming_run(data, 1, 0, seed=0)
+    >>> round(run["accuracy"], 3), run["test_places"]
+    (0.707, 440)
+    >>> {b: [round(x, 3) for x in v] for b, v in run["shares"]["semmap"]["semmap"].items()}
+    {'B=4': [0.423, 0.336], 'B=8': [0.739, 0.186], 'B=16': [0.775, 0.207]}
     """
     rep = _Repetition(data, condition, repetition, seed)
     bs = budgets(train_categories(data.cache, condition))
@@ -410,13 +423,14 @@ def naming_job(index: int, source: str, cfg: Config, what: str, condition: int, 
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls
+    (the same repetition as :func:`naming_run`'s example):
 
     >>> from semmap import get_config
-    >>> from semmap.io.cold import cold_data_dir
-    >>> rec = naming_job(0, str(cold_data_dir()), get_config("A"), "run", 1, 0, 0)  # doctest: +SKIP
-    >>> rec["index"], sorted(rec["shares"])  # doctest: +SKIP
-    (0, ['nearest_named', 'paper', 'semmap'])
+    >>> rec = naming_job(0, "cold-like", get_config("A"), "run", 1, 0, 0)
+    >>> rec["index"], sorted(rec["shares"]), round(rec["accuracy"], 3)
+    (0, ['nearest_named', 'paper', 'semmap'], 0.707)
     """
     data = _DATA.get(source)
     if data is None:
@@ -501,13 +515,18 @@ def tune(data: NamingData, repetitions: int = 30, seed: int = 0, progress=None, 
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls
+    (with one repetition rather than 30):
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> data = NamingData(MapCache({s.name: s for s in load_cold()}), get_config("A"))  # doctest: +SKIP
-    >>> sorted(tune(data, repetitions=2)["chosen"])  # doctest: +SKIP
-    ['Freiburg', 'Saarbrucken']
+    >>> data = NamingData(MapCache({s.name: s for s in load_cold("cold-like")}), get_config("A"))
+    >>> tuning = tune(data, repetitions=1)
+    >>> tuning["chosen"]["Freiburg"]["naming"], tuning["chosen"]["Freiburg"]["suggesting"]["method"]
+    ({'penalty': 0.0, 'context': 1.0, 'reach': None}, 'kmedoids')
+    >>> tuning["shipped"]["suggesting"]["method"]
+    'densest'
     """
     grid = _grid()
     sites = list(TUNING_CONDITIONS)
@@ -598,14 +617,19 @@ def naming(cache: MapCache, cfg: Config, repetitions: int = 30, seed: int = 0, p
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` runs these calls):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` runs these calls
+    (with one repetition rather than 30, its tuning included):
 
     >>> from semmap import get_config
     >>> from semmap.io.cold import load_cold
-    >>> cache = MapCache({s.name: s for s in load_cold()})  # doctest: +SKIP
-    >>> res = naming(cache, get_config("A"), repetitions=2)  # doctest: +SKIP
-    >>> sorted(res["active"]["Both/Freiburg"]["semmap"])  # doctest: +SKIP
-    ['B=11', 'B=22', 'B=6']
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> res = naming(cache, get_config("A"), repetitions=1)
+    >>> {b: round(v["share_mean"], 3) for b, v in res["active"]["Both/Freiburg"]["semmap"].items()}
+    {'B=4': 0.748, 'B=8': 0.791, 'B=16': 0.83}
+
+    On the COLD-semCTG data the training environments of ``Both/Freiburg`` have 11
+    categories: the budgets are ``B=6``, ``B=11`` and ``B=22``.
     """
     data = NamingData(cache, cfg)
     if tuning is None:
