@@ -191,15 +191,28 @@ def naming_tables(res: dict) -> str:
 
     Examples
     --------
-    With the COLD-semCTG data (``semmap reproduce naming`` prints these tables):
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead), as ``semmap reproduce naming`` prints these tables (with
+    one repetition rather than 30, so no p values): the titles, and the first row of the first table:
 
     >>> from semmap import get_config
     >>> from semmap.experiments.naming import naming
     >>> from semmap.experiments.protocol import MapCache
     >>> from semmap.io.cold import load_cold
-    >>> res = naming(MapCache({s.name: s for s in load_cold()}), get_config("A"), repetitions=2)  # doctest: +SKIP
-    >>> "semmap right" in naming_tables(res)  # doctest: +SKIP
-    True
+    >>> res = naming(MapCache({s.name: s for s in load_cold("cold-like")}), get_config("A"), repetitions=1)
+    >>> text = naming_tables(res)
+    >>> for line in text.splitlines():
+    ...     if line and not line.startswith("|"):
+    ...         print(line)
+    semmap's rule: share of test places named right and named wrong, by chooser and budget B
+    Targets (semmap's suggestions)
+    Every rule: share named right / named wrong
+    Tuning (training conditions only, 1 repetitions)
+    The rule, on Saarbrucken/Saarbrucken, Freiburg/Freiburg (mean over the repetitions and the label sets of random, per_category and the chooser shipped before; the guard: share named wrong not above the paper's cluster rule's)
+    The chooser (semmap's share named right under the rule chosen on the same condition)
+    Chosen
+    >>> cells(text.splitlines()[4])
+    ['Both/Freiburg', '4', '0.682 (0.000)', '0.318 (0.000)', '', '', '0.748 (0.000)', '0.252 (0.000)', '', '']
     """
     return "\n\n".join([
         "semmap's rule: share of test places named right and named wrong, by chooser and budget B",
