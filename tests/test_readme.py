@@ -63,7 +63,7 @@ def test_the_readme_example_prints_what_its_geometry_gives(tmp_path, monkeypatch
     for line, code in python_blocks((REPO / "README.md").read_text(encoding="utf-8")):
         exec(compile(code, f"README.md, block at line {line}", "exec"), namespace)
     printed = capsys.readouterr().out.splitlines()
-    assert len(printed) == 2, printed
+    assert len(printed) == 4, printed
     xs = node_xs(0.0, 20.0, 0.1)
     assert node_spacing(0.1) == pytest.approx(1.0) and len(xs) == 21
     categories = [int(c) for c in printed[0].strip("[]").split()]
@@ -71,8 +71,15 @@ def test_the_readme_example_prints_what_its_geometry_gives(tmp_path, monkeypatch
     kitchen = [c for x, c in zip(xs, categories) if x >= 10.0]
     assert len(categories) == len(xs) and len(set(office)) == 1 and len(set(kitchen)) == 1
     assert office[0] != kitchen[0]
-    nodes, metres = ast.literal_eval(printed[1])
+    # the category of the last node is named: its places are called so, the office's
+    # (unlike every named place, as they saw no stove) have no name yet
     first_kitchen = next(i for i, x in enumerate(xs) if x >= 10.0)
+    assert ast.literal_eval(printed[1]) == [None] * first_kitchen + ["kitchen"] * (len(xs) - first_kitchen)
+    nodes, metres = ast.literal_eval(printed[2])
     assert nodes == list(range(first_kitchen + 1)) == list(range(11))
     assert metres == pytest.approx(xs[first_kitchen] - xs[0]) == pytest.approx(10.0)
+    # the one question is about an office place, the only places without a name
+    (question,) = ast.literal_eval(printed[3])
+    assert question["environment"] == "building-1" and xs[question["node"]] < 10.0
+    assert {name for name, _ in question["objects"]} <= {"desk", "monitor"} and question["objects"]
     assert (tmp_path / "robot.semmap").is_file()

@@ -870,6 +870,11 @@ class SemanticMapper(Lockable):
             categories = {e: self._categorize(m) if fitted else None for e, m in zip(envs, maps)}
             named = set()
             for lab in self.label_book_.labels:
+                if lab.kind == "cluster" and fitted and lab.anchor is not None:
+                    # a category named directly names its places here: never asked about again
+                    c = int(self.model_.predict_one(lab.anchor))
+                    for i, e in enumerate(envs):
+                        named.update((i, int(j)) for j in np.flatnonzero(categories[e] == c))
                 if lab.kind != "cluster" and lab.environment in envs and lab.node is not None \
                         and lab.node < self.maps_[lab.environment].n_nodes:
                     i = envs.index(lab.environment)

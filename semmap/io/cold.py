@@ -719,7 +719,15 @@ def download_cold(dest=None, base_url: str | None = None, progress: bool = False
     --------
     ``semmap data download`` calls ``download_cold(progress=True)`` (it needs the network;
     the folder it returns holds ``paths/`` and ``vertices/``). Without a server to
-    answer, the error says which file could not be fetched (see :class:`DownloadError`).
+    answer, the error says which file could not be fetched (see :class:`DownloadError`;
+    tests/test_datasets.py downloads from a server of its own on 127.0.0.1). A
+    destination that cannot be a folder is refused before any network access:
+
+    >>> open("not-a-folder", "w").close()
+    >>> download_cold("not-a-folder")
+    Traceback (most recent call last):
+    ...
+    semmap.io.cold.DownloadError: not-a-folder: is a file, expected a folder to download COLD-semCTG into
     """
     import pooch
     import requests

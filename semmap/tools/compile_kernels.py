@@ -53,9 +53,14 @@ def exercise() -> None:
     learns the argument types each kernel gets in use.
 
     :func:`build` runs it through ``jit.record_calls(exercise)``, which needs a
-    process whose kernels have not been compiled yet; it has no example here (in
-    the doctests' process the kernels have been compiled by other examples, and
-    the whole run takes from a second to a minute depending on what is compiled).
+    process whose kernels have not been compiled yet; on its own it is a plain run
+    of the public API (from a second to a minute, depending on what numba still
+    has to compile in the process):
+
+    Examples
+    --------
+    >>> exercise() is None
+    True
     """
     import numpy as np
 
@@ -136,12 +141,23 @@ def build(progress=None, folder=None) -> Path:
     be written, replacing other versions there (a module appears complete or not
     at all).
 
-    ``python -m semmap.tools.compile_kernels`` calls ``build(progress=print)``; it has
-    no example here, since it replaces the kernel module the other examples use
-    and takes minutes.
+    ``python -m semmap.tools.compile_kernels`` calls ``build(progress=print)``, which
+    replaces the kernel module the other examples use and takes minutes
+    (tests/conftest.py's ``kernel_folder`` builds one into a folder of its own). A
+    ``folder`` that cannot hold the module is refused first, before any work:
+
+    Examples
+    --------
+    >>> open("kernels", "w").close()
+    >>> build(folder="kernels")
+    Traceback (most recent call last):
+    ...
+    semmap.exceptions.InputError: kernels: is a file, expected a folder to write the compiled kernels into
     """
     from ..exceptions import InputError
 
+    if folder is not None and Path(folder).exists() and not Path(folder).is_dir():
+        raise InputError(f"{folder}: is a file, expected a folder to write the compiled kernels into")
     say = progress or (lambda text: None)
     if not jit.JIT_ENABLED:
         raise InputError("numba is not installed or is disabled (SEMMAP_DISABLE_JIT / NUMBA_DISABLE_JIT): "

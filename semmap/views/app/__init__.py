@@ -99,16 +99,25 @@ def start_page(mapper, model_path, host: str, port: int, token: str | None, echo
     return server
 
 
-def wait_for_interrupt(echo) -> None:
-    """Keep serving until Ctrl-C.
+def wait_for_interrupt(echo, stop=None) -> None:
+    """Keep serving until Ctrl-C (``semmap serve`` calls it after :func:`start_page`),
+    or until ``stop``, a :class:`threading.Event`, is set (by another thread of a
+    program that serves the page itself).
 
-    It returns when the person presses Ctrl-C (``semmap serve`` calls it after
-    :func:`start_page`), so it has no example that runs on its own.
+    Examples
+    --------
+    >>> import threading
+    >>> stop = threading.Event()
+    >>> threading.Timer(0.05, stop.set).start()
+    >>> wait_for_interrupt(print, stop)
+    serving until Ctrl-C
+    stopped
     """
     import threading
 
     echo("serving until Ctrl-C")
     try:
-        threading.Event().wait()
+        (stop if stop is not None else threading.Event()).wait()
     except KeyboardInterrupt:
-        echo("stopped")
+        pass
+    echo("stopped")
