@@ -6,8 +6,9 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.semmap-installed
 VISION  = $(VENV)/.semmap-vision-installed
 DOCS    = $(VENV)/.semmap-docs-installed
+MUTATION = $(VENV)/.semmap-mutation-installed
 
-.PHONY: demo test bench kernels reproduce docs docs-serve clean
+.PHONY: demo test bench kernels reproduce mutation docs docs-serve clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,6 +29,10 @@ $(VISION): $(STAMP)
 $(DOCS): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[docs]'
 	touch $(DOCS)
+
+$(MUTATION): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[mutation]'
+	touch $(MUTATION)
 
 # The demo's first kernel call starts compiling the kernels ahead of time in the
 # background (the demo itself runs on numba's JIT meanwhile); the demo over, make
@@ -50,6 +55,14 @@ test: $(VISION) kernels
 
 bench: $(STAMP) kernels
 	$(BIN)/python benchmarks/bench.py
+
+# Mutation testing of the core modules (not part of `make test`: about 15-20 minutes
+# on 2 cores): cosmic-ray changes semmap/core/metrics.py one operator or constant at a
+# time, in copies under out/mutation/, and runs tests/test_metrics.py against each
+# mutant; prints killed / timeout / survived (docs/testing.md). MUTATION_JOBS=1 for
+# one worker.
+mutation: $(MUTATION)
+	$(BIN)/python mutation/run.py
 
 reproduce: $(STAMP)
 	$(BIN)/semmap reproduce all --out out/reproduce

@@ -1,0 +1,201 @@
+"""Mutation testing of the core modules (`make mutation`, docs/testing.md).
+
+For each configuration named on the command line (default: every ``mutation/*.toml``)
+this copies the sources and tests into ``out/mutation/<name>/w<i>/`` (the copies are
+what cosmic-ray mutates, one worker per copy; the checkout is never touched), checks
+that the copy is the ``semmap`` the tests import, runs the tests once unmutated, then
+lets cosmic-ray try every mutant and prints the counts: killed, timed out, survived.
+The session (``out/mutation/<name>/session.sqlite``) stays for ``cr-report``; the
+surviving mutants' diffs go to ``out/mutation/<name>/survivors.txt``.
+
+The kernels run as plain Python (``SEMMAP_DISABLE_JIT=1``, bit-identical by design,
+semmap/kernels/jit.py): a mutant of a kernel is then tested without a numba compile,
+and a mutant that loops forever is stopped by the timeout. The property tests run on
+fixed examples (``CI=1``: the derandomized profile of tests/conftest.py), so two runs
+of the same code give the same counts.
+
+    python mutation/run.py [metrics ...] [--jobs N]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+HERE = ROOT / "mutation"
+OUT = ROOT / "out" / "mutation"
+COPIED = ("semmap", "tests", "conftest.py", "pyproject.toml")
+
+
+def _copy_tree(dest: Path) -> None:
+    if dest.exists():
+        shutil.rmtree(dest)
+    dest.mkdir(parents=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".hypothesis", "*.nbi", "*.nbc", "*.so")
+    for name in COPIED:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=ignore)
+        else:
+            shutil.copy2(src, dest / name)
+
+
+def _env(copy: Path) -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(copy)  # the copy first: the editable install points at the checkout
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+    env["SEMMAP_DISABLE_JIT"] = "1"
+    env["SEMMAP_AUTO_COMPILE"] = "0"
+    env["CI"] = "1"
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    return env
+
+
+def _cr(*args, cwd: Path, env: dict, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosmic_ray.cli", *args], cwd=cwd, env=env, check=True, **kw)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_for_port(port: int, proc: subprocess.Popen, seconds: float = 60.0) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            raise SystemExit(f"cosmic-ray worker on port {port} exited ({proc.returncode})")
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise SystemExit(f"cosmic-ray worker on port {port} did not start")
+
+
+def _counts(session: Path) -> tuple[Counter, list]:
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome
+
+    counts, survivors = Counter(), []
+    with use_db(str(session), WorkDB.Mode.open) as db:
+        counts["mutants"] = db.num_work_items
+        for item, result in db.completed_work_items:
+            if result.worker_outcome == WorkerOutcome.SKIPPED:
+                counts["excluded"] += 1
+            elif result.worker_outcome != WorkerOutcome.NORMAL:
+                counts[str(result.worker_outcome)] += 1
+            elif result.test_outcome == TestOutcome.KILLED:
+                counts["timeout" if result.output == "timeout" else "killed"] += 1
+            elif result.test_outcome == TestOutcome.SURVIVED:
+                counts["survived"] += 1
+                survivors.append((item, result))
+            else:
+                counts[str(result.test_outcome)] += 1
+        counts["pending"] = len(list(db.pending_work_items))
+    return counts, survivors
+
+
+def run(name: str, jobs: int) -> Counter:
+    from cosmic_ray.config import load_config, serialize_config
+
+    config = load_config(str(HERE / f"{name}.toml"))
+    work = OUT / name
+    copies = [work / f"w{i}" for i in range(jobs)]
+    for copy in copies:
+        _copy_tree(copy)
+    env = _env(copies[0])
+    module = config["module-path"]
+
+    where = subprocess.run(
+        [sys.executable, "-c", "import importlib, sys; print(importlib.import_module(sys.argv[1]).__file__)",
+         module.removesuffix(".py").replace("/", ".")],
+        cwd=copies[0], env=env, check=True, capture_output=True, text=True).stdout.strip()
+    if Path(where).resolve() != (copies[0] / module).resolve():
+        raise SystemExit(f"the tests would import {where}, not the copy {copies[0] / module}")
+
+    start = time.monotonic()
+    baseline = subprocess.run(config["test-command"].split(), cwd=copies[0], env=env,
+                              capture_output=True, text=True, timeout=config["timeout"])
+    if baseline.returncode != 0:
+        raise SystemExit(f"{name}: the tests fail without any mutation:\n{baseline.stdout[-3000:]}")
+    print(f"{name}: {module}; unmutated tests pass in {time.monotonic() - start:.1f} s", flush=True)
+
+    session = work / "session.sqlite"
+    session.unlink(missing_ok=True)
+    if jobs > 1:
+        ports = [_free_port() for _ in copies]
+        config["distributor"] = {"name": "http", "http": {"worker-urls": [f"http://127.0.0.1:{p}" for p in ports]}}
+    (work / "config.toml").write_text(serialize_config(config))
+    _cr("init", str(work / "config.toml"), str(session), cwd=copies[0], env=env)
+    subprocess.run([sys.executable, "-m", "cosmic_ray.tools.filters.operators_filter", str(session),
+                    str(work / "config.toml")], cwd=copies[0], env=env, check=True)
+    counts, _ = _counts(session)
+    print(f"{name}: {counts['mutants']} mutants, {counts['excluded']} excluded by the operator filter, "
+          f"{counts['pending']} to test with {jobs} worker(s)", flush=True)
+
+    workers = []
+    try:
+        if jobs > 1:
+            for copy, port in zip(copies, ports):
+                log = open(work / f"{copy.name}.log", "w")
+                workers.append(subprocess.Popen(
+                    [sys.executable, "-m", "cosmic_ray.cli", "http-worker", "--port", str(port)],
+                    cwd=copy, env=_env(copy), stdout=log, stderr=subprocess.STDOUT))
+            for proc, port in zip(workers, ports):
+                _wait_for_port(port, proc)
+        start = time.monotonic()
+        _cr("exec", str(work / "config.toml"), str(session), cwd=copies[0], env=env)
+    finally:
+        for proc in workers:
+            proc.terminate()
+        for proc in workers:
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    elapsed = time.monotonic() - start
+
+    counts, survivors = _counts(session)
+    with open(work / "survivors.txt", "w") as out:
+        for item, result in survivors:
+            for m in item.mutations:
+                out.write(f"# {m.module_path}:{m.start_pos[0]} {m.operator_name} #{m.occurrence}\n")
+            out.write(result.diff + "\n\n")
+    tested = counts["killed"] + counts["timeout"] + counts["survived"]
+    score = (counts["killed"] + counts["timeout"]) / tested if tested else float("nan")
+    print(f"{name}: {tested} mutants tested in {elapsed / 60:.1f} min: killed {counts['killed']}, "
+          f"timeout {counts['timeout']}, survived {counts['survived']}"
+          + "".join(f", {k} {v}" for k, v in counts.items()
+                    if k not in ("mutants", "excluded", "pending", "killed", "timeout", "survived") and v)
+          + f"; score {score:.1%} (killed + timeout) / tested", flush=True)
+    for item, _ in survivors:
+        m = item.mutations[0]
+        print(f"  survived: {m.module_path}:{m.start_pos[0]} {m.operator_name}")
+    print(f"  diffs: {work / 'survivors.txt'}; all results: cr-report {session}", flush=True)
+    if counts["pending"]:
+        print(f"{name}: {counts['pending']} mutants not tested", flush=True)
+    return counts
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", help="configurations under mutation/ (default: all)")
+    parser.add_argument("--jobs", type=int, default=int(os.environ.get("MUTATION_JOBS", min(2, os.cpu_count() or 1))),
+                        help="parallel workers, each on its own copy (default: $MUTATION_JOBS or up to 2)")
+    args = parser.parse_args(argv)
+    names = args.names or sorted(p.stem for p in HERE.glob("*.toml"))
+    for name in names:
+        run(name, max(1, args.jobs))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
