@@ -14,12 +14,16 @@ and a mutant that loops forever is stopped by the timeout. The property tests ru
 fixed examples (``CI=1``: the derandomized profile of tests/conftest.py), so two runs
 of the same code give the same counts.
 
-    python mutation/run.py [metrics ...] [--jobs N]
+``--survivors`` tests again, against the tests as they are now, only the mutants that
+survived in the last session (after tests were added: a killed mutant stays killed).
+
+    python mutation/run.py [metrics ...] [--jobs N] [--survivors]
 """
 from __future__ import annotations
 
 import argparse
 import os
+import sqlite3
 import shutil
 import socket
 import subprocess
@@ -103,7 +107,7 @@ def _counts(session: Path) -> tuple[Counter, list]:
     return counts, survivors
 
 
-def run(name: str, jobs: int) -> Counter:
+def run(name: str, jobs: int, survivors_only: bool = False) -> Counter:
     from cosmic_ray.config import load_config, serialize_config
 
     config = load_config(str(HERE / f"{name}.toml"))
@@ -129,14 +133,21 @@ def run(name: str, jobs: int) -> Counter:
     print(f"{name}: {module}; unmutated tests pass in {time.monotonic() - start:.1f} s", flush=True)
 
     session = work / "session.sqlite"
-    session.unlink(missing_ok=True)
+    if survivors_only and not session.exists():
+        raise SystemExit(f"{name}: no session {session} to take the survivors from")
+    if not survivors_only:
+        session.unlink(missing_ok=True)
     if jobs > 1:
         ports = [_free_port() for _ in copies]
         config["distributor"] = {"name": "http", "http": {"worker-urls": [f"http://127.0.0.1:{p}" for p in ports]}}
     (work / "config.toml").write_text(serialize_config(config))
-    _cr("init", str(work / "config.toml"), str(session), cwd=copies[0], env=env)
-    subprocess.run([sys.executable, "-m", "cosmic_ray.tools.filters.operators_filter", str(session),
-                    str(work / "config.toml")], cwd=copies[0], env=env, check=True)
+    if survivors_only:
+        with sqlite3.connect(session) as db:
+            db.execute("DELETE FROM work_results WHERE test_outcome = 'SURVIVED'")
+    else:
+        _cr("init", str(work / "config.toml"), str(session), cwd=copies[0], env=env)
+        subprocess.run([sys.executable, "-m", "cosmic_ray.tools.filters.operators_filter", str(session),
+                        str(work / "config.toml")], cwd=copies[0], env=env, check=True)
     counts, _ = _counts(session)
     print(f"{name}: {counts['mutants']} mutants, {counts['excluded']} excluded by the operator filter, "
           f"{counts['pending']} to test with {jobs} worker(s)", flush=True)
@@ -187,13 +198,15 @@ def run(name: str, jobs: int) -> Counter:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--survivors", action="store_true",
+                        help="test again only the last session's surviving mutants")
     parser.add_argument("names", nargs="*", help="configurations under mutation/ (default: all)")
     parser.add_argument("--jobs", type=int, default=int(os.environ.get("MUTATION_JOBS", min(2, os.cpu_count() or 1))),
                         help="parallel workers, each on its own copy (default: $MUTATION_JOBS or up to 2)")
     args = parser.parse_args(argv)
     names = args.names or sorted(p.stem for p in HERE.glob("*.toml"))
     for name in names:
-        run(name, max(1, args.jobs))
+        run(name, max(1, args.jobs), args.survivors)
     return 0
 
 
