@@ -44,6 +44,22 @@ def test_accuracy_noise_items_count_as_wrong():
     assert accuracy([0, 1, 0, 1], [1, 2, -1, -1], noise_label=-1) == 0.5
 
 
+def test_accuracy_with_every_item_unassigned_is_zero():
+    # no found cluster at all: no item is correct
+    assert accuracy([0, 1, 1], [-1, -1, -1], noise_label=-1) == 0.0
+    assert n_clusters([-1, -1], noise_label=-1) == 0
+
+
+def test_float_labels_are_scored_and_nan_or_complex_labels_refused():
+    assert accuracy([0.5, 0.5, 1.5], [2.0, 2.0, 3.0]) == 1.0
+    with pytest.raises(InputError, match="NaN or inf"):
+        accuracy([0.0, np.nan], [1, 1])
+    with pytest.raises(InputError, match="NaN or inf"):
+        n_clusters([1.0, np.inf])
+    with pytest.raises(InputError, match="complex128 are not supported"):
+        n_clusters(np.array([1 + 2j]))
+
+
 # ------------------------------------------------------------------ clustering error
 
 
@@ -111,12 +127,17 @@ def test_ce_found_dims_outside_true_dims_enlarge_union():
     # D_max = 2 x 1 = 2; U = 2 items x |{0} ∪ {0,1}| = 4 -> 1 - 2/4 = 0.5
     score = clustering_error([0, 0], [1, 1], {1: [1.0, 1.0]}, true_relevances={0: [1, 0]})
     assert score == pytest.approx(0.5)
+    # over 3 dims (true: {0}): D_max = 2 x 1, U = 2 x 3 -> 1 - 4/6; a zero flag is not relevant
+    score = clustering_error([0, 0], [1, 1], {1: [1.0, 1.0, 1.0]}, true_relevances={0: [1, 0, 0]})
+    assert score == pytest.approx(1 / 3)
 
 
 def test_ce_noise_items_stay_in_the_union():
     # item 3 unassigned: D_max = 2 (T0∩F1) + 1 (T1∩F2) = 3 items, |U| = 4 -> 0.75
     assert clustering_error([0, 0, 1, 1], [1, 1, 2, -1], noise_label=-1) == pytest.approx(0.75)
     assert clustering_error([0, 1], [-1, -1], noise_label=-1) == 0.0
+    # every item unassigned, relevances given (for no scored cluster): still 0.0
+    assert clustering_error([0, 1], [-1, -1], {5: [1.0, 1.0]}, noise_label=-1) == 0.0
 
 
 def test_ce_rejects_bad_input():
@@ -136,6 +157,34 @@ def test_ce_rejects_bad_input():
         accuracy([[0, 1]], [[0, 1]])
 
 
+def test_ce_rejects_bad_relevances_n_dims_and_threshold():
+    with pytest.raises(InputError, match="1-D and of equal length"):
+        clustering_error([0, 0], [1, 2], {1: [1.0], 2: [1.0, 0.0]})
+    with pytest.raises(InputError, match="1-D and of equal length"):
+        clustering_error([0, 0], [1, 1], {1: [[1.0]]})
+    with pytest.raises(InputError, match="1-D and of equal length"):
+        clustering_error([0, 0], [1, 1], {1: 0.5})
+    with pytest.raises(InputError, match="one row per distinct cluster"):
+        clustering_error([0, 0], [1, 1], np.ones(1))  # one value per cluster, not a row
+    # the message names the first ten clusters without a vector
+    with pytest.raises(InputError, match=r"cluster\(s\) \[0, 1, 2, 3, 4, 5, 6, 7, 8, 9\]$"):
+        clustering_error([0] * 12, list(range(12)), {})
+    with pytest.raises(InputError, match="must be numbers"):
+        clustering_error([0, 0], [1, 1], {1: ["a"]})
+    assert clustering_error([0, 1], [0, 1], n_dims=1) == 1.0
+    for bad in (0, -2, 2.5):
+        with pytest.raises(InputError, match="positive integer"):
+            clustering_error([0, 1], [0, 1], n_dims=bad)
+    with pytest.raises(InputError, match="finite"):
+        clustering_error([0, 1], [0, 1], threshold=float("nan"))
+
+
+def test_ce_without_any_relevant_micro_object_is_perfect():
+    # no dimension is relevant for the found cluster (0.1 < 0.5) nor for the true one:
+    # both clusterings are empty sets of micro-objects, and they agree
+    assert clustering_error([0, 0], [1, 1], {1: [0.1]}, true_relevances={0: [0]}) == 1.0
+
+
 # --------------------------------------------------------------------- n_clusters
 
 
@@ -143,6 +192,7 @@ def test_n_clusters_counts_distinct_assigned_ids():
     assert n_clusters([4, 4, 17, 2]) == 3
     assert n_clusters(["x"]) == 1
     assert n_clusters([-1, -1, 0], noise_label=-1) == 1
+    assert n_clusters([3, 99, 9, 99], noise_label=99) == 2  # the noise label need not be the smallest
 
 
 # ------------------------------------------------------------------ topology_stats
@@ -176,6 +226,35 @@ def test_topology_stats_rejects_bad_edges():
         topology_stats([[0, 0], [1, 0]], [(0, 2)])
     with pytest.raises(InputError, match="shape"):
         topology_stats([[0, 0], [1, 0]], [0, 1])
+    with pytest.raises(InputError, match="out of range"):
+        topology_stats([[0, 0], [1, 0]], [(-1, 0)])
+    with pytest.raises(InputError, match="integer array"):
+        topology_stats([[0, 0], [1, 0]], [(0.0, 1.0)])
+
+
+def test_topology_stats_rejects_bad_centers_and_factor():
+    with pytest.raises(InputError, match="centers: expected a 2-D numeric array"):
+        topology_stats([0.0, 1.0], [])
+    with pytest.raises(InputError, match="centers: expected a 2-D numeric array"):
+        topology_stats([["a", "b"]], [])
+    with pytest.raises(InputError, match="centers: contains NaN or inf"):
+        topology_stats([[0.0, np.inf]], [])
+    for bad in (0.0, -1.0, np.inf, np.nan):
+        with pytest.raises(InputError, match="factor must be a positive number"):
+            topology_stats([[0, 0], [1, 0]], [(0, 1)], factor=bad)
+
+
+def test_topology_stats_two_nodes_and_no_node():
+    stats = topology_stats([[0, 0], [3, 4]], [(0, 1)])
+    assert stats["median_spacing"] == 5.0 and stats["median_edge_length"] == 5.0
+    assert stats["max_edge_length"] == 5.0 and stats["n_outlier_edges"] == 0
+    # an edge exactly 3 x the median (the default factor) is not an outlier: outliers exceed it
+    line = topology_stats([[0, 0], [1, 0], [2, 0], [5, 0]], [(0, 1), (1, 2), (2, 3)])
+    assert line["median_edge_length"] == 1.0 and line["n_outlier_edges"] == 0
+    assert topology_stats([[0, 0], [1, 0], [2, 0], [5, 0]], [(0, 1), (1, 2), (2, 3)], factor=2.9)["n_outlier_edges"] == 1
+    empty = topology_stats(np.zeros((0, 2)), [])
+    assert (empty["n_nodes"], empty["n_edges"], empty["n_components"]) == (0, 0, 0)
+    assert math.isnan(empty["median_spacing"]) and math.isnan(empty["max_edge_length"])
 
 
 # ---------------------------------------------------------------------- properties
