@@ -58,6 +58,10 @@ def test_float_labels_are_scored_and_nan_or_complex_labels_refused():
         n_clusters([1.0, np.inf])
     with pytest.raises(InputError, match="complex128 are not supported"):
         n_clusters(np.array([1 + 2j]))
+    with pytest.raises(InputError, match="expected a 1-D array"):
+        accuracy(0, 0)  # one label, not an array of them
+    with pytest.raises(InputError, match="mutually comparable"):
+        accuracy(np.array([0, "a"], dtype=object), [1, 1])
 
 
 # ------------------------------------------------------------------ clustering error
@@ -94,6 +98,8 @@ def test_ce_dimension_count_cancels_when_all_dims_relevant():
     # D_max = 2 + 2 = 4 items, |U| = 5 items, times any number of dimensions
     assert clustering_error(true, pred, n_dims=18) == pytest.approx(0.8)
     assert clustering_error_all_dims(true, pred) == pytest.approx(0.8)
+    with pytest.raises(TypeError):  # noise_label is keyword-only
+        clustering_error_all_dims(true, pred, -1)
 
 
 def test_ce_relevance_threshold():
@@ -130,12 +136,18 @@ def test_ce_found_dims_outside_true_dims_enlarge_union():
     # over 3 dims (true: {0}): D_max = 2 x 1, U = 2 x 3 -> 1 - 4/6; a zero flag is not relevant
     score = clustering_error([0, 0], [1, 1], {1: [1.0, 1.0, 1.0]}, true_relevances={0: [1, 0, 0]})
     assert score == pytest.approx(1 / 3)
+    # nonzero flags are relevant, negative ones too: the same as [1, 0]
+    score = clustering_error([0, 0], [1, 1], {1: [1.0, 1.0]}, true_relevances={0: [-1, 0]})
+    assert score == pytest.approx(0.5)
 
 
 def test_ce_noise_items_stay_in_the_union():
     # item 3 unassigned: D_max = 2 (T0∩F1) + 1 (T1∩F2) = 3 items, |U| = 4 -> 0.75
     assert clustering_error([0, 0, 1, 1], [1, 1, 2, -1], noise_label=-1) == pytest.approx(0.75)
     assert clustering_error([0, 1], [-1, -1], noise_label=-1) == 0.0
+    # the noise label need not be the smallest value of pred
+    assert clustering_error([0, 0, 1, 1], [1, 1, 2, 99], noise_label=99) == pytest.approx(0.75)
+    assert accuracy([0, 1, 0, 1], [1, 2, 99, 99], noise_label=99) == 0.5
     # every item unassigned, relevances given (for no scored cluster): still 0.0
     assert clustering_error([0, 1], [-1, -1], {5: [1.0, 1.0]}, noise_label=-1) == 0.0
 
@@ -166,6 +178,8 @@ def test_ce_rejects_bad_relevances_n_dims_and_threshold():
         clustering_error([0, 0], [1, 1], {1: 0.5})
     with pytest.raises(InputError, match="one row per distinct cluster"):
         clustering_error([0, 0], [1, 1], np.ones(1))  # one value per cluster, not a row
+    with pytest.raises(InputError, match="one row per distinct cluster"):
+        clustering_error([0, 0], [1, 2], np.ones((1, 2)))  # fewer rows than clusters
     # the message names the first ten clusters without a vector
     with pytest.raises(InputError, match=r"cluster\(s\) \[0, 1, 2, 3, 4, 5, 6, 7, 8, 9\]$"):
         clustering_error([0] * 12, list(range(12)), {})
@@ -228,6 +242,12 @@ def test_topology_stats_rejects_bad_edges():
         topology_stats([[0, 0], [1, 0]], [0, 1])
     with pytest.raises(InputError, match="out of range"):
         topology_stats([[0, 0], [1, 0]], [(-1, 0)])
+    with pytest.raises(InputError, match="out of range"):
+        topology_stats([[0, 0], [1, 0]], [(0, 3)])
+    with pytest.raises(InputError, match="shape"):
+        topology_stats([[0, 0], [1, 0]], [[0], [1]])
+    with pytest.raises(InputError, match="shape"):
+        topology_stats([[0, 0], [1, 0]], np.zeros((1, 2, 2), dtype=int))
     with pytest.raises(InputError, match="integer array"):
         topology_stats([[0, 0], [1, 0]], [(0.0, 1.0)])
 
@@ -242,6 +262,7 @@ def test_topology_stats_rejects_bad_centers_and_factor():
     for bad in (0.0, -1.0, np.inf, np.nan):
         with pytest.raises(InputError, match="factor must be a positive number"):
             topology_stats([[0, 0], [1, 0]], [(0, 1)], factor=bad)
+    assert topology_stats([[0, 0], [1, 0]], [(0, 1)], factor=0.5)["n_outlier_edges"] == 1  # 1 > 0.5 x 1
 
 
 def test_topology_stats_two_nodes_and_no_node():
@@ -252,6 +273,8 @@ def test_topology_stats_two_nodes_and_no_node():
     line = topology_stats([[0, 0], [1, 0], [2, 0], [5, 0]], [(0, 1), (1, 2), (2, 3)])
     assert line["median_edge_length"] == 1.0 and line["n_outlier_edges"] == 0
     assert topology_stats([[0, 0], [1, 0], [2, 0], [5, 0]], [(0, 1), (1, 2), (2, 3)], factor=2.9)["n_outlier_edges"] == 1
+    # 3.5 > 3 x 1 with the default factor
+    assert topology_stats([[0, 0], [1, 0], [2, 0], [5.5, 0]], [(0, 1), (1, 2), (2, 3)])["n_outlier_edges"] == 1
     empty = topology_stats(np.zeros((0, 2)), [])
     assert (empty["n_nodes"], empty["n_edges"], empty["n_components"]) == (0, 0, 0)
     assert math.isnan(empty["median_spacing"]) and math.isnan(empty["max_edge_length"])
