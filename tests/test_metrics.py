@@ -167,6 +167,8 @@ def test_ce_rejects_bad_input():
         clustering_error([0, 0], [1, 1], {1: [np.nan]})
     with pytest.raises(ValueError):  # InputError is a ValueError
         accuracy([[0, 1]], [[0, 1]])
+    with pytest.raises(InputError, match="expected a 1-D array of labels, got shape"):
+        accuracy([[0, 1]], [[0, 1]])
 
 
 def test_ce_rejects_bad_relevances_n_dims_and_threshold():
@@ -257,6 +259,8 @@ def test_topology_stats_rejects_bad_centers_and_factor():
         topology_stats([0.0, 1.0], [])
     with pytest.raises(InputError, match="centers: expected a 2-D numeric array"):
         topology_stats([["a", "b"]], [])
+    with pytest.raises(InputError, match="centers: expected a 2-D numeric array"):
+        topology_stats(np.zeros((2, 2, 2)), [])
     with pytest.raises(InputError, match="centers: contains NaN or inf"):
         topology_stats([[0.0, np.inf]], [])
     for bad in (0.0, -1.0, np.inf, np.nan):
