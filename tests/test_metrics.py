@@ -155,6 +155,8 @@ def test_ce_noise_items_stay_in_the_union():
 def test_ce_rejects_bad_input():
     with pytest.raises(InputError, match="same items"):
         clustering_error([0, 1], [0])
+    with pytest.raises(InputError, match="same items"):
+        clustering_error([0], [0, 1])
     with pytest.raises(InputError, match="no items"):
         clustering_error([], [])
     with pytest.raises(InputError, match=r"no relevance vector for cluster\(s\) \[2\]"):
@@ -182,6 +184,8 @@ def test_ce_rejects_bad_relevances_n_dims_and_threshold():
         clustering_error([0, 0], [1, 1], np.ones(1))  # one value per cluster, not a row
     with pytest.raises(InputError, match="one row per distinct cluster"):
         clustering_error([0, 0], [1, 2], np.ones((1, 2)))  # fewer rows than clusters
+    with pytest.raises(InputError, match="one row per distinct cluster"):
+        clustering_error([0, 0], [1, 1], np.ones((1, 2, 2)))  # 3-D
     # the message names the first ten clusters without a vector
     with pytest.raises(InputError, match=r"cluster\(s\) \[0, 1, 2, 3, 4, 5, 6, 7, 8, 9\]$"):
         clustering_error([0] * 12, list(range(12)), {})
