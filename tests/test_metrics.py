@@ -100,6 +100,8 @@ def test_ce_dimension_count_cancels_when_all_dims_relevant():
     assert clustering_error_all_dims(true, pred) == pytest.approx(0.8)
     with pytest.raises(TypeError):  # noise_label is keyword-only
         clustering_error_all_dims(true, pred, -1)
+    with pytest.raises(TypeError):
+        accuracy(true, pred, -1)
 
 
 def test_ce_relevance_threshold():
@@ -252,6 +254,8 @@ def test_topology_stats_rejects_bad_edges():
         topology_stats([[0, 0], [1, 0]], [(0, 3)])
     with pytest.raises(InputError, match="shape"):
         topology_stats([[0, 0], [1, 0]], [[0], [1]])
+    with pytest.raises(InputError, match="shape"):
+        topology_stats([[0, 0], [1, 0]], [[0, 1, 1]])
     with pytest.raises(InputError, match="shape"):
         topology_stats([[0, 0], [1, 0]], np.zeros((1, 2, 2), dtype=int))
     with pytest.raises(InputError, match="integer array"):
