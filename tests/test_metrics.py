@@ -102,6 +102,8 @@ def test_ce_dimension_count_cancels_when_all_dims_relevant():
         clustering_error_all_dims(true, pred, -1)
     with pytest.raises(TypeError):
         accuracy(true, pred, -1)
+    with pytest.raises(TypeError):
+        n_clusters(pred, -1)
 
 
 def test_ce_relevance_threshold():
@@ -241,6 +243,7 @@ def test_topology_stats_degenerate_maps():
     assert stats["outlier_edges"].shape == (0, 2)
     # two separate pieces: nodes {0,1} joined, node 2 alone
     assert topology_stats([[0, 0], [1, 0], [9, 9]], [(0, 1)])["n_components"] == 2
+    assert topology_stats([[9, 9], [0, 0], [1, 0]], [(1, 2)])["n_components"] == 2  # no edge at node 0
 
 
 def test_topology_stats_rejects_bad_edges():
