@@ -56,8 +56,8 @@ test: $(VISION) kernels
 bench: $(STAMP) kernels
 	$(BIN)/python benchmarks/bench.py
 
-# Mutation testing of the core modules (not part of `make test`: about 15-20 minutes
-# on 2 cores): cosmic-ray changes semmap/core/metrics.py one operator or constant at a
+# Mutation testing of the core modules (not part of `make test`: 43 minutes on 2
+# shared cores): cosmic-ray changes semmap/core/metrics.py one operator or constant at a
 # time, in copies under out/mutation/, and runs tests/test_metrics.py against each
 # mutant; prints killed / timeout / survived (docs/testing.md). MUTATION_JOBS=1 for
 # one worker.

@@ -96,3 +96,4 @@ nav:
       - Limits: reference/limits.md
       - Performance: performance.md
       - Reliability: reliability.md
+      - Mutation testing: testing.md
