@@ -367,23 +367,34 @@ def claim(folder: Path, key: str, pid: int | None = None) -> bool:
     (default: this process). Exactly one of several processes claiming at once
     gets it (the file is created exclusively); a stale lock is taken over."""
     path = lock_path(folder, key)
-    for _ in range(2):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            if holder(folder, key) is not None:
-                return False
-            try:  # stale (its process ended without releasing it): take it over
-                os.unlink(path)
+    # The lock appears with its content or not at all (a hard link of a complete file):
+    # a lock created empty and written after would look stale, for a moment, to another
+    # process, which would take it over and start a second compile.
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.claim")
+    try:
+        tmp.write_text(json.dumps({"pid": pid or os.getpid(), "time": time.time()}))
+    except OSError:
+        return False
+    try:
+        for _ in range(2):
+            try:
+                os.link(tmp, path)
+                return True
+            except FileExistsError:
+                if holder(folder, key) is not None:
+                    return False
+                try:  # stale (its process ended without releasing it): take it over
+                    os.unlink(path)
+                except OSError:
+                    pass
             except OSError:
-                pass
-            continue
+                return False
+        return False
+    finally:
+        try:
+            tmp.unlink()
         except OSError:
-            return False
-        with os.fdopen(fd, "w") as fh:
-            fh.write(json.dumps({"pid": pid or os.getpid(), "time": time.time()}))
-        return True
-    return False
+            pass
 
 
 def hand_over(folder: Path, key: str, pid: int) -> None:
