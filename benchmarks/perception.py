@@ -141,7 +141,7 @@ def perception(quick: bool = False, runtimes=("torch", "onnxruntime", "openvino"
     # both end in a batch of 16 after batches of 32, so they pay the same first call
     # of each batch shape (torch's slow first pass: +0.5 s at 32 images, +0.2 s at 16)
     # and differ by two whole batches of 32
-    short, long_ = (4, 12) if quick else (48, 112)
+    short, long_ = (4, 36) if quick else (48, 112)  # quick: still enough frames between them to outweigh a process start's noise
     map_rounds = 1 if quick else 5
     out: dict = {"frame_size": [WIDTH, HEIGHT]}
     with tempfile.TemporaryDirectory() as tmp:

@@ -79,4 +79,4 @@ def test_perception_figures(tmp_path):
     assert out["map_vs_recognizer"] == out["map_frames_per_s"] / out["map_network_images_per_s"]
     assert out["map_vs_recognizer_by_round"] == [out["map_vs_recognizer"]]
     assert out["recognizer_speedup_vs_torch"] == {"torch": 1.0}
-    assert set(out["map_seconds"]) == {"4", "12"} and math.isfinite(out["map_startup_seconds"])
+    assert set(out["map_seconds"]) == {"4", "36"} and math.isfinite(out["map_startup_seconds"])
