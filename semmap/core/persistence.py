@@ -208,9 +208,10 @@ def read_archive(path) -> tuple[dict, dict[str, np.ndarray]]:
     """
     path = existing_file(path, "model file", ModelFileError)
     try:
-        size = path.stat().st_size
-        with zipfile.ZipFile(path) as zf:
-            _check_members(path, zf.infolist(), size)
+        # one open file for the size and the archive: a save replacing the file in
+        # between would pair one file's size with another's members
+        with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
+            _check_members(path, zf.infolist(), os.fstat(fh.fileno()).st_size)
             names = zf.namelist()
             if "meta.json" not in names:
                 raise ModelFileError(f"model file {path}: not a semmap model (no meta.json)")
@@ -512,8 +513,8 @@ def saved_checksum(path) -> str | None:
     True
     """
     try:
-        with zipfile.ZipFile(path) as zf:
-            _check_members(Path(path), zf.infolist(), os.path.getsize(path))
+        with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
+            _check_members(Path(path), zf.infolist(), os.fstat(fh.fileno()).st_size)
             meta = json.loads(zf.read("meta.json"))
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, zipfile.LargeZipFile, EOFError,
             NotImplementedError, RuntimeError):  # ModelFileError is a ValueError
