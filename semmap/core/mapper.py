@@ -480,15 +480,7 @@ class SemanticMapper(Lockable):
     def label_place(self, environment: str, node: int, text: str) -> dict:
         """"This place is a kitchen": a label anchored at the object vector of
         ``node`` of ``environment`` now. Returns the label as :meth:`labels` lists it."""
-        with self.lock():
-            m = self._map(environment)
-            node = self._node(environment, m, node)
-            if self.model_.n_clusters_ == 0:
-                raise NotFittedError("no place categories learned yet: label a place once the robot has left it")
-            anchor = m.object_vector(node)
-            lab = self.label_book_.add(text, anchor, "place", self.model_.predict_one(anchor),
-                                       environment=environment, node=node)
-            return self._record(lab.index)
+        return self._label_node("place", environment, node, text, "label a place")
 
     def label_room(self, environment: str, node: int, text: str) -> dict:
         """"This room is the kitchen": a label given to ``node`` of ``environment`` that
@@ -496,13 +488,17 @@ class SemanticMapper(Lockable):
         category (:func:`semmap.core.naming.room_of`, as the map is categorized at each
         moment). A place label on one of those places still names that place. Returns
         the label as :meth:`labels` lists it."""
+        return self._label_node("room", environment, node, text, "name a room")
+
+    def _label_node(self, kind: str, environment: str, node: int, text: str, doing: str) -> dict:
+        """A ``kind`` label ("place" or "room") anchored at the object vector of ``node`` now."""
         with self.lock():
             m = self._map(environment)
             node = self._node(environment, m, node)
             if self.model_.n_clusters_ == 0:
-                raise NotFittedError("no place categories learned yet: name a room once the robot has left it")
+                raise NotFittedError(f"no place categories learned yet: {doing} once the robot has left it")
             anchor = m.object_vector(node)
-            lab = self.label_book_.add(text, anchor, "room", self.model_.predict_one(anchor),
+            lab = self.label_book_.add(text, anchor, kind, self.model_.predict_one(anchor),
                                        environment=environment, node=node)
             return self._record(lab.index)
 
