@@ -12,6 +12,7 @@ import functools
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -62,6 +63,21 @@ def require_cold_data() -> Path:
 
 def pytest_configure(config):
     cold_data_dir()  # before any test patches the environment or the user cache
+    # the baselines' trained runs (semmap.experiments.baselines.store) go to a folder of
+    # this session: no test reads what an earlier command left in the user cache
+    from semmap.experiments.baselines.store import STORE_ENV
+
+    RUN_CACHE.append(tempfile.TemporaryDirectory(prefix="semmap-runs-"))
+    os.environ[STORE_ENV] = RUN_CACHE[-1].name
+
+
+#: the session's folder of trained baseline runs
+RUN_CACHE: list = []
+
+
+def pytest_unconfigure(config):
+    while RUN_CACHE:
+        RUN_CACHE.pop().cleanup()
 
 
 @pytest.fixture(scope="session")

@@ -12,7 +12,7 @@ pytest.importorskip("river")
 
 from semmap import experiments as ex  # noqa: E402
 from semmap import get_config  # noqa: E402
-from semmap.experiments.protocol import TUNING_CONDITIONS  # noqa: E402
+from semmap.experiments.protocol import TUNING_CONDITIONS, score_labels  # noqa: E402
 from semmap.experiments.baselines import (LABELS, runs, load_tuned, tune,  # noqa: E402
                               tuning_sample)
 from semmap.experiments.baselines.methods import BASELINES, METHODS, build, sample_params  # noqa: E402
@@ -168,3 +168,83 @@ def test_reproduce_baselines_rejects_bad_arguments(cold_dir, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("semmap: error: tuned parameters") and err.count("\n") == 1
     assert main(["reproduce", "baselines", "--config", "B", "--data", str(cold_dir), "--out", str(tmp_path)]) == 2
+
+
+# ------------------------------------------------- the trained runs kept across commands
+BIRCH = {"threshold": 0.3, "branching_factor": 50, "n_clusters": 6}
+
+
+def _no_training(*args, **kwargs):
+    raise AssertionError("trained again: the stored run was not read")
+
+
+def test_a_trained_run_is_kept_and_read_back_not_trained_again(cache, tmp_path, monkeypatch):
+    from semmap.experiments.baselines import evaluation
+    from semmap.experiments.baselines.store import RunStore
+
+    store = RunStore(tmp_path / "runs")
+    first = evaluation.trained_categories(cache, "Birch", BIRCH, 2, 1, seed=4, store=store)
+    assert sorted(first) == sorted(set(sequence_names("Saarbrucken")) | set(sequence_names("Freiburg")))
+    assert len(list((tmp_path / "runs").glob("*.npz"))) == 1
+    monkeypatch.setattr(evaluation, "build", _no_training)
+    again = evaluation.trained_categories(cache, "Birch", BIRCH, 2, 1, seed=4, store=store)
+    assert sorted(again) == sorted(first) and all(np.array_equal(again[n], first[n]) for n in first)
+    # any other input is another run: trained, so here the refusal to train shows
+    for change in (dict(params={**BIRCH, "n_clusters": 7}), dict(repetition=2), dict(seed=5), dict(condition=1)):
+        args = {"params": BIRCH, "condition": 2, "repetition": 1, "seed": 4, **change}
+        with pytest.raises(AssertionError, match="trained again"):
+            evaluation.trained_categories(cache, "Birch", args["params"], args["condition"], args["repetition"],
+                                          args["seed"], store=store)
+
+
+def test_the_baselines_command_leaves_the_runs_the_categorizer_reads(cache, tmp_path, monkeypatch):
+    from semmap.experiments.baselines import evaluation
+    from semmap.experiments.baselines.store import RunStore
+
+    store = RunStore(tmp_path / "runs")
+    done = evaluation.runs(cache, "Birch", BIRCH, 4, repetitions=2, seed=3, timed=False, store=store)
+    assert len(list((tmp_path / "runs").glob("*.npz"))) == 2
+    test = sequence_names("Saarbrucken")
+    true = np.concatenate([cache.sequences[n].node_categories for n in test])
+    monkeypatch.setattr(evaluation, "build", _no_training)
+    for repetition, run in enumerate(done):
+        found = evaluation.trained_categories(cache, "Birch", BIRCH, 4, repetition, seed=3, store=store)
+        pred = np.concatenate([found[n] for n in test])
+        scored = score_labels(true, pred)
+        assert {k: scored[k] for k in ("accuracy", "ce", "ce_all_dims", "clusters")} == \
+            {k: run[k] for k in ("accuracy", "ce", "ce_all_dims", "clusters")}
+
+
+def test_a_damaged_or_unwritable_store_costs_a_training_not_a_result(cache, tmp_path):
+    from semmap.experiments.baselines import evaluation
+    from semmap.experiments.baselines.store import RunStore
+
+    store = RunStore(tmp_path / "runs")
+    first = evaluation.trained_categories(cache, "Birch", BIRCH, 1, 0, seed=0, store=store)
+    (path,) = (tmp_path / "runs").glob("*.npz")
+    for damage in (b"", b"PK\x03\x04 not a zip", path.read_bytes()[:100]):
+        path.write_bytes(damage)
+        again = evaluation.trained_categories(cache, "Birch", BIRCH, 1, 0, seed=0, store=store)
+        assert all(np.array_equal(again[n], first[n]) for n in first)
+        assert store.get(path.stem) is not None  # written anew, whole
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a folder")
+    found = evaluation.trained_categories(cache, "Birch", BIRCH, 1, 0, seed=0, store=RunStore(blocked))
+    assert all(np.array_equal(found[n], first[n]) for n in first)
+    assert blocked.read_text() == "not a folder"
+
+
+def test_the_key_follows_the_training_vectors_and_their_order():
+    from semmap.experiments.baselines.store import run_key
+
+    rng = np.random.default_rng(0)
+    a, b = rng.random((5, 3)), rng.random((4, 3))
+    predicted = {"s": rng.random((2, 3))}
+    key = run_key("Birch", "scikit-learn", BIRCH, 0, [a, b], predicted)
+    assert key != run_key("Birch", "scikit-learn", BIRCH, 0, [b, a], predicted)  # another order
+    changed = a.copy()
+    changed[2, 1] = np.nextafter(changed[2, 1], 2.0)  # one vector, one ulp
+    assert key != run_key("Birch", "scikit-learn", BIRCH, 0, [changed, b], predicted)
+    assert key != run_key("Birch", "scikit-learn", BIRCH, 0, [a, b], {"t": predicted["s"]})
+    assert key != run_key("Birch", "scikit-learn", BIRCH, 1, [a, b], predicted)
+    assert key == run_key("Birch", "scikit-learn", dict(reversed(BIRCH.items())), 0, [a, b], predicted)

@@ -29,7 +29,7 @@ from ..io.cold import Sequence, sequence_names
 __all__ = [
     "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE", "TUNING_CONDITIONS",
     "condition_key", "condition_order", "repetition_rng", "training_order", "BuiltMap", "MapCache",
-    "train_condition", "score", "draw_labels",
+    "train_condition", "score", "score_labels", "draw_labels",
 ]
 
 #: (train sub-datasets, test sub-dataset) of the all-data experiment, in report order.
@@ -194,8 +194,25 @@ def score(som: OLARFDSSOM, cache: MapCache, cfg: Config, names: Seq[str], thresh
     X = np.concatenate([cache.get(n, cfg.semmap).node_objects for n in names])
     true = np.concatenate([cache.sequences[n].node_categories for n in names])
     pred = np.asarray(som.predict(X))
+    relevances = None
     if hasattr(som, "relevances_") and hasattr(som, "cluster_ids_"):
         relevances = dict(zip(som.cluster_ids_.tolist(), som.relevances_))
+    return score_labels(true, pred, relevances, threshold)
+
+
+def score_labels(true: np.ndarray, pred: np.ndarray, relevances: dict | None = None, threshold: float = 0.5) -> dict:
+    """:func:`score` of categories ``pred`` already found for nodes of true categories
+    ``true``; ``relevances`` (cluster id -> relevance vector) as a subspace clusterer's,
+    or None: every dimension relevant.
+
+    Examples
+    --------
+    >>> r = score_labels(np.array([0, 0, 1, 1]), np.array([5, 5, 7, 5]))
+    >>> r["accuracy"], r["clusters"]
+    (0.75, 2)
+    """
+    pred = np.asarray(pred)
+    if relevances is not None:
         ce = clustering_error(true, pred, relevances=relevances, threshold=threshold)
     else:
         ce = clustering_error_all_dims(true, pred)

@@ -18,14 +18,15 @@ is reported with its published configuration A (found by a search scored on
 all six conditions, so with the test labels) and tuned like the baselines.
 The chosen parameters ship in ``semmap/experiments/baselines/tuned.json``.
 
-:mod:`.methods` makes each method, :mod:`.tuning` tunes them and :mod:`.evaluation`
-runs the protocol for all of them.
+:mod:`.methods` makes each method, :mod:`.tuning` tunes them, :mod:`.evaluation`
+runs the protocol for all of them and :mod:`.store` keeps each trained run's
+categories for the next command that needs the same run.
 """
 from __future__ import annotations
 
-from .evaluation import LABELS, PUBLISHED, TUNED, evaluate, evaluate_job, run_seed, runs
+from .evaluation import LABELS, PUBLISHED, TUNED, evaluate, evaluate_job, run_seed, runs, trained_categories
 from .methods import BASELINES, METHODS, build, sample_params
 from .tuning import BUDGET, QUICK_BUDGET, TUNED_PATH, load_tuned, tune, tuning_sample
 
-__all__ = ["BASELINES", "METHODS", "build", "sample_params", "LABELS", "PUBLISHED", "TUNED", "evaluate",
+__all__ = ["BASELINES", "METHODS", "build", "sample_params", "LABELS", "PUBLISHED", "TUNED", "evaluate", "runs", "trained_categories",
            "TUNED_PATH", "BUDGET", "QUICK_BUDGET", "tuning_sample", "tune", "load_tuned"]

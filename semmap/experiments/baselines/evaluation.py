@@ -10,11 +10,12 @@ from ...core.config import CONFIGS
 from ...exceptions import InputError
 from ...io.cold import sequence_names
 from ..jobs import cold_cache, execute
-from ..protocol import ALL_DATA_CONDITIONS, public, score, train_condition
+from ..protocol import ALL_DATA_CONDITIONS, public, score_labels, train_condition, training_order
 from ..statistics import stat_tests, summarize
-from .methods import BASELINES, build
+from .methods import BASELINES, METHODS, build
+from .store import RunStore, run_key
 
-__all__ = ["PUBLISHED", "TUNED", "LABELS", "evaluate"]
+__all__ = ["PUBLISHED", "TUNED", "LABELS", "evaluate", "runs", "trained_categories"]
 
 PUBLISHED = "OLARFDSSOM (A)"
 TUNED = "OLARFDSSOM (tuned)"
@@ -31,18 +32,46 @@ def run_seed(seed: int, condition: int, repetition: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(condition), int(repetition), 16]).generate_state(1)[0])
 
 
+def _asked(condition: int) -> list[str]:
+    """Every sequence a run of ``condition`` categorizes the nodes of: its training and test sequences."""
+    train, test = ALL_DATA_CONDITIONS[condition]
+    return sorted(set(sequence_names(train)) | set(sequence_names(test)))
+
+
+def _categories(model, cache, cfg, names) -> dict[str, np.ndarray]:
+    return {n: np.asarray(model.predict(cache.get(n, cfg.semmap).node_objects), dtype=np.int64) for n in names}
+
+
+def _key(cache, cfg, method: str, params: dict, condition: int, repetition: int, seed: int, names) -> str:
+    return run_key(method, METHODS[method].library, params, run_seed(seed, condition, repetition),
+                   [cache.get(n, cfg.semmap).emitted for n in training_order(condition, repetition, seed)],
+                   {n: cache.get(n, cfg.semmap).node_objects for n in names})
+
+
+def _scored(model, found: dict, cache, test) -> dict:
+    """:func:`~semmap.experiments.protocol.score` of the test nodes from their categories ``found``."""
+    true = np.concatenate([cache.sequences[n].node_categories for n in test])
+    relevances = None
+    if hasattr(model, "relevances_") and hasattr(model, "cluster_ids_"):
+        relevances = dict(zip(model.cluster_ids_.tolist(), model.relevances_))
+    return public(score_labels(true, np.concatenate([found[n] for n in test]), relevances))
+
+
 def runs(cache, method: str, params: dict, condition: int, repetitions: int, seed: int,
-         timed: bool = True, each=None) -> list[dict]:
+         timed: bool = True, store: RunStore | None = None) -> list[dict]:
     """``repetitions`` runs of one all-data condition with one method; each run's
     score plus its CPU seconds per training sample (learning only). ``timed``:
     an untimed run first, so that no clock counts loading compiled kernels.
-    ``each(repetition, model)``: more keys for each run's record, from its trained model."""
+    ``store``: where each trained stock clusterer's categories are kept for
+    :func:`trained_categories` (every run is trained here all the same: its time is measured)."""
     from threadpoolctl import threadpool_limits
 
     cfg = _cfg()
     train, test = ALL_DATA_CONDITIONS[condition]
     n_train = sum(cache.get(n, cfg.semmap).emitted.shape[0] for n in sequence_names(train))
-    for name in sequence_names(test):
+    stored = store is not None and METHODS[method].library != "semmap"
+    names = _asked(condition) if stored else list(sequence_names(test))
+    for name in names:
         cache.get(name, cfg.semmap)  # maps are built before any clock starts
     out = []
     # one thread per process (jobs run in parallel instead): scikit-learn's
@@ -56,19 +85,62 @@ def runs(cache, method: str, params: dict, condition: int, repetitions: int, see
             t0 = time.process_time()
             model = train_condition(cache, cfg, condition, r, seed, model)
             seconds = time.process_time() - t0
-            res = public(score(model, cache, cfg, list(sequence_names(test))))
+            found = _categories(model, cache, cfg, names)
+            if stored:
+                store.put(_key(cache, cfg, method, params, condition, r, seed, names), found)
+            res = _scored(model, found, cache, sequence_names(test))
             res["seconds_per_sample"] = seconds / n_train
-            if each is not None:
-                res.update(each(r, model))
             out.append(res)
     return out
+
+
+def trained_categories(cache, method: str, params: dict, condition: int, repetition: int, seed: int,
+                       store: RunStore | None = None) -> dict[str, np.ndarray]:
+    """The categories that ``method`` trained on one repetition of ``condition`` (as in
+    :func:`runs`) gives every node of the condition's training and test sequences,
+    by sequence; read from ``store`` (default: :class:`~.store.RunStore`'s folder)
+    when a run of the same inputs is there, else trained now and kept there.
+
+    Examples
+    --------
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead); the second call reads what the first trained:
+
+    >>> from semmap.experiments.protocol import MapCache
+    >>> from semmap.io.cold import load_cold
+    >>> from semmap.experiments.baselines.store import RunStore
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> store = RunStore("runs")
+    >>> params = {"n_clusters": 5, "reassignment_ratio": 0.01}
+    >>> found = trained_categories(cache, "MiniBatchKMeans", params, 1, 0, seed=0, store=store)
+    >>> len(found), sorted(found)[0], found["freiburg_1_cloudy_1"].shape
+    (6, 'freiburg_1_cloudy_1', (81,))
+    >>> again = trained_categories(cache, "MiniBatchKMeans", params, 1, 0, seed=0, store=store)
+    >>> all((again[n] == found[n]).all() for n in found)
+    True
+    """
+    from threadpoolctl import threadpool_limits
+
+    cfg = _cfg()
+    store = store if store is not None else RunStore()
+    names = _asked(condition)
+    key = _key(cache, cfg, method, params, condition, repetition, seed, names)
+    found = store.get(key, names)
+    if found is None:
+        with threadpool_limits(1), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = train_condition(cache, cfg, condition, repetition, seed,
+                                    build(method, params, run_seed(seed, condition, repetition)))
+            found = _categories(model, cache, cfg, names)
+        store.put(key, found)
+    return found
 
 
 def evaluate_job(index: int, label: str, params: dict, condition: int, repetitions: int, seed: int,
                  data_dir: str) -> dict:
     """All repetitions of one (method, condition): a job of :func:`semmap.experiments.jobs.execute`."""
     cache = cold_cache(str(data_dir))
-    done = runs(cache, LABELS[label], params, condition, repetitions, seed)
+    done = runs(cache, LABELS[label], params, condition, repetitions, seed, store=RunStore())
     test = sequence_names(ALL_DATA_CONDITIONS[condition][1])
     categories = np.unique(np.concatenate([cache.sequences[n].node_categories for n in test])).size
     return {"index": index, "label": label, "condition": condition, "params": params, "runs": done,

@@ -9,7 +9,7 @@ from ...core.categorizers import MapContext
 from ...core.config import Config
 from ...core.naming import vote
 from ...io.cold import sequence_names
-from ..protocol import ALL_DATA_CONDITIONS, TUNING_CONDITIONS, MapCache, train_categories
+from ..protocol import ALL_DATA_CONDITIONS, TUNING_CONDITIONS, MapCache, public, score_labels, train_categories
 from ..statistics import stat_tests, summarize
 from .candidates import Candidate, NamingRule
 from .repetitions import NAMING_K, Runner, draw_labels
@@ -34,25 +34,27 @@ def _load_tuned():
 
 def baseline_runs(cache: MapCache, cfg: Config, method: str, params: dict, condition: int, repetitions: int,
                   seed: int, ks=(1,)) -> list[dict]:
-    """The runs of one tuned baseline (:func:`semmap.experiments.baselines.runs`), each with the
-    cluster-rule naming shares of the same label draws as :func:`run_condition`."""
-    from ..baselines import runs as baseline_model_runs
+    """The runs of one tuned baseline, each with its score and the cluster-rule naming
+    shares of the same label draws as :func:`run_condition`. The trained runs are
+    those of ``semmap reproduce baselines`` (:func:`semmap.experiments.baselines.runs`:
+    configuration A's node streams, the same orders and seeds), read from the store
+    where that command or an earlier one left them
+    (:func:`semmap.experiments.baselines.trained_categories`)."""
+    from ..baselines import trained_categories
 
-    train, test = ALL_DATA_CONDITIONS[condition]
-    true = np.concatenate([cache.sequences[n].node_categories for n in sequence_names(test)])
-
-    def naming(repetition, model):
-        found = {n: np.asarray(model.predict(cache.get(n, cfg.semmap).node_objects))
-                 for n in set(sequence_names(train)) | set(sequence_names(test))}
-        pred = np.concatenate([found[n] for n in sequence_names(test)])
-        shares = {}
+    test = sequence_names(ALL_DATA_CONDITIONS[condition][1])
+    true = np.concatenate([cache.sequences[n].node_categories for n in test])
+    out = []
+    for repetition in range(repetitions):
+        found = trained_categories(cache, method, params, condition, repetition, seed)
+        pred = np.concatenate([found[n] for n in test])
+        res = public(score_labels(true, pred))
         for k in ks:
             places, cats = draw_labels(cache, cfg, condition, repetition, seed, k)
             names = vote(np.array([found[n][j] for n, j in places]), cats)
-            shares[f"naming_k{k}"] = float(np.mean(np.array([names.get(int(c), -1) for c in pred]) == true))
-        return shares
-
-    return baseline_model_runs(cache, method, params, condition, repetitions, seed, timed=False, each=naming)
+            res[f"naming_k{k}"] = float(np.mean(np.array([names.get(int(c), -1) for c in pred]) == true))
+        out.append(res)
+    return out
 
 
 def best_baseline(cache: MapCache, cfg: Config, condition: int, repetitions: int, seed: int, tuned: dict | None,
