@@ -23,7 +23,9 @@ Figures (targets in the README's Performance section):
   ``semmap compile`` has run (``compiled_kernels`` says where), and the same
   with numba's JIT in ``*_jit``; processor seconds (user + system) in ``*_cpu``;
 * ``reproduce`` -- each ``semmap reproduce`` command's wall and processor seconds,
-  once, as a fresh process (target: 60 s each on this project's 2 cores);
+  once, as a fresh process (target: 60 s each on this project's 2 cores); the
+  categorizer twice: after ``baselines``, reading the baseline runs it stored, and
+  as a first run that trains them;
 * ``scaling`` -- how cost grows: per-sample cost with 10^2 vs 10^5 map nodes and
   with 1 vs 10^3 environments in one model, memory per environment, save + load
   of models of each size, as ratios measured in one run (see :func:`scaling`);
@@ -287,8 +289,11 @@ def whole_process(data: str, runs: int) -> dict:
     return out
 
 
-#: every `semmap reproduce` command, in the order timed (the longest last)
-REPRODUCE = ("topology", "comparison", "all-data", "over-time", "naming", "all", "baselines", "categorizer")
+#: every `semmap reproduce` command, in the order timed (the longest last); "categorizer" runs
+#: after "baselines" and reads the baseline runs it left (semmap.experiments.baselines.store),
+#: as a person's second run does, and "categorizer, first run" trains them itself
+REPRODUCE = ("topology", "comparison", "all-data", "over-time", "naming", "all", "baselines", "categorizer",
+             "categorizer, first run")
 REPRODUCE_TARGET_SECONDS = 60.0
 
 
@@ -296,17 +301,24 @@ def reproduce_seconds(data: str, commands=REPRODUCE) -> dict:
     """Wall and processor seconds of each ``semmap reproduce COMMAND`` as a fresh
     process, once each (after the whole-process figures, whose runs warmed the
     disk cache), with the machine's cores as its workers; ``baselines`` needs the
-    sklearn and river extras and is left out without them."""
+    sklearn and river extras and is left out without them (and then the categorizer
+    has no baselines to compare with). The stored baseline runs are in a folder of this
+    run, empty at first, whatever the machine's user cache holds."""
     import tempfile
 
+    from semmap.experiments.baselines.store import STORE_ENV
+
     out = {}
-    for command in commands:
-        if command == "baselines" and not (importlib.util.find_spec("river") and importlib.util.find_spec("sklearn")):
-            continue
-        with tempfile.TemporaryDirectory() as folder:
-            t = process_seconds([sys.executable, "-m", "semmap.cli", "reproduce", command, "--data", data,
-                                 "--out", folder], runs=1, warmup=False)
-        out[command] = {"seconds": t["wall"], "cpu_seconds": t["cpu"]}
+    with tempfile.TemporaryDirectory() as runs, tempfile.TemporaryDirectory() as first:
+        for command in commands:
+            if command == "baselines" and not (importlib.util.find_spec("river") and importlib.util.find_spec("sklearn")):
+                continue
+            name, _, when = command.partition(", ")
+            env = dict(os.environ, **{STORE_ENV: first if when == "first run" else runs})
+            with tempfile.TemporaryDirectory() as folder:
+                t = process_seconds([sys.executable, "-m", "semmap.cli", "reproduce", name, "--data", data,
+                                     "--out", folder], runs=1, env=env, warmup=False)
+            out[command] = {"seconds": t["wall"], "cpu_seconds": t["cpu"]}
     return out
 
 

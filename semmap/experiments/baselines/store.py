@@ -100,7 +100,7 @@ class RunStore:
         """The categories stored under ``key`` (every one of ``names``, if given), or None."""
         try:
             with np.load(self._path(key), allow_pickle=False) as f:
-                found = {name: f[name] for name in f.files}
+                found = {name: f[name].astype(np.int64) for name in f.files}
         except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
             return None  # missing, truncated or not ours: trained again
         if names is not None and not set(names) <= set(found):
@@ -112,7 +112,7 @@ class RunStore:
         file renamed over it). A folder that cannot be written loses nothing but the
         time to train again, so that is not an error."""
         buffer = io.BytesIO()
-        np.savez(buffer, **{name: np.asarray(v, dtype=np.int64) for name, v in categories.items()})
+        np.savez_compressed(buffer, **{name: np.asarray(v, dtype=np.int32) for name, v in categories.items()})
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(prefix=".run-", suffix=".tmp", dir=self.folder)
