@@ -4,6 +4,7 @@ specification (users never had it: the method is docs/method.md)."""
 from __future__ import annotations
 
 import importlib.util
+import json
 import os
 import re
 import subprocess
@@ -204,11 +205,29 @@ def test_tutorial_dask_search(cold_dir, tmp_path):
 def test_tutorial_bag(tmp_path):
     for module in ("torch", "torchvision", "rosbags", "PIL"):
         pytest.importorskip(module)
+    """The tutorial's bags: 12 m driven at 1 m/s, odometry at 10 Hz, an image every third
+    odometry message (x = 0, 0.3, .., 12.0), rooms of 4 m with one colour each. A node
+    is made every ``node_spacing(0.3)`` along a straight walk, and each node categorizes
+    the images from its own x up to the next node's: a node whose images all lie in one
+    room gets that room's category, one whose images straddle a doorway a category of its
+    own (both rooms' objects)."""
     out = _run_tutorial("bag.py", tmp_path / "work", cwd=tmp_path, OMP_NUM_THREADS="1")
-    assert "floor-1: 41 frames read, 0 skipped by the reader, 0 rejected; 11 nodes, 10 edges" in out
+    image_xs = [0.1 * k for k in range(0, 121, 3)]
+    xs, spacing = node_xs(0.0, image_xs[-1], 0.3), node_spacing(0.3)
+    n, frames = len(xs), len(image_xs)
+    room = lambda x: min(int(x // 4.0 + 1e-9), 2)
+    seen = [tuple(sorted({room(x) for x in image_xs if start - 1e-9 <= x < start + spacing - 1e-9}))
+            for start in xs]
+    groups = list(dict.fromkeys(seen))
+    assert (frames, n) == (41, 11) and len(groups) == 5  # three rooms, two doorways
+    for floor in ("floor-1", "floor-2"):
+        assert (f"{floor}: {frames} frames read, 0 skipped by the reader, 0 rejected; {n} nodes, {n - 1} edges, "
+                f"{len(groups)} place categories in this map") in out
+        found = json.loads(re.search(rf"^{floor}: {n} nodes, {n - 1} edges, categories (\[.*\])$", out, re.M)[1])
+        # the same partition of the nodes as the rooms they saw: one category per group, no two alike
+        assert len(found) == n and len(set(found)) == len(groups)
+        assert all((found[i] == found[j]) == (seen[i] == seen[j]) for i in range(n) for j in range(n))
     assert "continuing" in out and (tmp_path / "work" / "out-2" / "semantic_map.png").is_file()
-    lines = [line for line in out.splitlines() if line.startswith(("floor-1: 11", "floor-2: 11"))]
-    assert len(lines) == 2 and len(set(lines[0].split("categories")[1].split(","))) >= 3
 
 
 def test_tutorial_names(tmp_path):
@@ -225,10 +244,20 @@ def test_tutorial_names(tmp_path):
     last = len(xs) - 1
     path, metres = list(range(last, kitchen - 1, -1)), xs[last] - xs[kitchen]
     assert path == [11, 10, 9, 8, 7, 6, 5, 4, 3] and metres == pytest.approx(8.0)
-    assert "names: {0: 'kitchen', 3: 'office', 2: 'bathroom'}" in out
+    # which cluster is which room: the one holding that room's nodes of both floors (4 each),
+    # characterized by that room's objects; the office is named as a cluster (the one with
+    # most nodes whose first object is a desk), the others through a node of their room
+    firsts = {"kitchen": "stove", "office": "desk", "bathroom": "washbasin"}
+    clusters = {int(m[1]): (int(m[2]), m[3]) for m in
+                re.finditer(r"^cluster (\d+): (\d+) nodes; characteristic objects: (\w+) ", out, re.M)}
+    holding = {name: [cid for cid, (nodes, first) in clusters.items() if first == obj and nodes]
+               for name, obj in firsts.items()}
+    assert all(len(ids) == 1 and clusters[ids[0]][0] == 2 * room.count(name) for name, ids in holding.items())
+    names = {holding[name][0]: name for name in ("kitchen", "office", "bathroom")}  # in the order named
+    assert f"names: {names}" in out and f"after loading: {names}" in out
     assert f"name of node 5 of floor-2: {room[5]}" in out
+    assert f"kitchens on floor-2: {[i for i, r in enumerate(room) if r == 'kitchen']}" in out
     assert f"path from the bathroom to the kitchen: nodes {path}, {metres:.1f} m" in out
-    assert "after loading: {0: 'kitchen', 3: 'office', 2: 'bathroom'}" in out
     assert "error: no place is called 'garage'" in out
 
 
