@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -139,6 +140,9 @@ def test_reproduce_baselines_quick(cold_dir, tmp_path, capsys):
     assert main(argv + ["--tune", "--workers", "2", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "Birch" in printed and "µs/sample" in printed
+    stored = len(BASELINES) * len(ex.ALL_DATA_CONDITIONS) * 3  # each stock clusterer's 3 runs of each condition
+    assert f"trained runs in {os.environ['SEMMAP_RUN_CACHE']} for `semmap reproduce categorizer` ({stored} new)" \
+        in printed
     res = json.loads((out / "results.json").read_text())["baselines"]
     assert res["repetitions"] == 3 and res["tuning"]["budget"] == {"samples": 4, "repetitions": 1}
     assert res["methods"] == list(LABELS)
@@ -158,6 +162,7 @@ def test_reproduce_baselines_quick(cold_dir, tmp_path, capsys):
     assert main(argv + ["--tuned", str(out / "tuned.json"), "--workers", "1", "--no-figures", "--out", str(again)]) == 0
     res2 = json.loads((again / "results.json").read_text())["baselines"]
     assert _untimed(res2) == _untimed(res)
+    assert "for `semmap reproduce categorizer` (0 new)" in capsys.readouterr().out  # the same runs again
 
 
 def test_reproduce_baselines_rejects_bad_arguments(cold_dir, tmp_path, capsys):

@@ -131,6 +131,8 @@ def _reproduce(args, wanted, cache, cfg, cmp_cfg, out: Path, results: dict, figu
         from tqdm import tqdm
 
         from ..experiments import research
+        from ..experiments.baselines.methods import BASELINES
+        from ..experiments.baselines.store import RunStore
         from ..reporting import research_tables
 
         # local worker processes (or Dask) for the repetitions; the same numbers as in one process
@@ -148,10 +150,17 @@ def _reproduce(args, wanted, cache, cfg, cmp_cfg, out: Path, results: dict, figu
                 # the screening's steps, then per condition the paper, the candidate and the baselines;
                 # tune() adds its grid's
                 steps = research.screen_steps() + 3 * len(protocol.ALL_DATA_CONDITIONS)
+                store = RunStore()
+                before = len(store)
                 with tqdm(total=steps, desc="categorizer", unit="step", disable=None, file=sys.stderr) as bar:
                     results["categorizer"] = research.categorizer_experiment(cache, cfg, repetitions=args.repetitions,
                                                                              seed=args.seed, progress=bar, runner=runner)
                 echo(f"Categorizer (config {cfg.name}, {args.repetitions} repetitions)")
+                if any(v["best_baseline"] for v in results["categorizer"]["conditions"].values()):
+                    trained = len(store) - before
+                    asked = len(BASELINES) * len(protocol.ALL_DATA_CONDITIONS) * args.repetitions
+                    echo(f"baselines: {asked - trained} of {asked} runs read from {store.folder}, "
+                         f"{trained} trained and kept there")
                 echo(research_tables.categorizer_tables(results["categorizer"]))
         echo()
 
@@ -205,6 +214,7 @@ def reproduce_baselines(args, out: Path) -> tuple[dict, dict]:
     (the ``baselines`` part of results.json, figures)."""
     from ..estimators import require
     from ..experiments.baselines import QUICK_BUDGET, TUNED_PATH, evaluate, load_tuned, tune
+    from ..experiments.baselines.store import RunStore
     from ..reporting.tables import baselines_table
 
     for module, extra in (("river", "river"), ("sklearn", "sklearn")):
@@ -222,9 +232,13 @@ def reproduce_baselines(args, out: Path) -> tuple[dict, dict]:
     else:
         tuned = load_tuned(args.tuned)
     t0 = time.perf_counter()
+    store = RunStore()
+    before = len(store)
     res = evaluate(tuned, repetitions, args.seed, args.data, args.workers, args.scheduler)
     res["seconds"] = time.perf_counter() - t0
     echo(f"Baselines (all-data protocol, {repetitions} repetitions, {res['seconds']:.0f} s)")
+    echo(f"kept the stock clusterers' trained runs in {store.folder} for `semmap reproduce categorizer` "
+         f"({len(store) - before} new)")
     echo(baselines_table(res))
     figures = {}
     if not args.no_figures:

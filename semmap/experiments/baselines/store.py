@@ -86,12 +86,19 @@ class RunStore:
     >>> store.get("k") is None
     True
     >>> store.put("k", {"a": np.array([1, 2, 2])})
-    >>> store.get("k")["a"].tolist()
-    [1, 2, 2]
+    >>> store.get("k")["a"].tolist(), len(store)
+    ([1, 2, 2], 1)
     """
 
     def __init__(self, folder: str | os.PathLike | None = None):
         self.folder = Path(folder) if folder is not None else _default_folder()
+
+    def __len__(self) -> int:
+        """How many runs are stored."""
+        try:
+            return sum(1 for _ in self.folder.glob("*.npz"))
+        except OSError:
+            return 0
 
     def _path(self, key: str) -> Path:
         return self.folder / f"{key}.npz"
