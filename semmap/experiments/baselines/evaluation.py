@@ -63,7 +63,24 @@ def runs(cache, method: str, params: dict, condition: int, repetitions: int, see
     score plus its CPU seconds per training sample (learning only). ``timed``:
     an untimed run first, so that no clock counts loading compiled kernels.
     ``store``: where each trained stock clusterer's categories are kept for
-    :func:`trained_categories` (every run is trained here all the same: its time is measured)."""
+    :func:`trained_categories` (every run is trained here all the same: its time is measured).
+
+    Examples
+    --------
+    On ``cold-like``, a small simulated stand-in for the COLD-semCTG data (:func:`semmap.sim.cold_like`;
+    give your data folder instead): two runs of Freiburg/Freiburg, the same with the same seed:
+
+    >>> from semmap.experiments.protocol import MapCache
+    >>> from semmap.io.cold import load_cold
+    >>> cache = MapCache({s.name: s for s in load_cold("cold-like")})
+    >>> params = {"n_clusters": 5, "reassignment_ratio": 0.01}
+    >>> done = runs(cache, "MiniBatchKMeans", params, 1, repetitions=2, seed=0, timed=False)
+    >>> sorted(done[0]), done[0]["clusters"] <= 5
+    (['accuracy', 'ce', 'ce_all_dims', 'clusters', 'seconds_per_sample'], True)
+    >>> again = runs(cache, "MiniBatchKMeans", params, 1, repetitions=2, seed=0, timed=False)
+    >>> [r["accuracy"] for r in again] == [r["accuracy"] for r in done]
+    True
+    """
     from threadpoolctl import threadpool_limits
 
     cfg = _cfg()
