@@ -674,3 +674,119 @@ def test_fit_rejected_for_bad_parameter_keeps_the_model():
     with pytest.raises(InputError, match="s"):
         m.fit(np.random.default_rng(1).random((5, 3)))
     assert states_equal(before, m.get_state())
+
+
+# ------------------------------------------------------- saved state, and equation (13) at its edges
+def _sparse_stream(n=120, m=6, seed=3):
+    """Patterns whose last two dimensions are always 0 (objects never seen): their
+    distances stay exactly 0, the case the kernel computes once per node."""
+    X = np.random.default_rng(seed).random((n, m))
+    X[:, -2:] = 0.0
+    return X
+
+
+def test_saved_state_continues_learning_bit_for_bit():
+    # removals (maxcomp 15), neighbours (c large enough) and many nodes all happen after the restore
+    params = dict(BASE, a_t=0.95, maxcomp=15, c=0.5)
+    X = _sparse_stream()
+    whole = OLARFDSSOM(**params).partial_fit(X)
+    first = OLARFDSSOM(**params).partial_fit(X[:50])
+    saved = first.get_state()
+    assert saved["neighbors"].any() and saved["distances"].any() and saved["relevances"].max() < 1.0
+    assert saved["counters"][2] > saved["counters"][0]  # nodes were removed before the save
+    restored = OLARFDSSOM(**params).set_state(saved)
+    assert states_equal(restored.get_state(), saved)
+    restored.partial_fit(X[50:])
+    assert states_equal(restored.get_state(), whole.get_state())
+    assert restored.n_clusters_ > 1 and np.array_equal(restored.predict(X), whole.predict(X))
+
+
+def test_an_empty_saved_model_with_its_dimension_is_a_model_without_nodes():
+    st = {"dim": np.array([2]), "centers": np.zeros((0, 2)), "distances": np.zeros((0, 2)),
+          "relevances": np.zeros((0, 2)), "wins": np.zeros(0, dtype=np.int64), "ids": np.zeros(0, dtype=np.int64),
+          "neighbors": np.zeros((0, 0), dtype=bool), "counters": np.array([0, 1, 0])}
+    m = som().set_state(st)
+    assert m.n_features_in_ == 2 and m.n_clusters_ == 0
+    m.learn_one([0.2, 0.4])
+    assert m.n_clusters_ == 1 and m.centers_.tolist() == [[0.2, 0.4]]
+
+
+def _corrupt(st, key, change):
+    st = {k: np.array(v, copy=True) for k, v in st.items()}
+    st[key] = change(st[key])
+    return st
+
+
+def _flip_one(nb):
+    nb[0, 1] = not nb[0, 1]
+    return nb
+
+
+def _diagonal(nb):
+    nb[0, 0] = True
+    return nb
+
+
+CORRUPT = [
+    ("counters", lambda c: c[:2], "bad counters"),
+    ("counters", lambda c: np.array([c[0], -1, c[2]]), "bad counters"),
+    ("centers", lambda a: a[:, :-1], "centers of shape"),
+    ("distances", lambda a: a[:-1], "distances of shape"),
+    ("relevances", lambda a: np.vstack([a, a[:1]]), "relevances of shape"),
+    ("centers", lambda a: np.where(a == a.flat[0], np.inf, a), "centers contain NaN or inf"),
+    ("distances", lambda a: np.where(a == a.flat[0], np.nan, a), "distances contain NaN or inf"),
+    ("relevances", lambda a: np.minimum(a + 0.6, 1.6), r"relevances outside \[0, 1\]"),
+    ("relevances", lambda a: a - 0.7, r"relevances outside \[0, 1\]"),
+    ("wins", lambda a: np.append(a, 1), "wins / ids"),
+    ("wins", lambda a: a[:-1], "wins / ids"),
+    ("wins", lambda a: np.where(np.arange(a.size) == 0, -1, a), "wins / ids"),
+    ("ids", lambda a: np.append(a, a.max() + 1), "wins / ids"),
+    ("ids", lambda a: np.where(np.arange(a.size) == 1, a[0], a), "not unique"),
+    ("ids", lambda a: a - a.max() - 1, "beyond the next id"),
+    ("ids", lambda a: a + 100, "beyond the next id"),
+    ("neighbors", _flip_one, "symmetric"),
+    ("neighbors", _diagonal, "symmetric"),
+    ("neighbors", lambda nb: nb.astype(np.int64), "boolean"),
+    ("neighbors", lambda nb: np.pad(nb, ((0, 1), (0, 1))), "symmetric"),
+]
+
+
+@pytest.mark.parametrize("key,change,fragment", CORRUPT)
+def test_a_saved_state_that_does_not_fit_together_is_refused_and_changes_nothing(key, change, fragment):
+    saved = _trained().get_state()
+    assert saved["counters"][0] >= 3  # enough nodes for every corruption
+    target = OLARFDSSOM(**{**BASE, "a_t": 0.9}).partial_fit(_sparse_stream(20, 3))
+    before = target.get_state()
+    with pytest.raises(InputError, match=fragment):
+        target.set_state(_corrupt(saved, key, change))
+    assert states_equal(target.get_state(), before)
+    assert states_equal(OLARFDSSOM(**BASE).set_state(saved).get_state(), saved)  # the state itself loads
+
+
+def test_relevances_of_never_seen_dimensions_follow_equation_13_too():
+    m = som(a_t=0.0, e_n=0.0)  # one node that always adapts
+    X = _sparse_stream(40, 6, seed=5)
+    X[:, 1] = 0.0  # a never-seen dimension between seen ones as well
+    m.learn_one(X[0])
+    c, delta = X[0].copy(), np.zeros(6)
+    for x in X[1:]:
+        c, delta, w = ref_adapt(c, delta, x, BASE["e_b"], BASE["beta"], BASE["s"])
+        m.learn_one(x)
+        assert (m.distances_[0][[1, 4, 5]] == 0.0).all()
+        np.testing.assert_allclose(m.relevances_[0], w, rtol=1e-12, atol=0)
+        assert m.relevances_[0][1] == m.relevances_[0][4] == m.relevances_[0][5]
+
+
+@pytest.mark.parametrize("z", [708.5, 1000.0])
+def test_relevance_past_the_exponential_range(z):
+    # two dimensions, distances (e_b beta |x|, 0): the first is z = 1 / (2 s) above the mean
+    s = 1.0 / (2.0 * z)
+    m = som(a_t=0.0, e_n=0.0, s=s)
+    m.learn_one([0.0, 0.0])
+    m.learn_one([1.0, 0.0])
+    d = BASE["e_b"] * BASE["beta"]
+    zed = (d - d / 2) / (s * (d - 0.0))
+    expected = 0.0 if zed > 709.0 else 1.0 / (1.0 + math.exp(zed))  # exp overflows past 709.78
+    assert (expected > 0.0) == (z < 709.0)
+    assert m.relevances_[0][0] == pytest.approx(expected, rel=1e-12, abs=0.0)
+    assert m.relevances_[0][1] == pytest.approx(1.0 / (1.0 + math.exp(-zed)), rel=1e-12)

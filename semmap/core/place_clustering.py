@@ -564,12 +564,14 @@ class OLARFDSSOM(Lockable):
     def set_state(self, st: dict) -> "OLARFDSSOM":
         with self.lock():
             dim = int(np.asarray(st["dim"])[0])
+            if dim >= 0:  # checked before anything is dropped: a refused state leaves the model as it was
+                counters = np.asarray(st["counters"])
+                k = int(counters[I_NODES]) if counters.shape == (3,) else -1
+                _check_saved_model(st, k, dim)
             self.__dict__.pop("_arrays", None)
             self.__dict__.pop("_dim", None)
             if dim < 0:
                 return self
-            k = int(np.asarray(st["counters"])[I_NODES])
-            _check_saved_model(st, k, dim)
             self._allocate(dim, capacity=max(16, k + 1))
             a = self._arrays
             a[0][:k], a[1][:k], a[2][:k] = st["centers"], st["distances"], st["relevances"]
