@@ -790,3 +790,60 @@ def test_relevance_past_the_exponential_range(z):
     assert (expected > 0.0) == (z < 709.0)
     assert m.relevances_[0][0] == pytest.approx(expected, rel=1e-12, abs=0.0)
     assert m.relevances_[0][1] == pytest.approx(1.0 / (1.0 + math.exp(-zed)), rel=1e-12)
+
+
+def test_the_default_epsilon_is_1e_7():
+    X = np.random.default_rng(11).random((80, 4))
+    default = som(a_t=0.9).partial_fit(X)
+    assert states_equal(default.get_state(), som(a_t=0.9, epsilon=1e-7).partial_fit(X).get_state())
+    assert not states_equal(default.get_state(), som(a_t=0.9, epsilon=0.5).partial_fit(X).get_state())
+
+
+def test_relevances_return_to_one_when_the_distances_become_equal():
+    # relevances (0.5, 0.8) learned earlier, distances (0.2, 0.2); x = c + (0.2, 0.2):
+    # delta = (1 - e_b beta) 0.2 + e_b beta 0.2 = 0.2 in both, max = min, so w = (1, 1) (equation (13))
+    m = with_state(som(), [[0.0, 0.0]], [[0.5, 0.8]], [1], [0], distances=[[0.2, 0.2]])
+    m.learn_one([0.2, 0.2])
+    assert m.distances_[0][0] == m.distances_[0][1] and m.relevances_.tolist() == [[1.0, 1.0]]
+
+
+@pytest.mark.parametrize("n,tied", [(3, (0, 2)), (4, (1, 2)), (4, (1, 3)), (5, (2, 4)), (5, (0, 4))])
+def test_the_winner_is_the_lowest_index_among_any_tied_nodes(n, tied):
+    # nodes are compared two at a time: ties within a pair, across pairs and with the odd last node
+    centers = [[0.0, 0.0] if j in tied else [5.0 + j, 5.0] for j in range(n)]
+    m = with_state(som(), centers, np.ones((n, 2)), [0] * n, list(range(10, 10 + n)))
+    assert m.predict_one([0.1, 0.1]) == 10 + tied[0]
+
+
+def test_nodes_at_exactly_the_limit_stay_and_ties_keep_the_first():
+    # lp = 0.4, maxcomp = 5: limit 2.0. wins (2, 2) at the limit, the win goes to a third node: both stay
+    m = with_state(som(a_t=0.5, lp=0.4, maxcomp=5, c=0.0), [[0, 0], [5, 5], [-5, 5]], np.ones((3, 2)),
+                   [2, 2, 0], [1, 2, 3], nwins=5)
+    m.learn_one([-5.0, 5.1])
+    assert m.cluster_ids_.tolist() == [1, 2]
+    # limit 5: wins (1, 3, 3) after node 0 wins -> (2, 3, 3), all below: the first of the two with most stays
+    m = with_state(som(a_t=0.5, lp=0.5, maxcomp=10), [[0, 0], [5, 5], [-5, 5]], np.ones((3, 2)),
+                   [1, 3, 3], [20, 21, 22], nwins=10)
+    m.learn_one([0.0, 0.1])
+    assert m.cluster_ids_.tolist() == [21] and m.wins_.tolist() == [3]
+
+
+def test_a_model_without_nodes_cannot_predict_and_its_first_pattern_is_node_0():
+    from semmap.core.place_clustering import som_learn_step
+
+    empty = with_state(som(), np.zeros((0, 2)), np.zeros((0, 2)), [], [], next_id=0)
+    assert empty.n_features_in_ == 2 and empty.n_clusters_ == 0
+    for call in (lambda: empty.predict([[0.0, 0.0]]), lambda: empty.predict_one([0.0, 0.0])):
+        with pytest.raises(NotFittedError):
+            call()
+    assert som_learn_step(np.array([0.3, 0.1]), *empty.kernel_state()) == 0
+    assert empty.cluster_ids_.tolist() == [0] and empty.predict_one([0.0, 0.0]) == 0
+
+
+def test_an_unfitted_model_saves_and_loads_as_unfitted():
+    saved = som().get_state()
+    restored = OLARFDSSOM(**BASE).set_state(saved)
+    assert restored.n_features_in_ is None and restored.n_clusters_ == 0
+    assert states_equal(restored.get_state(), saved)
+    fitted = som().partial_fit([[0.1, 0.2]])
+    assert fitted.set_state(saved).n_features_in_ is None  # loading an unfitted state forgets
