@@ -741,6 +741,8 @@ CORRUPT = [
     ("wins", lambda a: a[:-1], "wins / ids"),
     ("wins", lambda a: np.where(np.arange(a.size) == 0, -1, a), "wins / ids"),
     ("ids", lambda a: np.append(a, a.max() + 1), "wins / ids"),
+    ("ids", lambda a: a[:-1], "wins / ids"),
+    ("ids", lambda a: np.where(np.arange(a.size) == 0, -1, a), "beyond the next id"),
     ("ids", lambda a: np.where(np.arange(a.size) == 1, a[0], a), "not unique"),
     ("ids", lambda a: a - a.max() - 1, "beyond the next id"),
     ("ids", lambda a: a + 100, "beyond the next id"),
@@ -748,7 +750,36 @@ CORRUPT = [
     ("neighbors", _diagonal, "symmetric"),
     ("neighbors", lambda nb: nb.astype(np.int64), "boolean"),
     ("neighbors", lambda nb: np.pad(nb, ((0, 1), (0, 1))), "symmetric"),
+    ("neighbors", lambda nb: nb[:-1, :-1], "symmetric"),
 ]
+
+
+def test_an_id_equal_to_the_next_id_is_refused():
+    saved = _trained().get_state()
+    bad = _corrupt(saved, "ids", lambda a: np.where(a == a.max(), saved["counters"][2], a))
+    with pytest.raises(InputError, match="beyond the next id"):
+        OLARFDSSOM(**BASE).set_state(bad)
+
+
+def test_a_saved_state_of_more_nodes_than_the_first_allocation_loads_and_continues():
+    params = dict(BASE, a_t=0.98, maxcomp=40, c=0.5)
+    X = _sparse_stream(200)
+    saved = OLARFDSSOM(**params).partial_fit(X[:100]).get_state()
+    assert saved["counters"][0] > 16  # more than the 16 rows allocated at first
+    restored = OLARFDSSOM(**params).set_state(saved)
+    assert states_equal(restored.get_state(), saved)
+    restored.partial_fit(X[100:])
+    assert states_equal(restored.get_state(), OLARFDSSOM(**params).partial_fit(X).get_state())
+
+
+def test_make_room_allocates_once_and_keeps_what_was_learned():
+    m = som()
+    m.make_room(3)
+    assert m.n_features_in_ == 3 and m.n_clusters_ == 0
+    m.partial_fit(_sparse_stream(30, 3))
+    before = m.get_state()
+    m.make_room(3)
+    assert states_equal(m.get_state(), before)
 
 
 @pytest.mark.parametrize("key,change,fragment", CORRUPT)
@@ -777,7 +808,7 @@ def test_relevances_of_never_seen_dimensions_follow_equation_13_too():
         assert m.relevances_[0][1] == m.relevances_[0][4] == m.relevances_[0][5]
 
 
-@pytest.mark.parametrize("z", [708.5, 1000.0])
+@pytest.mark.parametrize("z", [708.5, 709.9, 1000.0])
 def test_relevance_past_the_exponential_range(z):
     # two dimensions, distances (e_b beta |x|, 0): the first is z = 1 / (2 s) above the mean
     s = 1.0 / (2.0 * z)
