@@ -56,11 +56,11 @@ test: $(VISION) kernels
 bench: $(STAMP) kernels
 	$(BIN)/python benchmarks/bench.py
 
-# Mutation testing of the core modules (not part of `make test`: 43 minutes on 2
-# shared cores): cosmic-ray changes semmap/core/metrics.py one operator or constant at a
-# time, in copies under out/mutation/, and runs tests/test_metrics.py against each
-# mutant; prints killed / timeout / survived (docs/testing.md). MUTATION_JOBS=1 for
-# one worker.
+# Mutation testing of core modules (not part of `make test`: 45-55 minutes a module on
+# 2 shared cores): for each configuration of mutation/ (metrics, place_clustering,
+# naming), cosmic-ray changes the module one operator or constant at a time, in copies
+# under out/mutation/, and runs its tests against each mutant; prints killed / timeout /
+# survived (docs/testing.md). MUTATION_JOBS=1 for one worker.
 mutation: $(MUTATION)
 	$(BIN)/python mutation/run.py
 
