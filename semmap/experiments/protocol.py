@@ -29,7 +29,7 @@ from ..io.cold import Sequence, sequence_names
 __all__ = [
     "ALL_DATA_CONDITIONS", "COMPARISON_PAIRS", "PUBLISHED_COMPARISON", "SIMILAR_TOLERANCE", "TUNING_CONDITIONS",
     "condition_key", "condition_order", "repetition_rng", "training_order", "BuiltMap", "MapCache",
-    "train_condition", "score", "score_labels", "draw_labels",
+    "train_condition", "score", "score_labels", "relevances_of", "draw_labels",
 ]
 
 #: (train sub-datasets, test sub-dataset) of the all-data experiment, in report order.
@@ -193,11 +193,21 @@ def score(som: OLARFDSSOM, cache: MapCache, cfg: Config, names: Seq[str], thresh
     """
     X = np.concatenate([cache.get(n, cfg.semmap).node_objects for n in names])
     true = np.concatenate([cache.sequences[n].node_categories for n in names])
-    pred = np.asarray(som.predict(X))
-    relevances = None
+    return score_labels(true, np.asarray(som.predict(X)), relevances_of(som), threshold)
+
+
+def relevances_of(som) -> dict | None:
+    """Cluster id -> relevance vector of a subspace clusterer (``relevances_`` and
+    ``cluster_ids_``), or None for one without subspaces (every dimension relevant).
+
+    Examples
+    --------
+    >>> relevances_of(object()) is None
+    True
+    """
     if hasattr(som, "relevances_") and hasattr(som, "cluster_ids_"):
-        relevances = dict(zip(som.cluster_ids_.tolist(), som.relevances_))
-    return score_labels(true, pred, relevances, threshold)
+        return dict(zip(som.cluster_ids_.tolist(), som.relevances_))
+    return None
 
 
 def score_labels(true: np.ndarray, pred: np.ndarray, relevances: dict | None = None, threshold: float = 0.5) -> dict:

@@ -10,7 +10,7 @@ from ...core.config import CONFIGS
 from ...exceptions import InputError
 from ...io.cold import sequence_names
 from ..jobs import cold_cache, execute
-from ..protocol import ALL_DATA_CONDITIONS, public, score_labels, train_condition, training_order
+from ..protocol import ALL_DATA_CONDITIONS, public, relevances_of, score_labels, train_condition, training_order
 from ..statistics import stat_tests, summarize
 from .methods import BASELINES, METHODS, build
 from .store import RunStore, run_key
@@ -51,10 +51,7 @@ def _key(cache, cfg, method: str, params: dict, condition: int, repetition: int,
 def _scored(model, found: dict, cache, test) -> dict:
     """:func:`~semmap.experiments.protocol.score` of the test nodes from their categories ``found``."""
     true = np.concatenate([cache.sequences[n].node_categories for n in test])
-    relevances = None
-    if hasattr(model, "relevances_") and hasattr(model, "cluster_ids_"):
-        relevances = dict(zip(model.cluster_ids_.tolist(), model.relevances_))
-    return public(score_labels(true, np.concatenate([found[n] for n in test]), relevances))
+    return public(score_labels(true, np.concatenate([found[n] for n in test]), relevances_of(model)))
 
 
 def runs(cache, method: str, params: dict, condition: int, repetitions: int, seed: int,
