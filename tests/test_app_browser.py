@@ -23,7 +23,8 @@ from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
 
 
 def wait(driver, condition, timeout=30):
-    return WebDriverWait(driver, timeout).until(condition)
+    # a live page redraws its map, so an element read a moment ago may be gone: look again
+    return WebDriverWait(driver, timeout, ignored_exceptions=(StaleElementReferenceException,)).until(condition)
 
 
 def node_count(driver) -> int:
@@ -42,8 +43,12 @@ def open_page(driver, url: str, n_nodes: int) -> None:
 
 
 def click_node(driver, node: int) -> None:
-    dot = driver.find_element(By.CSS_SELECTOR, f'#map circle[data-node="{node}"]')
-    driver.execute_script("arguments[0].dispatchEvent(new MouseEvent('click', {bubbles: true}))", dot)
+    # found and clicked in one script: a live map may be redrawn between two WebDriver calls
+    clicked = driver.execute_script(
+        "const dot = document.querySelector(arguments[0]); if (!dot) return false;"
+        "dot.dispatchEvent(new MouseEvent('click', {bubbles: true})); return true;",
+        f'#map circle[data-node="{node}"]')
+    assert clicked, f"the page shows no node {node}"
     wait(driver, lambda d: d.find_element(By.ID, "node-title").text.startswith(f"Node {node} "))
 
 

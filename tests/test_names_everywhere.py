@@ -172,9 +172,12 @@ def test_label_while_serve_has_the_model_says_where_the_page_is(cold_model):
 
 
 def _wait(driver, condition, timeout=60):
+    from selenium.common.exceptions import StaleElementReferenceException
     from selenium.webdriver.support.ui import WebDriverWait
 
-    return WebDriverWait(driver, timeout).until(condition)
+    # the page redraws the map while the robot maps, so an element read a moment ago
+    # may be gone; that is a reason to look again, not a failure
+    return WebDriverWait(driver, timeout, ignored_exceptions=(StaleElementReferenceException,)).until(condition)
 
 
 def test_the_page_walks_a_person_through_the_questions(browser, cold_model, tmp_path):
@@ -242,8 +245,9 @@ def test_the_place_being_named_stays_pinned_while_the_map_grows(browser, tmp_pat
         _wait(browser, lambda d: len(d.find_elements(By.CSS_SELECTOR, "#map circle.node")) >= 10)
         thread = threading.Thread(target=robot, daemon=True)
         thread.start()
-        dot = browser.find_element(By.CSS_SELECTOR, '#map circle[data-node="4"]')
-        browser.execute_script("arguments[0].dispatchEvent(new MouseEvent('click', {bubbles: true}))", dot)
+        # found and clicked in one script: the map may be redrawn between two WebDriver calls
+        browser.execute_script("document.querySelector('#map circle[data-node=\"4\"]')"
+                               ".dispatchEvent(new MouseEvent('click', {bubbles: true}))")
         _wait(browser, lambda d: d.find_element(By.ID, "node-title").text == "Node 4 of first")
         field = browser.find_element(By.ID, "place-text")
         for letter in "reading room":  # slowly, while the map grows and the robot moves on
