@@ -17,15 +17,22 @@ of the same code give the same counts.
 ``--survivors`` tests again, against the tests as they are now, only the mutants that
 survived in the last session (after tests were added: a killed mutant stays killed).
 
-    python mutation/run.py [metrics ...] [--jobs N] [--survivors]
+``--sample N`` tests a random sample of N of the module's mutants (seeded by ``--seed``,
+drawn from the mutants sorted by line, operator and occurrence, so the same code gives the
+same sample) and reports the score with its 95 % Wilson interval: for a module whose every
+mutant would take hours, a sample of a few hundred estimates the score to a few points.
+
+    python mutation/run.py [metrics ...] [--jobs N] [--survivors] [--sample N [--seed S]]
 """
 from __future__ import annotations
 
 import argparse
+import math
 import os
-import sqlite3
+import random
 import shutil
 import socket
+import sqlite3
 import subprocess
 import sys
 import time
@@ -36,6 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 HERE = ROOT / "mutation"
 OUT = ROOT / "out" / "mutation"
 COPIED = ("semmap", "tests", "conftest.py", "pyproject.toml")
+UNSAMPLED = "not in the sample"
 
 
 def _copy_tree(dest: Path) -> None:
@@ -93,7 +101,7 @@ def _counts(session: Path) -> tuple[Counter, list]:
         counts["mutants"] = db.num_work_items
         for item, result in db.completed_work_items:
             if result.worker_outcome == WorkerOutcome.SKIPPED:
-                counts["excluded"] += 1
+                counts["unsampled" if result.output == UNSAMPLED else "excluded"] += 1
             elif result.worker_outcome != WorkerOutcome.NORMAL:
                 counts[str(result.worker_outcome)] += 1
             elif result.test_outcome == TestOutcome.KILLED:
@@ -107,7 +115,43 @@ def _counts(session: Path) -> tuple[Counter, list]:
     return counts, survivors
 
 
-def run(name: str, jobs: int, survivors_only: bool = False) -> Counter:
+def sampled_job_ids(pending, n: int, seed: int) -> set[str]:
+    """The job ids of a seeded sample of ``n`` work items: the same mutants for the same code.
+
+    cosmic-ray gives each mutant a random job id per session, so the sample is drawn from
+    the items sorted on what they mutate (line and column, operator, occurrence)."""
+    def order(item):
+        m = item.mutations[0]
+        return (tuple(m.start_pos), m.operator_name, m.occurrence)
+
+    pending = sorted(pending, key=order)
+    return {item.job_id for item in random.Random(seed).sample(pending, min(n, len(pending)))}
+
+
+def _keep_sample(session: Path, n: int, seed: int) -> None:
+    """Mark every pending mutant outside the sample as skipped, so `exec` tests only the sample."""
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import WorkerOutcome, WorkResult
+
+    with use_db(str(session), WorkDB.Mode.open) as db:
+        pending = db.pending_work_items
+        kept = sampled_job_ids(pending, n, seed)
+        db.set_multiple_results([item.job_id for item in pending if item.job_id not in kept],
+                                WorkResult(worker_outcome=WorkerOutcome.SKIPPED, output=UNSAMPLED))
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson score interval of a binomial share (sound near 0 and 1, unlike p +- 2 se)."""
+    if n == 0:
+        return float("nan"), float("nan")
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def run(name: str, jobs: int, survivors_only: bool = False, sample: int | None = None,
+        seed: int = 0) -> Counter:
     from cosmic_ray.config import load_config, serialize_config
 
     config = load_config(str(HERE / f"{name}.toml"))
@@ -148,9 +192,12 @@ def run(name: str, jobs: int, survivors_only: bool = False) -> Counter:
         _cr("init", str(work / "config.toml"), str(session), cwd=copies[0], env=env)
         subprocess.run([sys.executable, "-m", "cosmic_ray.tools.filters.operators_filter", str(session),
                         str(work / "config.toml")], cwd=copies[0], env=env, check=True)
+        if sample is not None:
+            _keep_sample(session, sample, seed)
     counts, _ = _counts(session)
     print(f"{name}: {counts['mutants']} mutants, {counts['excluded']} excluded by the operator filter, "
-          f"{counts['pending']} to test with {jobs} worker(s)", flush=True)
+          + (f"{counts['unsampled']} outside a random sample (seed {seed}), " if counts["unsampled"] else "")
+          + f"{counts['pending']} to test with {jobs} worker(s)", flush=True)
 
     workers = []
     try:
@@ -185,8 +232,13 @@ def run(name: str, jobs: int, survivors_only: bool = False) -> Counter:
     print(f"{name}: {tested} mutants tested in {elapsed / 60:.1f} min: killed {counts['killed']}, "
           f"timeout {counts['timeout']}, survived {counts['survived']}"
           + "".join(f", {k} {v}" for k, v in counts.items()
-                    if k not in ("mutants", "excluded", "pending", "killed", "timeout", "survived") and v)
+                    if k not in ("mutants", "excluded", "unsampled", "pending", "killed", "timeout", "survived")
+                    and v)
           + f"; score {score:.1%} (killed + timeout) / tested", flush=True)
+    if counts["unsampled"]:
+        low, high = wilson_interval(counts["killed"] + counts["timeout"], tested)
+        print(f"{name}: a random sample of {tested} of the {tested + counts['unsampled']} mutants the filter "
+              f"keeps: the module's score is {low:.1%} to {high:.1%} (95 % Wilson interval)", flush=True)
     for item, _ in survivors:
         m = item.mutations[0]
         print(f"  survived: {m.module_path}:{m.start_pos[0]} {m.operator_name}")
@@ -200,13 +252,18 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--survivors", action="store_true",
                         help="test again only the last session's surviving mutants")
+    parser.add_argument("--sample", type=int, metavar="N",
+                        help="test a seeded random sample of N mutants per module, with the score's interval")
+    parser.add_argument("--seed", type=int, default=0, help="the sample's seed (default 0)")
     parser.add_argument("names", nargs="*", help="configurations under mutation/ (default: all)")
     parser.add_argument("--jobs", type=int, default=int(os.environ.get("MUTATION_JOBS", min(2, os.cpu_count() or 1))),
                         help="parallel workers, each on its own copy (default: $MUTATION_JOBS or up to 2)")
     args = parser.parse_args(argv)
+    if args.sample is not None and (args.sample < 1 or args.survivors):
+        parser.error("--sample needs N >= 1, and cannot go with --survivors (that reuses the last sample)")
     names = args.names or sorted(p.stem for p in HERE.glob("*.toml"))
     for name in names:
-        run(name, max(1, args.jobs), args.survivors)
+        run(name, max(1, args.jobs), args.survivors, args.sample, args.seed)
     return 0
 
 

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import semmap
@@ -71,61 +71,6 @@ def map_with_centers(centers, a_t=0.5, distance="squared", n_objects=2):
         "n_objects": np.array([n_objects], dtype=np.int64),
     })
     return m
-
-
-# ------------------------------------------------------------ real data (docs/method.md, section 5)
-
-
-def _build_all(seqs, s_t):
-    out = []
-    for s in seqs:
-        m = TopologicalMap(a_t=A_T, e=E, s_t=s_t)
-        m.learn_many(s.positions, s.objects)
-        out.append(m)
-    return out
-
-
-@pytest.mark.parametrize("s_t", [5, 7])
-def test_cold_fidelity_and_grid_modes(cold_sequences, s_t, monkeypatch):
-    default = _build_all(cold_sequences, s_t)
-    for s, m in zip(cold_sequences, default):
-        assert m.n_nodes == s.n_nodes, s.name
-    assert sum(m.n_nodes for m in default) == 695
-    assert sum(m.n_edges for m in default) == 710
-    if s_t == 7:
-        for s, m in zip(cold_sequences, default):
-            np.testing.assert_allclose(m.objects_, s.node_objects, rtol=0, atol=1e-9, err_msg=s.name)
-
-    # grid winner search forced on for every map size, then forced off: same maps, bit for bit
-    monkeypatch.setattr(tm, "LINEAR_SEARCH_MAX_NODES", 0)
-    grid = _build_all(cold_sequences, s_t)
-    monkeypatch.setattr(tm, "LINEAR_SEARCH_MAX_NODES", 10 ** 12)
-    linear = _build_all(cold_sequences, s_t)
-    for s, a, b, c in zip(cold_sequences, default, grid, linear):
-        for attr in ("centers_", "edges_", "objects_", "accumulators_"):
-            assert same_bits(getattr(a, attr), getattr(b, attr)), (s.name, attr, "grid")
-            assert same_bits(getattr(a, attr), getattr(c, attr)), (s.name, attr, "linear")
-
-
-def test_cold_without_square_gives_786_nodes(cold_sequences):
-    # Equation (1) of docs/method.md: the plain Euclidean distance printed in the paper gives 786 nodes.
-    total = 0
-    for s in cold_sequences:
-        m = TopologicalMap(a_t=A_T, e=E, s_t=5, distance="euclidean")
-        m.learn_many(s.positions, s.objects)
-        total += m.n_nodes
-    assert total == 786
-
-
-def test_cold_edges_are_short(cold_sequences):
-    # docs/method.md, section 4: an edge joins physically adjacent places; nodes are created about
-    # sqrt(1/a_t - 1) = 0.897 apart, so no edge should be far longer than that.
-    for s in cold_sequences[:6]:
-        m = TopologicalMap(a_t=A_T, e=E, s_t=5)
-        m.learn_many(s.positions, s.objects)
-        c = m.centers_
-        lengths = np.hypot(*(c[m.edges_[:, 0]] - c[m.edges_[:, 1]]).T)
-        assert lengths.max() < 3.0, s.name
 
 
 # ------------------------------------------------------- hand-computed equations
@@ -722,3 +667,59 @@ def test_a_node_beyond_the_grid_range_switches_to_the_scan(far_at):
         assert m.get_state()[k].tobytes() == v.tobytes(), k
     for q in np.concatenate([P[::17], [[3e17, -1e16], [0.0, 0.0]]]):
         assert m.nearest_node(q) == brute_winner(m.centers_, q)
+
+
+# ------------------------------------------------------------ real data (docs/method.md, section 5)
+# (last in the file: they are the slow tests, and a mutation run stops at the first failure)
+
+
+def _build_all(seqs, s_t):
+    out = []
+    for s in seqs:
+        m = TopologicalMap(a_t=A_T, e=E, s_t=s_t)
+        m.learn_many(s.positions, s.objects)
+        out.append(m)
+    return out
+
+
+@pytest.mark.parametrize("s_t", [5, 7])
+def test_cold_fidelity_and_grid_modes(cold_sequences, s_t, monkeypatch):
+    default = _build_all(cold_sequences, s_t)
+    for s, m in zip(cold_sequences, default):
+        assert m.n_nodes == s.n_nodes, s.name
+    assert sum(m.n_nodes for m in default) == 695
+    assert sum(m.n_edges for m in default) == 710
+    if s_t == 7:
+        for s, m in zip(cold_sequences, default):
+            np.testing.assert_allclose(m.objects_, s.node_objects, rtol=0, atol=1e-9, err_msg=s.name)
+
+    # grid winner search forced on for every map size, then forced off: same maps, bit for bit
+    monkeypatch.setattr(tm, "LINEAR_SEARCH_MAX_NODES", 0)
+    grid = _build_all(cold_sequences, s_t)
+    monkeypatch.setattr(tm, "LINEAR_SEARCH_MAX_NODES", 10 ** 12)
+    linear = _build_all(cold_sequences, s_t)
+    for s, a, b, c in zip(cold_sequences, default, grid, linear):
+        for attr in ("centers_", "edges_", "objects_", "accumulators_"):
+            assert same_bits(getattr(a, attr), getattr(b, attr)), (s.name, attr, "grid")
+            assert same_bits(getattr(a, attr), getattr(c, attr)), (s.name, attr, "linear")
+
+
+def test_cold_without_square_gives_786_nodes(cold_sequences):
+    # Equation (1) of docs/method.md: the plain Euclidean distance printed in the paper gives 786 nodes.
+    total = 0
+    for s in cold_sequences:
+        m = TopologicalMap(a_t=A_T, e=E, s_t=5, distance="euclidean")
+        m.learn_many(s.positions, s.objects)
+        total += m.n_nodes
+    assert total == 786
+
+
+def test_cold_edges_are_short(cold_sequences):
+    # docs/method.md, section 4: an edge joins physically adjacent places; nodes are created about
+    # sqrt(1/a_t - 1) = 0.897 apart, so no edge should be far longer than that.
+    for s in cold_sequences[:6]:
+        m = TopologicalMap(a_t=A_T, e=E, s_t=5)
+        m.learn_many(s.positions, s.objects)
+        c = m.centers_
+        lengths = np.hypot(*(c[m.edges_[:, 0]] - c[m.edges_[:, 1]]).T)
+        assert lengths.max() < 3.0, s.name
