@@ -503,3 +503,225 @@ def test_figures_list_the_labels_not_shown_as_names():
     texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert f"label 'pantry': outvoted, cluster {cid} is named 'kitchen'" in texts
     assert any(t.startswith(f"kitchen (cluster {cid})") for t in texts)
+
+
+# --------------------------------------------------- the rules on hand-made cases
+def test_label_text_length_limit_is_inclusive():
+    from semmap.core.naming import MAX_LABEL_LENGTH, label_text
+
+    assert label_text(" " + "x" * MAX_LABEL_LENGTH + " ") == "x" * MAX_LABEL_LENGTH
+    with pytest.raises(InputError, match=f"at most {MAX_LABEL_LENGTH} characters, got {MAX_LABEL_LENGTH + 1}"):
+        label_text("x" * (MAX_LABEL_LENGTH + 1))
+
+
+def _record(index=0, text="kitchen", kind="place", environment="lab", node=3, given_to=1, anchored=True,
+            when=100.0):
+    return {"index": index, "text": text, "time": when, "kind": kind, "environment": environment, "node": node,
+            "given_to": given_to, "anchored": anchored}
+
+
+def _book(records, next_index=None, anchors=None, n_objects=2):
+    anchors = np.full((len(records), n_objects or 0), 0.5) if anchors is None else anchors
+    next_index = len(records) if next_index is None else next_index
+    return LabelBook.from_file("m.semmap", records, next_index, {"labels/anchors": anchors}, n_objects)
+
+
+def test_label_records_read_back_as_written():
+    book = _book([_record(0), _record(1, "office", kind="cluster", environment=None, node=None, given_to=None,
+                                      anchored=False)], next_index=5)
+    assert book.next_index == 5
+    first, second = book.labels
+    assert (first.index, first.text, first.kind, first.environment, first.node, first.given_to, first.time) == (
+        0, "kitchen", "place", "lab", 3, 1, 100.0)
+    assert first.anchor.tolist() == [0.5, 0.5]
+    assert (second.index, second.text, second.anchor, second.given_to) == (1, "office", None, None)
+    # a model without objects yet holds only unanchored labels, of dimension 0
+    alone = _book([_record(anchored=False)], n_objects=None)
+    assert alone.labels[0].anchor is None
+
+
+@pytest.mark.parametrize("records,next_index,why", [
+    ([{k: v for k, v in _record().items() if k != "node"}], 1, "record 0 is malformed"),   # a key missing
+    ([_record(index=1)], 1, "record 0 is malformed"),                  # index == next_label_index
+    ([_record(index=-1)], 1, "record 0 is malformed"),
+    ([_record(index=True)], 2, "record 0 is malformed"),               # a bool is not an index
+    ([_record(index=0), _record(index=0, text="office")], 2, "record 1 is malformed"),  # an index twice
+    ([_record(text=3)], 1, "record 0 is malformed"),
+    ([_record(text="  ")], 1, "record 0 is malformed"),
+    ([_record(when="noon")], 1, "record 0 is malformed"),
+    ([_record(when=math.inf)], 1, "record 0 is malformed"),
+    ([_record(environment=None)], 1, "record 0 is malformed"),         # a place label needs its map
+    ([_record(kind="cluster")], 1, "record 0 is malformed"),           # a cluster label has none
+    ([_record(node="3")], 1, "record 0 is malformed"),
+    ([_record(given_to=1.5)], 1, "record 0 is malformed"),
+    ([_record(anchored="yes")], 1, "record 0 is malformed"),
+])
+def test_each_malformed_label_record_is_refused(records, next_index, why):
+    with pytest.raises(ModelFileError, match=f"m.semmap: inconsistent content \\(labels: {why}\\)"):
+        _book(records, next_index)
+
+
+@pytest.mark.parametrize("anchors,why", [
+    (np.zeros((1, 2, 1)), "anchors missing or of the wrong shape"),
+    (np.zeros(2), "anchors missing or of the wrong shape"),
+    (np.zeros((2, 2)), "anchors missing or of the wrong shape"),      # two rows for one record
+    (np.zeros((1, 2), dtype=np.float32), "anchors missing or of the wrong shape"),
+    (np.zeros((1, 3)), "anchors of dimension 3, the model has 2"),   # wider than the model
+    (np.zeros((1, 1)), "anchors of dimension 1, the model has 2"),
+    (np.array([[0.5, np.nan]]), "record 0: anchor is not finite"),
+])
+def test_label_anchors_of_the_wrong_shape_are_refused(anchors, why):
+    with pytest.raises(ModelFileError, match=f"\\(labels: {why}\\)"):
+        _book([_record()], anchors=anchors)
+
+
+def test_a_clean_file_loads_without_a_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        book = _book([_record(text="  kitchen  "), _record(1, "b" * 60)])
+    assert [lab.text for lab in book.labels] == ["kitchen", "b" * 60]
+
+
+def test_texts_an_older_semmap_wrote_are_repaired_with_a_warning_at_the_callers_line():
+    long = "a" * 45  # more than the 40 characters a warning quotes, and within the limit
+    too_long = "word " * 30
+    with pytest.warns(RuntimeWarning) as caught:
+        book = _book([_record(0, "bad\x1bname"), _record(1, long + "\x00"), _record(2, too_long), _record(3, "x" * 40)])
+    assert [lab.text for lab in book.labels] == [
+        "bad\\x1bname", long + "\\x00", ("word " * 12)[:59].rstrip() + "\u2026", "x" * 40]
+    assert len(book.labels[2].text) == 60  # 59 characters and the ellipsis
+    assert len(caught) == 1
+    message = str(caught[0].message)
+    assert message.startswith("semmap: model file m.semmap holds label texts that break the label rule")
+    assert "label 0: 'bad\\x1bname' is now 'bad\\\\x1bname'" in message
+    assert f"label 1: {(long + chr(0))[:40]!r}... is now" in message
+    assert "label 3" not in message  # 40 characters of clean text need no repair
+    # reported at the line that loaded the file (here: _book), not inside semmap.core.naming
+    assert caught[0].filename == __file__
+
+
+def test_repair_cuts_at_the_limit_with_an_ellipsis():
+    from semmap.core.naming import MAX_LABEL_LENGTH, label_text
+
+    with pytest.warns(RuntimeWarning, match="break the label rule"):
+        book = _book([_record(text="x" * 100), _record(1, "x" * 58 + " " + "y" * 10), _record(2, "\x1b" * 2)])
+    assert book.labels[0].text == "x" * (MAX_LABEL_LENGTH - 1) + "\u2026"
+    assert label_text(book.labels[0].text) == book.labels[0].text  # what is repaired follows the rule
+    assert book.labels[1].text == "x" * 58 + "\u2026"  # the space before the cut is dropped
+    assert book.labels[2].text == "\\x1b\\x1b"
+
+
+def test_warning_quotes_exactly_40_characters_without_dots():
+    with pytest.warns(RuntimeWarning) as caught:
+        _book([_record(text="y" * 39 + "\x07")])
+    assert f"label 0: {'y' * 39 + chr(7)!r} is now" in str(caught[0].message)
+
+
+def test_old_labels_get_consecutive_indices():
+    book = LabelBook.from_old_labels({4: "kitchen", 9: "office", 2: "hall"}, small_mapper().model_, when=5.0)
+    assert [lab.index for lab in book.labels] == [0, 1, 2]
+    assert [lab.text for lab in book.labels] == ["hall", "kitchen", "office"]  # by cluster id
+    assert book.next_index == 3
+
+
+def test_remove_takes_only_the_label_of_that_index():
+    book = LabelBook()
+    for text in ("a", "b", "c"):
+        book.add(text, [0.0], kind="cluster", given_to=0)
+    assert book.remove(1).text == "b"
+    with pytest.raises(InputError, match=r"label 1: no such label \(labels: \[0, 2\]\)"):
+        book.remove(1)
+    assert [lab.index for lab in book.labels] == [0, 2]
+    with pytest.raises(InputError, match="expected an integer"):
+        book.remove(True)
+
+
+def test_nearest_named_place_penalty_and_ties():
+    from semmap.core.naming import nearest_named_place
+
+    D = np.array([[0.4, 0.1, 0.4],
+                  [0.3, 0.3, 0.3],
+                  [0.0, 0.5, 0.9]])
+    same = np.array([1, 2, 3])
+    # no penalty: the nearest; on a tie, the latest label (row 1)
+    assert nearest_named_place(D, same, np.array([1, 2, 3]), penalty=0.0).tolist() == [1, 2, 0]
+    # label 1 is of another category than place 0: 0.1 + 0.5 is farther than 0.4, and among
+    # labels 0 and 2 at 0.4 the latest wins; place 1 (category 2) keeps label 1 of its own category
+    assert nearest_named_place(D, same, np.array([1, 2, 1]), penalty=0.5).tolist() == [2, 1, 0]
+    # place 1 (category 1): 0.3, 0.3 + 0.2, 0.3: the latest of the two; place 2 (category 7):
+    # 0.0 + 0.2 of label 0 beats 0.5 of label 1, its own category
+    assert nearest_named_place(D, np.array([1, 1, 7]), np.array([1, 7, 1]), penalty=0.2).tolist() == [1, 2, 0]
+    # more places than labels
+    assert nearest_named_place(np.array([[1.0, 0.0], [0.0, 1.0], [2.0, 2.0]]), np.zeros(3), np.zeros(2),
+                               penalty=0.0).tolist() == [1, 0, 1]
+
+
+def test_name_places_reach_penalty_and_empty_cases():
+    from semmap.core.naming import name_places
+
+    X = np.array([[0.0, 0.0], [0.3, 0.0], [0.5, 0.0], [1.0, 0.0]])
+    A = np.array([[0.0, 0.0], [1.0, 0.0]])
+    texts = ["hall", "kitchen"]
+    # squared distances: place 1 is 0.09 from hall, 0.49 from kitchen; place 2 is 0.25 from both
+    assert name_places(X, A, texts) == ["hall", "hall", "kitchen", "kitchen"]
+    cats, label_cats = np.array([0, 1, 1, 1]), np.array([0, 1])
+    # for places of category 5, both named places are of another category: each names
+    # places within the reach (hall: 0.09 <= 0.09; kitchen: 0.0) and no farther
+    assert name_places(X, A, texts, categories=np.array([0, 5, 5, 5]), label_categories=label_cats,
+                       reach=0.09) == ["hall", "hall", None, "kitchen"]
+    assert name_places(X, A, texts, categories=np.array([0, 5, 5, 5]), label_categories=label_cats,
+                       reach=0.08) == ["hall", None, None, "kitchen"]
+    # a penalty counts other categories farther, within the reach: place 1 goes to kitchen (0.49)
+    # rather than hall (0.09 + 0.5 = 0.59); place 0 keeps hall, its own category
+    assert name_places(X, A, texts, categories=cats, label_categories=label_cats, penalty=0.5) == [
+        "hall", "kitchen", "kitchen", "kitchen"]
+    assert name_places(X, A, texts, categories=cats, label_categories=label_cats, penalty=0.3) == [
+        "hall", "hall", "kitchen", "kitchen"]  # 0.09 + 0.3 = 0.39 < 0.49
+    # a place of a third category (at x = 3: 9 from hall, 4 from kitchen), with every named
+    # place past the reach, is named by none; with the reach at 4, kitchen names it
+    far, far_cats = np.vstack([X, [[3.0, 0.0]]]), np.array([0, 1, 1, 1, 9])
+    assert name_places(far, A, texts, categories=far_cats, label_categories=label_cats, reach=0.5) == [
+        "hall", "hall", "kitchen", "kitchen", None]
+    assert name_places(far, A, texts, categories=far_cats, label_categories=label_cats, reach=4.0) == [
+        "hall", "hall", "kitchen", "kitchen", "kitchen"]
+    # three labels, ties to the latest
+    assert name_places(np.array([[0.5, 0.0]]), np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0]]),
+                       ["a", "b", "c"]) == ["c"]
+    assert name_places(X, np.zeros((0, 2)), []) == [None, None, None, None]
+    assert name_places(np.zeros((0, 2)), A, texts) == []
+
+
+def test_room_of_follows_edges_through_its_own_category():
+    from semmap.core.naming import room_of
+
+    categories = np.array([5, 5, 6, 5, 5, 5])
+    edges = [[0, 1], [1, 2], [2, 3], [3, 4], [4, 5], [5, 3]]
+    assert room_of(4, categories, edges) == [3, 4, 5]
+    assert room_of(0, categories, np.array(edges)) == [0, 1]
+    assert room_of(2, categories, edges) == [2]
+    assert room_of(1, categories, np.zeros((0, 2))) == [1]
+
+
+def test_characteristic_objects_order_threshold_and_default_names():
+    from semmap.core.naming import MIN_VALUE, characteristic_objects
+
+    center = np.array([0.2, 0.9, MIN_VALUE, 0.2, MIN_VALUE / 2, 0.5, 0.3, 0.4])
+    assert characteristic_objects(center, None) == [
+        ["object 1", 0.9], ["object 5", 0.5], ["object 7", 0.4], ["object 6", 0.3], ["object 0", 0.2]]
+    assert characteristic_objects(center, list("abcdefgh"), top=8) == [
+        ["b", 0.9], ["f", 0.5], ["h", 0.4], ["g", 0.3], ["a", 0.2], ["d", 0.2], ["c", MIN_VALUE]]
+
+
+@pytest.mark.parametrize("n_targets,shown", [(1, "node 11 is"), (10, "nodes 11, 12, 13, 14, 15, 16, 17, 18, 19, 20 are"),
+                                             (11, "nodes 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, ... are")])
+def test_unreachable_targets_are_listed_up_to_ten(n_targets, shown):
+    from semmap.core.naming import shortest_to, weighted_graph
+
+    centers = np.column_stack([np.arange(30.0), np.zeros(30)])
+    g = weighted_graph(centers, np.array([[0, 1]]))
+    with pytest.raises(InputError) as caught:
+        shortest_to(g, 0, range(11, 11 + n_targets), "a kitchen")
+    assert str(caught.value) == (f"no place a kitchen is reachable from node 0: {shown} in a part of the map "
+                                 "that no edge joins to it")
