@@ -2,7 +2,8 @@
 
 Every docstring example runs; none is skipped. Each doctest runs in a fresh
 temporary folder (what an example writes, ``out/...`` or a model file, lands
-there, as do exported ONNX models), which holds ``cold-like/``: a small simulated stand-in for the COLD-semCTG
+there, as do exported ONNX models), which holds ``cold-like/`` when the example
+names it: a small simulated stand-in for the COLD-semCTG
 data (:func:`semmap.sim.cold_like`, written by :func:`semmap.io.cold.write_cold`,
 made once per session), so that the examples of the experiments run on data of
 the published form without the data set. The examples say
@@ -36,8 +37,11 @@ def _doctests_in_a_folder_of_their_own(request, tmp_path, monkeypatch):
     if not isinstance(request.node, pytest.DoctestItem):
         yield
         return
-    folder = request.getfixturevalue("_cold_like_folder")
-    (tmp_path / COLD_LIKE).symlink_to(folder, target_is_directory=True)
+    # the simulated data are made the first time an example names them (seconds of work
+    # that an example without them, or a run of one module's examples, need not wait for)
+    if any(COLD_LIKE in example.source for example in request.node.dtest.examples):
+        folder = request.getfixturevalue("_cold_like_folder")
+        (tmp_path / COLD_LIKE).symlink_to(folder, target_is_directory=True)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("SEMMAP_MODEL_CACHE", str(tmp_path / "models"))  # exported ONNX models land there too
     yield
