@@ -56,13 +56,15 @@ test: $(VISION) kernels
 bench: $(STAMP) kernels
 	$(BIN)/python benchmarks/bench.py
 
-# Mutation testing of core modules (not part of `make test`: 45-55 minutes a module on
-# 2 shared cores): for each configuration of mutation/ (metrics, place_clustering,
-# naming), cosmic-ray changes the module one operator or constant at a time, in copies
-# under out/mutation/, and runs its tests against each mutant; prints killed / timeout /
-# survived (docs/testing.md). MUTATION_JOBS=1 for one worker.
+# Mutation testing of the core modules (not part of `make test`: minutes to hours a
+# module on 2 shared cores): for each configuration of mutation/ (metrics,
+# place_clustering, naming, topological_map, questions, persistence, mapper), cosmic-ray
+# changes the module one operator or constant at a time, in copies under out/mutation/,
+# and runs its tests against each mutant; prints killed / timeout / survived
+# (docs/testing.md). MUTATION_JOBS=1 for one worker; MUTATION_SAMPLE=200 tests a
+# seeded random sample of 200 mutants a module and gives the score's interval.
 mutation: $(MUTATION)
-	$(BIN)/python mutation/run.py
+	$(BIN)/python mutation/run.py $(if $(MUTATION_SAMPLE),--sample $(MUTATION_SAMPLE))
 
 reproduce: $(STAMP)
 	$(BIN)/semmap reproduce all --out out/reproduce
