@@ -725,3 +725,55 @@ def test_unreachable_targets_are_listed_up_to_ten(n_targets, shown):
         shortest_to(g, 0, range(11, 11 + n_targets), "a kitchen")
     assert str(caught.value) == (f"no place a kitchen is reachable from node 0: {shown} in a part of the map "
                                  "that no edge joins to it")
+
+
+def test_the_shipped_naming_constants_are_what_the_tuning_picked():
+    """PLACE_NAMING and SUGGESTING are the choice of the naming experiment's tuning on its
+    training conditions, as `semmap reproduce all` recorded it (tests/data/f5da02e)."""
+    from semmap.core.naming import PLACE_NAMING
+    from semmap.core.questions import SUGGESTING
+
+    recorded = json.loads(open(os.path.join(REPO, "tests", "data", "f5da02e", "reproduce_all.json")).read())
+    shipped = recorded["naming"]["tuning"]["shipped"]
+    assert PLACE_NAMING == shipped["naming"]
+    assert SUGGESTING == shipped["suggesting"]
+
+
+def test_old_labels_with_clean_texts_load_without_a_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        book = LabelBook.from_old_labels({1: "kitchen", 2: "b" * 60}, small_mapper().model_, when=5.0)
+    assert [lab.text for lab in book.labels] == ["kitchen", "b" * 60]
+
+
+def test_label_files_of_a_model_without_objects_have_zero_width_anchors():
+    assert LabelBook().to_file(None)[1]["labels/anchors"].shape == (0, 0)
+    book = _book([_record(anchored=False)], n_objects=None)
+    records, arrays = book.to_file(None)
+    assert arrays["labels/anchors"].shape == (1, 0)
+    assert records[0]["anchored"] is False
+    assert LabelBook.from_file("m.semmap", records, 1, arrays, None).labels[0].anchor is None
+
+
+def test_label_book_header_is_checked():
+    with pytest.raises(ModelFileError, match="label_records must be a list and next_label_index an integer"):
+        _book([_record()], next_index=True)
+    with pytest.raises(ModelFileError, match="label_records must be a list"):
+        LabelBook.from_file("m.semmap", "x", 1, {"labels/anchors": np.zeros((1, 2))}, 2)
+    with pytest.raises(ModelFileError, match="anchors missing or of the wrong shape"):
+        _book([_record(), _record(1)], anchors=np.zeros((1, 2)))  # fewer rows than records
+
+
+def test_name_places_needs_both_categories_for_the_category_rule():
+    from semmap.core.naming import name_places
+
+    X, A = np.array([[0.0, 0.0], [0.9, 0.0]]), np.array([[0.0, 0.0], [1.0, 0.0]])
+    plain = name_places(X, A, ["hall", "kitchen"])
+    assert plain == ["hall", "kitchen"]
+    # one of the two given is the plain rule (no reach): even with a reach that would refuse all
+    assert name_places(X, A, ["hall", "kitchen"], categories=np.array([3, 3]), reach=0.0) == plain
+    assert name_places(X, A, ["hall", "kitchen"], label_categories=np.array([4, 5]), reach=0.0) == plain
+    with pytest.raises(TypeError):
+        name_places(X, A, ["hall", "kitchen"], np.array([3, 3]))  # the rule's options are keywords only
