@@ -2,6 +2,7 @@
 place queries over a map's graph (semmap.core.naming, SemanticMapper)."""
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import os
@@ -564,6 +565,8 @@ def test_each_malformed_label_record_is_refused(records, next_index, why):
 @pytest.mark.parametrize("anchors,why", [
     (np.zeros((1, 2, 1)), "anchors missing or of the wrong shape"),
     (np.zeros(2), "anchors missing or of the wrong shape"),
+    (np.zeros(1), "anchors missing or of the wrong shape"),          # one row, but not a matrix
+    (np.zeros((1, 2), dtype=np.complex128), "anchors missing or of the wrong shape"),
     (np.zeros((2, 2)), "anchors missing or of the wrong shape"),      # two rows for one record
     (np.zeros((1, 2), dtype=np.float32), "anchors missing or of the wrong shape"),
     (np.zeros((1, 3)), "anchors of dimension 3, the model has 2"),   # wider than the model
@@ -587,10 +590,13 @@ def test_a_clean_file_loads_without_a_warning():
 def test_texts_an_older_semmap_wrote_are_repaired_with_a_warning_at_the_callers_line():
     long = "a" * 45  # more than the 40 characters a warning quotes, and within the limit
     too_long = "word " * 30
-    with pytest.warns(RuntimeWarning) as caught:
-        book = _book([_record(0, "bad\x1bname"), _record(1, long + "\x00"), _record(2, too_long), _record(3, "x" * 40)])
+    records_line = inspect.currentframe().f_lineno + 1
+    records = [_record(0, "bad\x1bname"), _record(1, long + "\x00"), _record(2, too_long), _record(3, "x" * 40),
+               _record(4, "z" * 40 + "\x7f")]  # 41 characters; DEL sorts after its escape "\\x7f"
+    with pytest.warns(RuntimeWarning) as caught:  # called here: the warning names this line
+        book = LabelBook.from_file("m.semmap", records, 5, {"labels/anchors": np.full((5, 2), 0.5)}, 2)
     assert [lab.text for lab in book.labels] == [
-        "bad\\x1bname", long + "\\x00", ("word " * 12)[:59].rstrip() + "\u2026", "x" * 40]
+        "bad\\x1bname", long + "\\x00", ("word " * 12)[:59].rstrip() + "\u2026", "x" * 40, "z" * 40 + "\\x7f"]
     assert len(book.labels[2].text) == 60  # 59 characters and the ellipsis
     assert len(caught) == 1
     message = str(caught[0].message)
@@ -598,8 +604,9 @@ def test_texts_an_older_semmap_wrote_are_repaired_with_a_warning_at_the_callers_
     assert "label 0: 'bad\\x1bname' is now 'bad\\\\x1bname'" in message
     assert f"label 1: {(long + chr(0))[:40]!r}... is now" in message
     assert "label 3" not in message  # 40 characters of clean text need no repair
-    # reported at the line that loaded the file (here: _book), not inside semmap.core.naming
-    assert caught[0].filename == __file__
+    assert f"label 4: {'z' * 40!r}... is now" in message
+    # reported at the line that loaded the file, not inside semmap.core.naming nor further up
+    assert (caught[0].filename, caught[0].lineno) == (__file__, records_line + 3)
 
 
 def test_repair_cuts_at_the_limit_with_an_ellipsis():
@@ -746,6 +753,11 @@ def test_old_labels_with_clean_texts_load_without_a_warning():
         warnings.simplefilter("error")
         book = LabelBook.from_old_labels({1: "kitchen", 2: "b" * 60}, small_mapper().model_, when=5.0)
     assert [lab.text for lab in book.labels] == ["kitchen", "b" * 60]
+    # and with a warning whenever one is repaired, whichever way its escape sorts
+    for text, repaired in (("a\x7f", "a\\x7f"), ("a\x1b", "a\\x1b")):
+        with pytest.warns(RuntimeWarning, match="a model file of the format before anchored labels"):
+            book = LabelBook.from_old_labels({1: text}, small_mapper().model_, when=5.0)
+        assert book.labels[0].text == repaired
 
 
 def test_label_files_of_a_model_without_objects_have_zero_width_anchors():
@@ -758,8 +770,9 @@ def test_label_files_of_a_model_without_objects_have_zero_width_anchors():
 
 
 def test_label_book_header_is_checked():
-    with pytest.raises(ModelFileError, match="label_records must be a list and next_label_index an integer"):
-        _book([_record()], next_index=True)
+    for next_index in (True, 2.0, "2"):
+        with pytest.raises(ModelFileError, match="label_records must be a list and next_label_index an integer"):
+            _book([_record()], next_index=next_index)
     with pytest.raises(ModelFileError, match="label_records must be a list"):
         LabelBook.from_file("m.semmap", "x", 1, {"labels/anchors": np.zeros((1, 2))}, 2)
     with pytest.raises(ModelFileError, match="anchors missing or of the wrong shape"):
