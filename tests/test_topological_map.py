@@ -669,6 +669,58 @@ def test_a_node_beyond_the_grid_range_switches_to_the_scan(far_at):
         assert m.nearest_node(q) == brute_winner(m.centers_, q)
 
 
+# ------------------------------------------------------------------ saved state
+
+
+def _walk(seed, n, n_obj=3):
+    """A random walk with steps of about a node spacing and noisy object readings."""
+    rng = np.random.default_rng(seed)
+    positions = np.cumsum(rng.normal(0.0, 1.5, (n, 2)), axis=0)
+    objects = np.clip(rng.random((n, n_obj)) * (rng.random((n, 1)) < 0.7), 0.0, 1.0)
+    return positions, objects
+
+
+@pytest.mark.parametrize("linear_max", [10 ** 12, 0])  # the linear scan, then the grid, for every map size
+def test_a_saved_state_continues_learning_bit_for_bit(linear_max):
+    """Saved mid-stream (past the first allocation of 128 nodes) and set into a new map,
+    the state reads back as it was saved, and the map learns on exactly as one that was
+    never saved: centers, accumulators, objects, edges and the current node."""
+    P, R = _walk(5, 700)
+    with linear_search_max(linear_max):
+        whole = TopologicalMap(a_t=A_T, e=E, s_t=5)
+        whole.learn_many(P, R)
+        first = TopologicalMap(a_t=A_T, e=E, s_t=5)
+        first.learn_many(P[:400], R[:400])
+        saved = first.get_state()
+        assert saved["centers"].shape[0] > 128 and saved["edges"].shape[0] > 128
+        assert saved["accumulators"].any() and not np.array_equal(saved["accumulators"], saved["objects"])
+        again = TopologicalMap(a_t=A_T, e=E, s_t=5).set_state(saved)
+        assert states_equal(again.get_state(), saved)
+        assert again.nearest_node(P[399]) == first.nearest_node(P[399])
+        again.learn_many(P[400:], R[400:])
+    assert states_equal(again.get_state(), whole.get_state())
+
+
+def test_a_saved_map_with_more_edges_than_the_first_allocation_round_trips():
+    """Every pair of 30 nodes joined: 435 edges, more than the 2 x 128 rows allocated
+    first. The edges read back in their order, and learning near a node adds no edge
+    twice (the edge lists were rebuilt from the pairs)."""
+    k = 30
+    centers = np.column_stack([np.arange(k) * 5.0, np.zeros(k)])
+    edges = np.array([(i, j) for i in range(k) for j in range(i + 1, k)], dtype=np.int64)
+    m = TopologicalMap(a_t=0.5, e=0.1, s_t=2)
+    m.set_state({"centers": centers, "accumulators": np.zeros((k, 2)), "objects": np.zeros((k, 2)),
+                 "edges": edges, "current": np.array([0], dtype=np.int64),
+                 "n_objects": np.array([2], dtype=np.int64)})
+    assert same_bits(m.edges_, edges) and same_bits(m.centers_, centers)
+    for j in (5, 0, 29, 5):  # back and forth between joined nodes
+        m.learn_one(centers[j], [0.5, 0.0])
+    assert m.n_nodes == k and same_bits(m.edges_, edges)
+    m.learn_one([500.0, 0.0], [0.0, 0.5])  # far from all: a new node, joined to the current one
+    assert m.n_nodes == k + 1
+    assert m.edges_.tolist() == edges.tolist() + [[5, k]]
+
+
 # ------------------------------------------------------------ real data (docs/method.md, section 5)
 # (last in the file: they are the slow tests, and a mutation run stops at the first failure)
 
