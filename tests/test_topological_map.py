@@ -454,6 +454,24 @@ def test_learning_with_grid_equals_linear_scan(seed, T, a_t, step, distance):
     assert same_bits(maps[0][1], maps[1][1])
 
 
+
+def test_a_node_that_moves_into_the_cell_below_is_found_there():
+    """With the grid on and cells 1 m wide (a_t = 0.5), node 0 adapts from y = 1.02 to
+    0.98, into the cell of the query point (0.5, 0.8). There node 0 (0.0324 away) is
+    nearer than node 1 (0.0361), and both are nearer than the cell's edge (0.2, squared
+    0.04), so the search ends with that cell: node 0 must have been filed again."""
+    with linear_search_max(0):
+        m = TopologicalMap(a_t=0.5, e=0.5, s_t=2)
+        m.set_state({"centers": np.array([[0.5, 1.02], [0.31, 0.8]]), "accumulators": np.zeros((2, 2)),
+                     "objects": np.zeros((2, 2)), "edges": np.zeros((0, 2), dtype=np.int64),
+                     "current": np.array([1], dtype=np.int64), "n_objects": np.array([2], dtype=np.int64)})
+        m.learn_one([0.5, 0.94], [0.0, 0.0])  # node 0 wins (0.0064 away) and moves half way
+    assert m.n_nodes == 2 and m.centers_[0].tolist() == pytest.approx([0.5, 0.98])
+    assert m.nearest_node([0.5, 0.8]) == 0
+    for q in ([0.5, 0.99], [0.4, 0.7], [0.31, 0.81], [0.5, 1.5]):
+        assert m.nearest_node(q) == brute_winner(m.centers_, np.array(q)), q
+
+
 # ------------------------------------------------------------------ invariants
 
 
@@ -719,6 +737,25 @@ def test_a_saved_map_with_more_edges_than_the_first_allocation_round_trips():
     m.learn_one([500.0, 0.0], [0.0, 0.5])  # far from all: a new node, joined to the current one
     assert m.n_nodes == k + 1
     assert m.edges_.tolist() == edges.tolist() + [[5, k]]
+
+
+
+def test_a_map_without_nodes_reads_empty_and_round_trips():
+    fresh = TopologicalMap(a_t=0.5, e=0.1, s_t=2)
+    assert fresh.centers_.shape == (0, 2) and fresh.edges_.shape == (0, 2) and fresh.edges_.dtype == np.int64
+    assert fresh.accumulators_.shape == (0, 0) and fresh.n_nodes == 0 and fresh.current_node_ == -1
+    assert fresh.n_objects is None
+    roomy = TopologicalMap(a_t=0.5, e=0.1, s_t=2)
+    roomy.make_room(3)  # allocated for 3 objects, still without a node
+    assert roomy.n_objects == 3 and roomy.accumulators_.shape == (0, 3) and roomy.centers_.shape == (0, 2)
+    saved = roomy.get_state()
+    assert int(saved["current"][0]) == -1
+    back = TopologicalMap(a_t=0.5, e=0.1, s_t=2).set_state(saved)
+    assert states_equal(back.get_state(), saved)
+    back.learn_one([1.0, 2.0], [0.1, 0.2, 0.3])
+    roomy.learn_one([1.0, 2.0], [0.1, 0.2, 0.3])
+    roomy.make_room(3)  # again, with a node: keeps it
+    assert states_equal(back.get_state(), roomy.get_state()) and roomy.n_nodes == 1
 
 
 # ------------------------------------------------------------ real data (docs/method.md, section 5)
