@@ -758,6 +758,53 @@ def test_a_map_without_nodes_reads_empty_and_round_trips():
     assert states_equal(back.get_state(), roomy.get_state()) and roomy.n_nodes == 1
 
 
+
+def _three_node_state(**change):
+    st = {"centers": np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), "accumulators": np.full((3, 2), 0.5),
+          "objects": np.full((3, 2), 0.2), "edges": np.array([[0, 1], [1, 2]], dtype=np.int64),
+          "current": np.array([2], dtype=np.int64), "n_objects": np.array([2], dtype=np.int64)}
+    st.update(change)
+    return st
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"centers": np.zeros((3, 3))}, r"centers of shape \(3, 3\), expected \(K, 2\)"),
+    ({"centers": np.zeros(6)}, r"centers of shape \(6,\), expected \(K, 2\)"),
+    ({"accumulators": np.zeros((3, 3))}, r"accumulators of shape \(3, 3\), expected \(3, 2\)"),
+    ({"objects": np.zeros((2, 2))}, r"objects of shape \(2, 2\), expected \(3, 2\)"),
+    ({"centers": np.array([[0.0, 0.0], [np.nan, 0.0], [2.0, 0.0]])}, "centers contain NaN or inf"),
+    ({"objects": np.full((3, 2), np.inf)}, "objects contain NaN or inf"),
+    ({"edges": np.array([[0, 1], [-1, 2]])}, "an edge is not a pair i < j of existing nodes"),
+    ({"edges": np.array([[0, 1], [1, 3]])}, "an edge is not a pair i < j of existing nodes"),
+    ({"edges": np.array([[0, 1], [2, 1]])}, "an edge is not a pair i < j of existing nodes"),
+    ({"edges": np.array([[0, 1], [1, 1]])}, "an edge is not a pair i < j of existing nodes"),
+    ({"edges": np.array([[0, 1], [0, 1]])}, "duplicate edges"),
+    ({"current": np.array([3])}, r"current node 3 outside 0\.\.2"),
+    ({"current": np.array([-1])}, r"current node -1 outside 0\.\.2"),  # a map with nodes has a current one
+    ({"current": np.array([-2])}, r"current node -2 outside 0\.\.2"),
+])
+def test_a_saved_map_that_does_not_fit_together_is_refused_and_changes_nothing(change, message):
+    m = TopologicalMap(a_t=0.5, e=0.1, s_t=2)
+    m.learn_many([[0.0, 5.0], [3.0, 5.0]], [[0.1, 0.0], [0.0, 0.2]])
+    before = m.get_state()
+    with pytest.raises(InputError, match="saved map: " + message):
+        m.set_state(_three_node_state(**change))
+    assert states_equal(before, m.get_state())
+    assert states_equal(TopologicalMap(a_t=0.5, e=0.1, s_t=2).set_state(_three_node_state()).get_state(),
+                        _three_node_state())
+
+
+def test_object_vector_is_the_nodes_row_of_objects():
+    m = TopologicalMap(a_t=0.5, e=0.1, s_t=2)
+    m.learn_many([[0.0, 0.0], [5.0, 0.0], [5.1, 0.0]], [[0.1, 0.2, 0.3], [0.0, 1.0, 0.0], [0.5, 0.5, 0.5]])
+    for j in range(m.n_nodes):
+        assert same_bits(m.object_vector(j), m.objects_[j])
+    assert not np.array_equal(m.objects_, m.accumulators_)  # o = log_{1+s_t}(1 + phi), not phi
+    for bad in (-1, m.n_nodes):
+        with pytest.raises(InputError, match=rf"node {bad}: the map has nodes 0\.\.{m.n_nodes - 1}"):
+            m.object_vector(bad)
+
+
 # ------------------------------------------------------------ real data (docs/method.md, section 5)
 # (last in the file: they are the slow tests, and a mutation run stops at the first failure)
 
