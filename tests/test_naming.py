@@ -735,15 +735,14 @@ def test_unreachable_targets_are_listed_up_to_ten(n_targets, shown):
 
 
 def test_the_shipped_naming_constants_are_what_the_tuning_picked():
-    """PLACE_NAMING and SUGGESTING are the choice of the naming experiment's tuning on its
-    training conditions, as `semmap reproduce all` recorded it (tests/data/f5da02e)."""
+    """PLACE_NAMING is the choice of the naming experiment's tuning on its training
+    conditions, as `semmap reproduce all` recorded it (tests/data/f5da02e; the chooser's
+    SUGGESTING: tests/test_questions.py)."""
     from semmap.core.naming import PLACE_NAMING
-    from semmap.core.questions import SUGGESTING
 
-    recorded = json.loads(open(os.path.join(REPO, "tests", "data", "f5da02e", "reproduce_all.json")).read())
-    shipped = recorded["naming"]["tuning"]["shipped"]
-    assert PLACE_NAMING == shipped["naming"]
-    assert SUGGESTING == shipped["suggesting"]
+    with open(os.path.join(REPO, "tests", "data", "f5da02e", "reproduce_all.json")) as f:
+        recorded = json.load(f)
+    assert PLACE_NAMING == recorded["naming"]["tuning"]["shipped"]["naming"]
 
 
 def test_old_labels_with_clean_texts_load_without_a_warning():

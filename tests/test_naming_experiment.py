@@ -1,6 +1,7 @@
 """The naming experiment (semmap.experiments.naming, ``semmap reproduce naming``) on the real
 COLD data, and the rules and questions it measures (semmap.core.naming.name_places,
-semmap.core.questions.choose_places) on cases worked out by hand."""
+semmap.core.questions.choose_places) on cases worked out by hand; the questions' own
+cases are in tests/test_questions.py."""
 from __future__ import annotations
 
 import dataclasses
@@ -11,7 +12,7 @@ import pytest
 
 from semmap import SemanticMapper, get_config
 from semmap.core.naming import PLACE_NAMING, name_places, vote
-from semmap.core.questions import METHODS, SUGGESTING, choose_places
+from semmap.core.questions import SUGGESTING, choose_places
 from semmap.experiments import naming as nx
 from semmap.experiments.protocol import (ALL_DATA_CONDITIONS, MapCache, condition_key,
                                          draw_labels, train_categories, train_condition, training_order)
@@ -220,45 +221,3 @@ def test_context_tells_empty_places_apart_by_their_neighbours():
     assert B[1].tolist() == pytest.approx([0.2, 0.0]) and B[2].tolist() == pytest.approx([0.0, 0.2])
     assert name_places(B, blend_neighbours(X, E, 1.0)[[0, 3]], ["office", "kitchen"]) == [
         "office", "office", "kitchen", "kitchen"]
-
-
-# ------------------------------------------------------- the questions, by hand
-def test_the_methods_of_choose_places_by_hand():
-    """Nine places on a line: four empty ones, one between, four others. The greedy
-    k-median's first question is the one between (the medoid); its group is everything,
-    whose most typical place is an empty one; the densest place too."""
-    Y = np.array([[0.0]] * 4 + [[0.2]] + [[0.5]] * 4)
-    E = np.zeros((0, 2), dtype=np.int64)
-    ask = lambda method, n=1, named=(): choose_places([Y], [E], list(named), n, method=method, neighbours=2)
-    assert ask("kmedian") == ask("kmedoids") == [(0, 4)]  # place 4 is the medoid of all nine
-    assert ask("typical") == ask("densest") == [(0, 0)]
-    # two questions: one per group (the medoids of the two groups the greedy leaves)
-    assert ask("kmedoids", 2) == [(0, 0), (0, 5)]
-    assert ask("typical", 2) == [(0, 0), (0, 5)]
-    # places named already are never asked again, and what they stand for counts as named
-    assert ask("kmedian", 1, [(0, 0)]) == [(0, 5)]
-    assert ask("densest", 1, [(0, 0)]) == [(0, 5)]  # with places named, no densest start
-    for method in METHODS:
-        assert len(ask(method, 20)) == 9  # at most every place
-        assert ask(method, 0) == []
-    with pytest.raises(ValueError, match="method"):
-        ask("nearest")
-
-
-def test_choose_places_is_the_greedy_k_median_evaluated_every_time():
-    """The lazily evaluated greedy chooses exactly what evaluating every place's gain at
-    each step does (ties: the lowest index), here on random vectors with many repeats."""
-    from scipy.spatial.distance import cdist
-
-    rng = np.random.default_rng(3)
-    X = np.round(rng.random((60, 3)), 1)  # many equal vectors: many ties
-    D = cdist(X, X)
-    chosen = [int(np.argmin(D.sum(axis=1)))]  # the medoid first
-    reach = D[chosen[0]].copy()
-    for _ in range(11):
-        gain = np.maximum(reach[None, :] - D, 0.0).sum(axis=1)
-        gain[chosen] = -np.inf
-        chosen.append(int(np.argmax(gain)))
-        reach = np.minimum(reach, D[chosen[-1]])
-    picks = choose_places([X], [np.zeros((0, 2), dtype=np.int64)], [], 12, method="kmedian", context=0.0)
-    assert [j for _, j in picks] == chosen
