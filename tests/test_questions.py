@@ -56,14 +56,52 @@ def test_choose_places_is_the_greedy_k_median_evaluated_every_time():
     assert [j for _, j in picks] == chosen
 
 
+@pytest.mark.parametrize("seed,n_places,n", [(0, 40, 8), (1, 90, 15), (2, 25, 25), (4, 70, 30)])
+def test_the_lazy_greedy_chooses_as_the_full_one_on_more_maps(seed, n_places, n):
+    """The same equality on more random maps (many ties; up to every place asked)."""
+    from scipy.spatial.distance import cdist
+
+    X = np.round(np.random.default_rng(seed).random((n_places, 2)), 1)
+    D = cdist(X, X)
+    chosen = [int(np.argmin(D.sum(axis=1)))]
+    reach = D[chosen[0]].copy()
+    while len(chosen) < n:
+        gain = np.maximum(reach[None, :] - D, 0.0).sum(axis=1)
+        gain[chosen] = -np.inf
+        chosen.append(int(np.argmax(gain)))
+        reach = np.minimum(reach, D[chosen[-1]])
+    picks = choose_places([X], [NO_EDGES], [], n, method="kmedian", context=0.0)
+    assert [j for _, j in picks] == chosen
+
+
+def test_no_question_for_a_count_below_one():
+    Y = np.array([[0.0], [1.0]])
+    for method in METHODS:
+        assert choose_places([Y], [NO_EDGES], [], 0, method=method) == []
+        assert choose_places([Y], [NO_EDGES], [], -1, method=method) == []
+
+
+def test_a_question_that_stands_for_itself_alone_is_kept_without_a_warning():
+    """Three places, far apart: each question's group is itself, of typicality 0. The
+    medoid first (10: 30 from the others), then the place that brings the most closer
+    (30: 20 nearer), then the last."""
+    import warnings
+
+    Y = np.array([[0.0], [10.0], [30.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no mean of an empty slice
+        assert choose_places([Y], [NO_EDGES], [], 3, method="typical", context=0.0) == [(0, 1), (0, 2), (0, 0)]
+        assert choose_places([Y[:1]], [NO_EDGES], [], 1, method="densest", context=0.0) == [(0, 0)]
+
+
 def test_the_densest_place_is_the_one_nearest_to_its_neighbours():
     """"densest" asks first about the place with the smallest mean distance to its
     ``neighbours`` nearest other places, written out here with a sort per place."""
     rng = np.random.default_rng(7)
     X = np.vstack([rng.normal(0.0, 1.0, (12, 2)), rng.normal(4.0, 0.3, (5, 2))])
     D = np.sqrt(((X[:, None, :] - X[None, :, :]) ** 2).sum(axis=-1))
-    for k in (1, 3, 6):
-        typicality = [np.sort(np.delete(D[j], j))[:k].mean() for j in range(len(X))]
+    for k in (1, 3, 6, len(X) - 1, len(X) + 5):  # up to every other place (and more asked for)
+        typicality = [np.sort(np.delete(D[j], j))[:min(k, len(X) - 1)].mean() for j in range(len(X))]
         picks = choose_places([X], [NO_EDGES], [], 1, method="densest", neighbours=k, context=0.0)
         assert picks == [(0, int(np.argmin(typicality)))], k
 
