@@ -59,8 +59,20 @@ def _copy_tree(dest: Path) -> None:
             shutil.copy2(src, dest / name)
 
 
+def _cold_data() -> str | None:
+    """The COLD-semCTG folder the checkout's tests read (tests/conftest.py's order): the
+    copies under out/mutation/ have no ../shared beside them, so it is passed on."""
+    for path in (os.environ.get("SEMMAP_DATA"), ROOT.parent / "shared" / "data" / "cold-semctg"):
+        if path and (Path(path) / "paths").is_dir() and (Path(path) / "vertices").is_dir():
+            return str(Path(path).resolve())
+    return None
+
+
 def _env(copy: Path) -> dict:
     env = dict(os.environ)
+    data = _cold_data()
+    if data:
+        env["SEMMAP_DATA"] = data
     env["PYTHONPATH"] = str(copy)  # the copy first: the editable install points at the checkout
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
     env["SEMMAP_DISABLE_JIT"] = "1"
@@ -170,11 +182,15 @@ def run(name: str, jobs: int, survivors_only: bool = False, sample: int | None =
         raise SystemExit(f"the tests would import {where}, not the copy {copies[0] / module}")
 
     start = time.monotonic()
-    baseline = subprocess.run(config["test-command"].split(), cwd=copies[0], env=env,
+    baseline = subprocess.run(config["test-command"].split() + ["-rs"], cwd=copies[0], env=env,
                               capture_output=True, text=True, timeout=config["timeout"])
     if baseline.returncode != 0:
         raise SystemExit(f"{name}: the tests fail without any mutation:\n{baseline.stdout[-3000:]}")
     print(f"{name}: {module}; unmutated tests pass in {time.monotonic() - start:.1f} s", flush=True)
+    skipped = [line for line in baseline.stdout.splitlines() if line.startswith("SKIPPED")]
+    if skipped:  # a skipped test kills no mutant: say so before the score
+        print(f"{name}: {len(skipped)} line(s) of skipped tests, which kill no mutant here:", *skipped,
+              sep="\n  ", flush=True)
 
     session = work / "session.sqlite"
     if survivors_only and not session.exists():
