@@ -42,7 +42,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 HERE = ROOT / "mutation"
 OUT = ROOT / "out" / "mutation"
-COPIED = ("semmap", "tests", "conftest.py", "pyproject.toml")
+COPIED = ("semmap", "tests", "docs", "README.md", "conftest.py", "pyproject.toml")  # tests read docs too
 UNSAMPLED = "not in the sample"
 
 
