@@ -403,3 +403,19 @@ def test_a_loaded_published_configuration_is_shown_by_its_name(tmp_path):
     custom.new_environment("lab")
     loaded = SemanticMapper.load(custom.save(tmp_path / "custom.semmap"))
     assert isinstance(loaded.config, dict) and loaded.config["semmap"]["s_t"] == 3
+
+
+def test_the_lock_notes_the_command_line_without_its_token(tmp_path, monkeypatch):
+    """`semmap serve --token ...` holds the model: the lock file names the command for
+    other writers' messages, with the token's value left out in both spellings."""
+    import sys
+
+    monkeypatch.setattr(sys, "argv", ["semmap", "serve", "m.semmap", "--token", "s3cret", "--token=other",
+                                      "--port", "0", "--tokens=kept"])
+    path = tmp_path / "m.semmap"
+    with persistence.model_lock(path, owner="semmap serve"):
+        on_disk = persistence.lock_path(path).read_text()
+        note = persistence.lock_note(path)
+    assert note["command"] == "semmap serve m.semmap --token *** --token=*** --port 0 --tokens=kept"
+    assert "s3cret" not in on_disk and "other" not in on_disk
+    assert (note["owner"], note["pid"]) == ("semmap serve", os.getpid())
