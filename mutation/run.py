@@ -27,6 +27,7 @@ mutant would take hours, a sample of a few hundred estimates the score to a few 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import random
@@ -59,13 +60,14 @@ def _copy_tree(dest: Path) -> None:
             shutil.copy2(src, dest / name)
 
 
+@functools.lru_cache(maxsize=1)
 def _cold_data() -> str | None:
-    """The COLD-semCTG folder the checkout's tests read (tests/conftest.py's order): the
-    copies under out/mutation/ have no ../shared beside them, so it is passed on."""
-    for path in (os.environ.get("SEMMAP_DATA"), ROOT.parent / "shared" / "data" / "cold-semctg"):
-        if path and (Path(path) / "paths").is_dir() and (Path(path) / "vertices").is_dir():
-            return str(Path(path).resolve())
-    return None
+    """The COLD-semCTG folder the checkout's tests read, found by tests/conftest.py itself
+    (in a process of its own: importing it sets test-session state). The copies under
+    out/mutation/ have no ../shared beside them, so it is passed on."""
+    found = subprocess.run([sys.executable, "-c", "import conftest; print(conftest.cold_data_dir() or '')"],
+                           cwd=ROOT / "tests", capture_output=True, text=True, check=True).stdout.strip()
+    return found or None
 
 
 def _env(copy: Path) -> dict:

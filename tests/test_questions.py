@@ -37,33 +37,17 @@ def test_the_methods_of_choose_places_by_hand():
         ask("nearest")
 
 
-def test_choose_places_is_the_greedy_k_median_evaluated_every_time():
+@pytest.mark.parametrize("seed,n_places,dims,n", [(3, 60, 3, 12), (0, 40, 2, 8), (1, 90, 2, 15), (2, 25, 2, 25),
+                                                   (4, 70, 2, 30)])
+def test_choose_places_is_the_greedy_k_median_evaluated_every_time(seed, n_places, dims, n):
     """The lazily evaluated greedy chooses exactly what evaluating every place's gain at
-    each step does (ties: the lowest index), here on random vectors with many repeats."""
+    each step does (ties: the lowest index), on random vectors with many repeats (many
+    ties), up to every place asked."""
     from scipy.spatial.distance import cdist
 
-    rng = np.random.default_rng(3)
-    X = np.round(rng.random((60, 3)), 1)  # many equal vectors: many ties
+    X = np.round(np.random.default_rng(seed).random((n_places, dims)), 1)
     D = cdist(X, X)
     chosen = [int(np.argmin(D.sum(axis=1)))]  # the medoid first
-    reach = D[chosen[0]].copy()
-    for _ in range(11):
-        gain = np.maximum(reach[None, :] - D, 0.0).sum(axis=1)
-        gain[chosen] = -np.inf
-        chosen.append(int(np.argmax(gain)))
-        reach = np.minimum(reach, D[chosen[-1]])
-    picks = choose_places([X], [np.zeros((0, 2), dtype=np.int64)], [], 12, method="kmedian", context=0.0)
-    assert [j for _, j in picks] == chosen
-
-
-@pytest.mark.parametrize("seed,n_places,n", [(0, 40, 8), (1, 90, 15), (2, 25, 25), (4, 70, 30)])
-def test_the_lazy_greedy_chooses_as_the_full_one_on_more_maps(seed, n_places, n):
-    """The same equality on more random maps (many ties; up to every place asked)."""
-    from scipy.spatial.distance import cdist
-
-    X = np.round(np.random.default_rng(seed).random((n_places, 2)), 1)
-    D = cdist(X, X)
-    chosen = [int(np.argmin(D.sum(axis=1)))]
     reach = D[chosen[0]].copy()
     while len(chosen) < n:
         gain = np.maximum(reach[None, :] - D, 0.0).sum(axis=1)
